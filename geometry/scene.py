@@ -1,0 +1,62 @@
+"""The one scene type every loader returns, whatever the input format."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+
+from ._types import Mask, Points, Vec3
+
+
+@dataclass(frozen=True, eq=False)
+class Scene:
+    """A world-frame point cloud with its up direction.
+
+    Attributes
+    ----------
+    points : (N, 3) float64
+        Every input point in file order, metres, world frame. Invalid points (NaN in the file, or
+        zero depth) are kept so that per-point outputs line up with the input file; they are NaN.
+    valid : (N,) bool
+        True where the point is finite and usable.
+    up : (3,) float64
+        Unit up vector (opposite to gravity) in the same frame.
+    up_source : str
+        How ``up`` was obtained: ``"given"`` (``--up``), ``"manifest"``, ``"camera_poses"``,
+        ``"estimated"`` (dominant horizontal support plane) or ``"default"``.
+    colors : (N, 3) uint8 or None
+        RGB per point where the input has colour.
+    fields : dict of (N,) arrays
+        Extra per-point fields of the input (for example a PCD ``label`` field).
+    camera_origins : (F, 3) float64
+        Sensor positions in the world frame (one per fused frame; the origin for a single cloud in
+        a sensor frame). Normals are oriented towards them.
+    source : dict
+        What was read: ``path``, ``format``, ``n_points``, and loader details (encoding, frames).
+    """
+
+    points: Points
+    valid: Mask
+    up: Vec3
+    up_source: str
+    colors: npt.NDArray[np.uint8] | None = None
+    fields: dict[str, np.ndarray] = field(default_factory=dict)
+    camera_origins: Points = field(default_factory=lambda: np.zeros((1, 3)))
+    source: dict[str, object] = field(default_factory=dict)
+
+    @property
+    def n_points(self) -> int:
+        """Number of input points, invalid ones included."""
+        return int(self.points.shape[0])
+
+    @property
+    def n_valid(self) -> int:
+        """Number of usable points."""
+        return int(self.valid.sum())
+
+    def valid_points(self) -> tuple[Points, npt.NDArray[np.intp]]:
+        """The usable points and their indices into ``points``."""
+        idx = np.flatnonzero(self.valid)
+        return self.points[idx], idx
