@@ -1,0 +1,65 @@
+"""Euclidean clustering: connected components of the "closer than ``tolerance_m``" graph.
+
+This is the clustering step of Algorithm 1 (Kaiser et al. 2015) and PCL's
+``EuclideanClusterExtraction`` (Rusu 2009): two points belong to one cluster when a chain of
+points joins them with every link shorter than the tolerance.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import numpy.typing as npt
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+from scipy.spatial import cKDTree
+
+from ._types import Points
+
+
+def euclidean_clusters(
+    points: Points, *, tolerance_m: float, min_points: int = 1
+) -> npt.NDArray[np.int32]:
+    """Label each point with its Euclidean cluster.
+
+    Parameters
+    ----------
+    points : (N, 3) float64
+        Coordinates in metres.
+    tolerance_m : float, > 0
+        Largest link length inside a cluster, metres.
+    min_points : int, >= 1
+        Clusters with fewer points are labelled -1.
+
+    Returns
+    -------
+    (N,) int32
+        Cluster ids 0..K-1, ordered by decreasing size; -1 for points of clusters below
+        ``min_points``.
+    """
+    if tolerance_m <= 0:
+        raise ValueError(f"tolerance_m must be > 0, got {tolerance_m}")
+    n = len(points)
+    if n == 0:
+        return np.zeros(0, dtype=np.int32)
+    pairs = cKDTree(points).query_pairs(tolerance_m, output_type="ndarray")
+    graph = coo_matrix(
+        (np.ones(len(pairs), dtype=np.int8), (pairs[:, 0], pairs[:, 1])), shape=(n, n)
+    )
+    _, comp = connected_components(graph, directed=False)
+    return relabel_by_size(comp, min_points=min_points)
+
+
+def relabel_by_size(labels: npt.ArrayLike, *, min_points: int = 1) -> npt.NDArray[np.int32]:
+    """Renumber non-negative labels 0..K-1 by decreasing count; small or negative ones become -1."""
+    labels = np.asarray(labels)
+    out = np.full(labels.shape, -1, dtype=np.int32)
+    keep = labels >= 0
+    if not keep.any():
+        return out
+    uniq, inverse, counts = np.unique(labels[keep], return_inverse=True, return_counts=True)
+    order = np.argsort(-counts, kind="stable")
+    rank = np.zeros_like(order)
+    rank[order] = np.arange(len(order))
+    new = np.where(counts[inverse] >= min_points, rank[inverse], -1)
+    out[keep] = new
+    return out
