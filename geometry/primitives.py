@@ -56,7 +56,7 @@ class Cylinder(_Primitive):
     """A cylinder segment around an axis through ``center``."""
 
     type: Literal["cylinder"] = "cylinder"
-    axis: Vector = Field(description="unit axis direction (sign meaningless; z-component ≥ 0)")
+    axis: Vector = Field(description="unit axis direction; sign chosen so that axis · up ≥ 0")
     center: Vector = Field(description="point on the axis at the middle of the inlier extent, m")
     radius: float = Field(gt=0, description="radius, m")
     length: float = Field(ge=0, description="extent of the inliers along the axis, m")

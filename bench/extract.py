@@ -1,0 +1,67 @@
+"""Benchmark: primitive extraction on a ~1.5 M-point generated scene, against open3d's plane loop.
+
+Prints JSON lines: per-stage and total wall time, peak RSS, points/s, and the time of open3d's
+own plane-only loop (``segment_plane`` repeated until 5 % of the points remain) on the same
+cloud, with the ratio. Run: ``.venv/bin/python bench/extract.py [--views 6] [--scene obstacle]``.
+Targets (issue 2): total <= 10 s, peak RSS <= 2.5 GB, no slower than the open3d loop.
+"""
+
+import argparse
+import json
+import resource
+import time
+
+import numpy as np
+import open3d as o3d
+
+from afford.geometry.evaluate import primitive_recovery
+from afford.geometry.extract import extract_primitives
+from afford.geometry.synthetic import make_scene
+
+
+def peak_rss_mb() -> float:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+def open3d_plane_loop(points: np.ndarray, *, threshold_m: float, seed: int) -> tuple[float, int]:
+    o3d.utility.random.seed(seed)
+    pcd = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points))
+    t0 = time.perf_counter()
+    n0, planes = len(points), 0
+    while len(pcd.points) > 0.05 * n0 and planes < 200:
+        _, inliers = pcd.segment_plane(threshold_m, 3, 1000)
+        if len(inliers) < 50:
+            break
+        pcd = pcd.select_by_index(inliers, invert=True)
+        planes += 1
+    return time.perf_counter() - t0, planes
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--scene", default="obstacle")
+    ap.add_argument("--views", type=int, default=6)
+    ap.add_argument("--seed", type=int, default=0)
+    args = ap.parse_args()
+    synth = make_scene(args.scene, n_views=args.views, seed=args.seed)
+    scene = synth.scene
+    base = {"bench": "extract", "scene": args.scene, "n_points": scene.n_points,
+            "n_valid": scene.n_valid}
+    t0 = time.perf_counter()
+    ex = extract_primitives(scene, seed=args.seed)
+    total = time.perf_counter() - t0
+    rec = primitive_recovery(ex.labels, [p.type for p in ex.primitives], synth.labels,
+                             [p.type for p in synth.primitives], gt_min_points=200)
+    print(json.dumps({**base, "total_s": round(total, 3),
+                      "stages_s": {k: round(v, 3) for k, v in ex.timings_s.items()},
+                      "points_per_s": round(scene.n_valid / total), "peak_rss_mb": round(peak_rss_mb()),
+                      "n_primitives": len(ex.primitives), "f1": round(rec.f1, 3),
+                      "precision": round(rec.precision, 3), "recall": round(rec.recall, 3)}))
+    o3d_s, planes = open3d_plane_loop(scene.points[scene.valid], threshold_m=0.02, seed=args.seed)
+    print(json.dumps({**base, "open3d_plane_loop_s": round(o3d_s, 3), "open3d_planes": planes,
+                      "afford_over_open3d": round(total / o3d_s, 3),
+                      "peak_rss_mb": round(peak_rss_mb())}))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,443 @@
+"""Primitive extraction: Algorithm 1 (primitiveExtraction) of Kaiser et al., Humanoids 2015.
+
+For each segment ``s`` of the segmentation S, with ``O = s``: while τmin < |O|, fit a plane, a
+cylinder and a sphere by RANSAC, keep the model with the best score, split its inliers by
+Euclidean clustering, add each cluster of at least τmin points as a primitive, remove the
+inliers from O, repeat. τmax bounds the points one RANSAC iteration scores (larger O are scored
+on a random τmax-point subset and the winners re-scored on all of O), so every RANSAC call runs
+on τmin < |O| ≤ τmax points, as in the paper's loop condition.
+
+Robustness measures, each from a measured failure (``../shared/notes/perception-lessons.md``):
+
+- normals by radius, scaled with depth, used in hypothesis generation and in the inlier test;
+- distance and angle thresholds that grow with the sensor noise at each point's range;
+- localised sampling with adaptive stopping, and a least-squares refit on the final inliers;
+- a cylinder or sphere only wins over a plane when the plane cannot explain its inliers, and
+  radii are bounded;
+- the extraction runs on a voxel-downsampled cloud; afterwards *every* input point is assigned
+  to the primitive it lies on (within its threshold), so labels refer to the input file;
+- a second, fine pass on the raw points left over looks for thin cylinders (chair legs,
+  handles, rails) that the voxel cloud cannot resolve.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from .cluster import euclidean_clusters
+from .fit import ransac
+from .noise import NOISE_MODELS
+from .normals import estimate_normals
+from .primitives import Cylinder, Plane, Sphere
+from .properties import build_primitive, floor_height
+from .scene import Scene
+from .voxel import voxel_downsample
+
+Progress = Callable[[str, float], None]
+
+
+@dataclass(frozen=True)
+class ExtractParams:
+    """Tuning parameters of :func:`extract_primitives` (SI units; counts in voxel points).
+
+    Attributes
+    ----------
+    voxel_m : voxel size of the working cloud, m.
+    tau_min : τmin, smallest primitive (and remaining point set) worth fitting, voxel points.
+    tau_max : τmax, most points one RANSAC iteration scores; larger sets are subsampled.
+    sensor : noise model name in :data:`afford.geometry.noise.NOISE_MODELS`.
+    eps_sigmas : inlier distance threshold in noise standard deviations at the point's range.
+    eps_min_m, eps_max_m : bounds of that threshold, m.
+    normal_tol_deg, normal_tol_far_deg : normal tolerance near (≤ 1.5 m) and from 3.5 m range, deg.
+    normal_radius_m : smallest normal-estimation radius, m (grows with range).
+    cluster_tolerance_m : Euclidean clustering link length, m.
+    radius_range_m : accepted cylinder / sphere radii, m.
+    plane_preference : a curved model loses to the plane when the plane explains this fraction
+        of its score.
+    knn : neighbourhood size of localised sampling.
+    max_primitives : hard cap on primitives per scene.
+    thin_pass : run the fine pass for thin cylinders on left-over raw points.
+    thin_voxel_m, thin_max_radius_m, thin_tau_min : the fine pass's voxel, largest radius and
+        smallest primitive (fine voxel points).
+    """
+
+    voxel_m: float = 0.015
+    tau_min: int = 60
+    tau_max: int = 12000
+    sensor: str = "kinect"
+    eps_sigmas: float = 3.5
+    eps_min_m: float = 0.006
+    eps_max_m: float = 0.08
+    normal_tol_deg: float = 25.0
+    normal_tol_far_deg: float = 50.0
+    normal_radius_m: float = 0.035
+    cluster_tolerance_m: float = 0.05
+    radius_range_m: tuple[float, float] = (0.01, 3.0)
+    plane_preference: float = 0.8
+    knn: int = 24
+    max_primitives: int = 300
+    thin_pass: bool = True
+    thin_voxel_m: float = 0.005
+    thin_max_radius_m: float = 0.06
+    thin_tau_min: int = 80
+
+    def __post_init__(self) -> None:
+        if self.sensor not in NOISE_MODELS:
+            raise ValueError(f"sensor: unknown {self.sensor!r}; choose from {sorted(NOISE_MODELS)}")
+        for name in ("voxel_m", "eps_min_m", "eps_max_m", "normal_radius_m", "cluster_tolerance_m",
+                     "thin_voxel_m", "thin_max_radius_m"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
+        if not 3 <= self.tau_min < self.tau_max:
+            raise ValueError(f"need 3 <= tau_min < tau_max, got {self.tau_min}, {self.tau_max}")
+        lo, hi = self.radius_range_m
+        if not 0 < lo < hi:
+            raise ValueError(f"radius_range_m must satisfy 0 < min < max, got {self.radius_range_m}")
+
+
+@dataclass(frozen=True)
+class Extraction:
+    """Result of :func:`extract_primitives`.
+
+    ``labels`` has one entry per input point (``scene.points``), the primitive id or -1;
+    ``segments`` likewise the segment id (or None when no segmentation was given or computed).
+    """
+
+    primitives: tuple[Plane | Cylinder | Sphere, ...]
+    labels: np.ndarray
+    segments: np.ndarray | None
+    timings_s: dict[str, float]
+    params: ExtractParams
+    stats: dict[str, object] = field(default_factory=dict)
+
+
+@dataclass(eq=False)
+class _Found:
+    shape: str
+    params: dict
+    raw: np.ndarray  # indices into the valid raw points
+    voxels: np.ndarray | None  # indices into the voxel cloud (coarse pass)
+    segment: int
+    seed: int
+
+
+def _thresholds(z, params: ExtractParams, *, floor_m: float = 0.0):
+    sigma = NOISE_MODELS[params.sensor].sigma(z)
+    eps = np.clip(params.eps_sigmas * sigma, max(params.eps_min_m, floor_m), params.eps_max_m)
+    t = np.clip((z - 1.5) / 2.0, 0.0, 1.0)
+    tol = np.deg2rad(params.normal_tol_deg + t * (params.normal_tol_far_deg - params.normal_tol_deg))
+    return eps, np.cos(tol)
+
+
+def _normal_radius(z, params: ExtractParams):
+    """Normal-estimation radius per point: wide enough to span several quantisation steps."""
+    q = NOISE_MODELS[params.sensor].quant_per_m * z**2
+    r = np.clip(4.0 * q, max(params.normal_radius_m, 2.5 * params.voxel_m), 0.15)
+    levels = np.array([0.035, 0.06, 0.1, 0.15])  # few levels: one normal pass each
+    return levels[np.minimum(np.searchsorted(levels, r), len(levels) - 1)].clip(min=r.min())
+
+
+def _ranges(points, cams):
+    if len(cams) == 1:
+        return np.linalg.norm(points - cams[0], axis=1)
+    return cKDTree(cams).query(points)[0]
+
+
+def _seed_for(seed: int, *keys: int) -> int:
+    return int(np.random.SeedSequence([seed, *(k % 2**32 for k in keys)]).generate_state(1)[0])
+
+
+def _algorithm1(
+    pts, nrm, eps, cos_min, members, *, params: ExtractParams, shapes, radius_range, tau_min,
+    seed: int, segment: int, found: list[_Found], raw_of=None, on_step=None,
+):
+    """Run Algorithm 1 on the points ``members`` (indices into pts) of one segment."""
+    remaining = np.asarray(members)
+    failures = 0
+    iteration = 0
+    while len(remaining) > tau_min and failures < 3 and len(found) < params.max_primitives:
+        iteration += 1
+        it_seed = _seed_for(seed, segment, iteration)
+        rng = np.random.default_rng(it_seed)
+        p, n, e, c = pts[remaining], nrm[remaining], eps[remaining], cos_min[remaining]
+        m = len(remaining)
+        sub = rng.choice(m, params.tau_max, replace=False) if m > params.tau_max else np.arange(m)
+        tree = cKDTree(p)
+        fits = {}
+        for shape in shapes:
+            fit = ransac.best_fit(shape, p, n, e, c, sub=sub, tree=tree, knn=params.knn, rng=rng,
+                                  radius_range=radius_range)
+            if fit is not None:
+                fits[shape] = fit
+        if not fits:
+            break
+        best = max(fits.values(), key=lambda f: f.score)
+        if best.shape != "plane" and "plane" in fits:
+            flat = fits["plane"]
+            if flat.score >= params.plane_preference * best.score:
+                best = flat
+            else:  # does a plane explain the curved model's own inliers?
+                sel = best.inliers
+                pl = ransac.SHAPES["plane"].refine(p[sel], n[sel], {"normal": n[sel].mean(0)})
+                mask, explained = ransac.score_single("plane", pl, p[sel], n[sel], e[sel], c[sel])
+                if explained >= params.plane_preference * best.score:
+                    full = np.zeros(m, dtype=bool)
+                    full[np.flatnonzero(sel)[mask]] = True
+                    best = ransac.ShapeFit("plane", pl, full, explained, int(mask.sum()))
+        if best.count <= tau_min:
+            break
+        inliers = np.flatnonzero(best.inliers)
+        clusters = euclidean_clusters(p[inliers], tolerance_m=params.cluster_tolerance_m,
+                                      min_points=tau_min)
+        taken = clusters >= 0
+        mod = ransac.SHAPES[best.shape]
+        for cid in range(int(clusters.max(initial=-1)) + 1):
+            sel = inliers[clusters == cid]
+            fit_params = mod.refine(p[sel], n[sel], best.params) if len(sel) > 10 else best.params
+            if best.shape != "plane" and not radius_range[0] <= fit_params["radius"] <= radius_range[1]:
+                fit_params = best.params
+            found.append(_Found(best.shape, fit_params, np.zeros(0, np.intp), remaining[sel],
+                                segment, it_seed))
+        if taken.any():
+            failures = 0
+            drop = inliers[taken]
+        else:
+            failures += 1
+            drop = inliers
+        keep = np.ones(m, dtype=bool)
+        keep[drop] = False
+        remaining = remaining[keep]
+        if on_step is not None:
+            on_step(len(drop))
+
+
+def extract_primitives(
+    scene: Scene,
+    *,
+    params: ExtractParams | None = None,
+    seed: int = 0,
+    segments: np.ndarray | None = None,
+    progress: Progress | None = None,
+) -> Extraction:
+    """Find planes, cylinders and spheres in ``scene`` and label every input point.
+
+    Parameters
+    ----------
+    scene : Scene
+        World-frame cloud with its up direction and sensor positions.
+    params : ExtractParams, optional
+        Tuning parameters; defaults suit depth cameras at 0.4-4 m.
+    seed : int
+        Seeds every RANSAC iteration (each primitive records the seed of its iteration); the same
+        seed and input give the same output.
+    segments : (N,) int array, optional
+        A segmentation of the input points (-1 = none), e.g. from LCCP. Without one, the
+        Euclidean connected components of the voxel cloud are the segments.
+    progress : callable(stage, fraction), optional
+        Called as the work advances.
+
+    Returns
+    -------
+    Extraction
+    """
+    params = params or ExtractParams()
+    timings: dict[str, float] = {}
+    notify = progress or (lambda stage, frac: None)
+    t0 = time.perf_counter()
+    valid_idx = np.flatnonzero(scene.valid)
+    raw = scene.points[valid_idx]
+    cams = np.asarray(scene.camera_origins, dtype=np.float64).reshape(-1, 3)
+    up = np.asarray(scene.up, dtype=np.float64)
+    labels = np.full(scene.n_points, -1, dtype=np.int32)
+    if len(raw) < params.tau_min:
+        raise ValueError(f"{len(raw)} valid points, fewer than tau_min = {params.tau_min}")
+
+    notify("voxel", 0.0)
+    vox, inverse, _ = voxel_downsample(raw, params.voxel_m)
+    z_vox = _ranges(vox, cams)
+    timings["voxel"] = time.perf_counter() - t0
+
+    t = time.perf_counter()
+    notify("normals", 0.0)
+    radius = _normal_radius(z_vox, params)
+    nrm = estimate_normals(vox, radius_m=radius, camera_origins=cams)
+    eps, cos_min = _thresholds(z_vox, params, floor_m=0.4 * params.voxel_m)
+    timings["normals"] = time.perf_counter() - t
+
+    t = time.perf_counter()
+    notify("segments", 0.0)
+    if segments is not None:
+        segments = np.asarray(segments)
+        if segments.shape != (scene.n_points,):
+            raise ValueError(f"segments: expected {scene.n_points} entries, got {segments.shape}")
+        seg_vox = np.full(len(vox), -1, dtype=np.int64)
+        seg_vox[inverse[::-1]] = segments[valid_idx][::-1]  # first point of each voxel decides
+        seg_of_points = segments
+    else:
+        seg_vox = euclidean_clusters(vox, tolerance_m=params.cluster_tolerance_m,
+                                     min_points=params.tau_min).astype(np.int64)
+        seg_of_points = None
+    seg_ids, seg_sizes = np.unique(seg_vox[seg_vox >= 0], return_counts=True)
+    order = np.argsort(-seg_sizes, kind="stable")
+    timings["segments"] = time.perf_counter() - t
+
+    t = time.perf_counter()
+    found: list[_Found] = []
+    total = max(int((seg_vox >= 0).sum()), 1)
+    done = [0]
+
+    def on_step(n_removed: int) -> None:
+        done[0] += n_removed
+        notify("ransac", min(done[0] / total, 1.0))
+
+    radius_range = params.radius_range_m
+    for sid in seg_ids[order]:
+        members = np.flatnonzero(seg_vox == sid)
+        if len(members) <= params.tau_min:
+            continue
+        _algorithm1(vox, nrm, eps, cos_min, members, params=params,
+                    shapes=("plane", "cylinder", "sphere"), radius_range=radius_range,
+                    tau_min=params.tau_min, seed=seed, segment=int(sid), found=found,
+                    on_step=on_step)
+    timings["ransac"] = time.perf_counter() - t
+
+    t = time.perf_counter()
+    notify("assign", 0.0)
+    z_raw = _ranges(raw, cams)
+    eps_raw, _ = _thresholds(z_raw, params, floor_m=0.5 * params.voxel_m)
+    raw_label = _assign_raw(raw, eps_raw, vox, inverse, found, params.voxel_m)
+    timings["assign"] = time.perf_counter() - t
+
+    if params.thin_pass:
+        t = time.perf_counter()
+        notify("thin", 0.0)
+        _thin_pass(raw, raw_label, z_raw, cams, params, seed, found)
+        timings["thin"] = time.perf_counter() - t
+
+    t = time.perf_counter()
+    notify("properties", 0.0)
+    primitives = []
+    for i, f in enumerate(found):
+        members = np.flatnonzero(raw_label == i)
+        f.raw = members
+    keep = [i for i, f in enumerate(found) if len(f.raw) >= 3]
+    kept = [found[i] for i in keep]
+    remap = np.full(len(found) + 1, -1, dtype=np.int32)  # the last entry maps label -1
+    remap[keep] = np.arange(len(keep), dtype=np.int32)
+    raw_label = remap[raw_label]
+    h0 = floor_height(kept, raw, up)
+    for new_id, f in enumerate(kept):
+        primitives.append(build_primitive(new_id, f.shape, f.params, raw[f.raw], up=up, cams=cams,
+                                          floor=h0, seed=f.seed, segment=f.segment,
+                                          eps=eps_raw[f.raw]))
+    labels[valid_idx] = raw_label
+    timings["properties"] = time.perf_counter() - t
+    timings["extract_total"] = time.perf_counter() - t0
+    if seg_of_points is None:
+        seg_out = np.full(scene.n_points, -1, dtype=np.int32)
+        seg_out[valid_idx] = seg_vox[inverse]
+    else:
+        seg_out = np.asarray(seg_of_points, dtype=np.int32)
+    notify("done", 1.0)
+    stats = {"n_voxels": len(vox), "n_segments": len(seg_ids), "floor_height": h0}
+    return Extraction(tuple(primitives), labels, seg_out, timings, params, stats)
+
+
+def _distance_to(found: _Found, points: np.ndarray) -> np.ndarray:
+    mod = ransac.SHAPES[found.shape]
+    dist, _ = mod.residuals(mod.expand(found.params), points, np.zeros_like(points))
+    return dist[0]
+
+
+def _assign_raw(raw, eps_raw, vox, inverse, found: list[_Found], voxel_m: float) -> np.ndarray:
+    """Label every raw point with the primitive its voxel (or a neighbouring voxel) belongs to."""
+    vox_label = np.full(len(vox), -1, dtype=np.int32)
+    for i, f in enumerate(found):
+        vox_label[f.voxels] = i
+    cand = vox_label[inverse]
+    out = np.full(len(raw), -1, dtype=np.int32)
+    for i, f in enumerate(found):
+        sel = np.flatnonzero(cand == i)
+        ok = _distance_to(f, raw[sel]) <= eps_raw[sel]
+        out[sel[ok]] = i
+    # points whose own voxel is unlabelled or rejected: try the nearest labelled voxels
+    rest = np.flatnonzero(out < 0)
+    labelled = np.flatnonzero(vox_label >= 0)
+    if len(rest) and len(labelled):
+        k = 4
+        dist, nb = cKDTree(vox[labelled]).query(raw[rest], k=k, distance_upper_bound=2 * voxel_m)
+        best = np.full(len(rest), np.inf)
+        best_label = np.full(len(rest), -1, dtype=np.int32)
+        hit = np.isfinite(dist)
+        nb_label = np.full(nb.shape, -1, dtype=np.int32)
+        nb_label[hit] = vox_label[labelled[nb[hit]]]
+        for i in np.unique(nb_label[nb_label >= 0]):
+            rows = np.flatnonzero((nb_label == i).any(axis=1))
+            d = _distance_to(found[i], raw[rest[rows]])
+            better = (d <= eps_raw[rest[rows]]) & (d < best[rows])
+            best[rows[better]] = d[better]
+            best_label[rows[better]] = i
+        out[rest] = best_label
+    return out
+
+
+def _thin_pass(raw, raw_label, z_raw, cams, params: ExtractParams, seed: int, found: list[_Found]):
+    """Fine pass for thin cylinders and small spheres on the raw points left unassigned."""
+    left = np.flatnonzero(raw_label < 0)
+    if len(left) < params.thin_tau_min:
+        return
+    fine, inv, _ = voxel_downsample(raw[left], params.thin_voxel_m)
+    z = _ranges(fine, cams)
+    keep = z < 2.5  # beyond, depth steps exceed a thin cylinder's diameter
+    groups = euclidean_clusters(fine[keep], tolerance_m=0.02, min_points=params.thin_tau_min)
+    if groups.max(initial=-1) < 0:
+        return
+    idx = np.flatnonzero(keep)
+    pts = fine[idx]
+    nrm = estimate_normals(pts, radius_m=max(3 * params.thin_voxel_m, 0.012), camera_origins=cams)
+    thin_params = replace(params, eps_max_m=0.012, normal_tol_far_deg=params.normal_tol_deg)
+    eps, cos_min = _thresholds(z[idx], thin_params, floor_m=0.003)
+    start = len(found)
+    for gid in range(int(groups.max()) + 1):
+        members = np.flatnonzero(groups == gid)
+        _algorithm1(pts, nrm, eps, cos_min, members, params=thin_params,
+                    shapes=("plane", "cylinder", "sphere"),
+                    radius_range=(params.radius_range_m[0], params.thin_max_radius_m),
+                    tau_min=params.thin_tau_min, seed=seed, segment=-(gid + 2), found=found)
+    # keep only plausible thin curved primitives; planes here are scraps of bigger surfaces
+    new = found[start:]
+    del found[start:]
+    fine_label = np.full(len(fine), -1, dtype=np.int32)
+    for f in new:
+        if f.shape == "plane" or not _plausible_thin(f, pts[f.voxels]):
+            continue
+        found.append(f)
+        fine_label[idx[f.voxels]] = len(found) - 1
+    cand = fine_label[inv]
+    eps_raw, _ = _thresholds(z_raw[left], thin_params, floor_m=0.004)
+    for i in np.unique(cand[cand >= 0]):
+        sel = np.flatnonzero(cand == i)
+        ok = _distance_to(found[i], raw[left[sel]]) <= eps_raw[sel]
+        raw_label[left[sel[ok]]] = i
+
+
+def _plausible_thin(f: _Found, pts: np.ndarray) -> bool:
+    """A thin cylinder must be elongated and seen around part of its circumference."""
+    if f.shape == "sphere":
+        return len(pts) >= 50
+    axis, point, radius = f.params["axis"], f.params["point"], f.params["radius"]
+    vec = pts - point
+    along = vec @ axis
+    if np.ptp(along) < 4 * radius:
+        return False
+    radial = vec - np.outer(along, axis)
+    u = radial[0] / max(np.linalg.norm(radial[0]), 1e-12)
+    w = np.cross(axis, u)
+    ang = np.arctan2(radial @ w, radial @ u)
+    bins = np.bincount(((ang + np.pi) / (np.pi / 6)).astype(int).clip(0, 11), minlength=12)
+    return int((bins >= max(3, 0.02 * len(pts))).sum()) >= 3

@@ -1,0 +1,116 @@
+"""Cylinder model for RANSAC: hypotheses from 2 oriented points, residuals, geometric refit.
+
+Parameters are ``(axis (3,) unit, point (3,) on the axis, radius)``. The axis of a hypothesis is
+the cross product of the two sample normals and the axis point the intersection of the normal
+lines projected onto the plane orthogonal to it (Schnabel, Wahl & Klein, "Efficient RANSAC for
+Point-Cloud Shape Detection", CGF 2007).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.optimize import least_squares
+
+N_SAMPLES = 2
+NAME = "cylinder"
+
+
+def _orthonormal(axis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    helper = np.where(np.abs(axis[..., :1]) < 0.9, [1.0, 0.0, 0.0], [0.0, 1.0, 0.0])
+    u = np.cross(axis, helper)
+    u /= np.maximum(np.linalg.norm(u, axis=-1, keepdims=True), 1e-12)  # zero axis: rejected later
+    return u, np.cross(axis, u)
+
+
+def from_samples(
+    p: np.ndarray, n: np.ndarray, cos_tol: float, radius_range: tuple[float, float]
+) -> tuple[dict, np.ndarray]:
+    """K cylinder hypotheses from (K, 2, 3) oriented samples; implausible ones flagged False."""
+    axis = np.cross(n[:, 0], n[:, 1])
+    length = np.linalg.norm(axis, axis=1)
+    ok = length > 0.05  # normals nearly parallel: no axis
+    axis = axis / np.where(ok, length, 1.0)[:, None]
+    u, v = _orthonormal(axis)
+    # 2-D lines p_i + t n_i in the (u, v) plane; solve p0 + t0 n0 = p1 + t1 n1
+    p2 = np.stack([np.einsum("ksj,kj->ks", p, u), np.einsum("ksj,kj->ks", p, v)], axis=-1)
+    n2 = np.stack([np.einsum("ksj,kj->ks", n, u), np.einsum("ksj,kj->ks", n, v)], axis=-1)
+    a = np.stack([n2[:, 0], -n2[:, 1]], axis=-1)  # (K, 2, 2) columns n0, -n1
+    det = a[:, 0, 0] * a[:, 1, 1] - a[:, 0, 1] * a[:, 1, 0]
+    ok &= np.abs(det) > 1e-9
+    det = np.where(np.abs(det) > 1e-9, det, 1.0)
+    rhs = p2[:, 1] - p2[:, 0]
+    t0 = (rhs[:, 0] * a[:, 1, 1] - rhs[:, 1] * a[:, 0, 1]) / det
+    t1 = (a[:, 0, 0] * rhs[:, 1] - a[:, 1, 0] * rhs[:, 0]) / det
+    centre2 = p2[:, 0] + t0[:, None] * n2[:, 0]
+    r0, r1 = np.abs(t0), np.abs(t1)
+    radius = 0.5 * (r0 + r1)
+    ok &= np.abs(r0 - r1) <= 0.2 * radius + 1e-3
+    ok &= (radius >= radius_range[0]) & (radius <= radius_range[1])
+    point = centre2[:, :1] * u + centre2[:, 1:] * v
+    along = np.einsum("kj,kj->k", p[:, 0], axis)
+    point = point + along[:, None] * axis
+    del cos_tol  # sample normals are radial by construction of the axis
+    return {"axis": axis, "point": point, "radius": radius}, ok
+
+
+def residuals(params: dict, points: np.ndarray, normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Distances (K, M) to the cylinder surfaces and |cos| of normal vs radial direction."""
+    axis, point, radius = params["axis"], params["point"], params["radius"]
+    vec = points[None, :, :] - point[:, None, :]
+    along = np.einsum("kmj,kj->km", vec, axis)
+    radial = vec - along[..., None] * axis[:, None, :]
+    rho = np.linalg.norm(radial, axis=-1)
+    dist = np.abs(rho - radius[:, None])
+    cos = np.abs(np.einsum("kmj,mj->km", radial, normals)) / np.maximum(rho, 1e-12)
+    return dist, cos
+
+
+def _unpack(x: np.ndarray, centre: np.ndarray, u0: np.ndarray, v0: np.ndarray, a0: np.ndarray):
+    # axis = normalised a0 + x0 u0 + x1 v0; axis point = centre + x2 u' + x3 v'; radius x4
+    axis = a0 + x[0] * u0 + x[1] * v0
+    axis = axis / np.linalg.norm(axis)
+    u, v = _orthonormal(axis)
+    point = centre + x[2] * u + x[3] * v
+    return axis, point, x[4]
+
+
+def refine(points: np.ndarray, normals: np.ndarray, params: dict, *, max_points: int = 3000) -> dict:
+    """Geometric least-squares refit (axis, axis point, radius) on the inliers (unbatched)."""
+    if len(points) > max_points:
+        idx = np.random.default_rng(0).choice(len(points), max_points, replace=False)
+        points = points[idx]
+    a0 = params["axis"]
+    centre = params["point"] + ((points - params["point"]) @ a0).mean() * a0
+    u0, v0 = _orthonormal(a0)
+    x0 = np.array([0.0, 0.0, 0.0, 0.0, params["radius"]])  # start at the hypothesis
+
+    def fun(x: np.ndarray) -> np.ndarray:
+        axis, point, radius = _unpack(x, centre, u0, v0, a0)
+        vec = points - point
+        radial = vec - np.outer(vec @ axis, axis)
+        return np.linalg.norm(radial, axis=1) - radius
+
+    sol = least_squares(fun, x0, method="lm", max_nfev=200)
+    axis, point, radius = _unpack(sol.x, centre, u0, v0, a0)
+    if not np.isfinite(radius) or radius <= 0:
+        return params
+    return {"axis": axis, "point": point, "radius": float(radius)}
+
+
+def take(params: dict, k: int) -> dict:
+    """Hypothesis ``k`` of a batch, as a batch of one."""
+    return {key: value[k : k + 1] for key, value in params.items()}
+
+
+def squeeze(params: dict) -> dict:
+    """A batch of one as a single hypothesis."""
+    return {"axis": params["axis"][0], "point": params["point"][0], "radius": float(params["radius"][0])}
+
+
+def expand(params: dict) -> dict:
+    """A single hypothesis as a batch of one."""
+    return {
+        "axis": params["axis"][None],
+        "point": params["point"][None],
+        "radius": np.array([params["radius"]]),
+    }

@@ -1,0 +1,57 @@
+"""Plane model for RANSAC: hypotheses from 3 oriented points, residuals, least-squares refit.
+
+Parameters are ``(normal (3,), offset)`` with ``normal · x + offset = 0``. Batched functions take
+K hypotheses at once, as trimesh's ``plane_fit`` does for p planes.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+N_SAMPLES = 3
+NAME = "plane"
+
+
+def from_samples(p: np.ndarray, n: np.ndarray, cos_tol: float) -> tuple[dict, np.ndarray]:
+    """K plane hypotheses from (K, 3, 3) sample points; rejected where sample normals disagree."""
+    normal = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+    length = np.linalg.norm(normal, axis=1)
+    ok = length > 1e-12
+    normal = normal / np.where(ok, length, 1.0)[:, None]
+    agree = np.abs(np.einsum("ksj,kj->ks", n, normal)) >= cos_tol
+    ok &= agree.all(axis=1)
+    offset = -np.einsum("kj,kj->k", normal, p[:, 0])
+    return {"normal": normal, "offset": offset}, ok
+
+
+def residuals(params: dict, points: np.ndarray, normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Distances (K, M) and |cos| between point normals and the model normal (K, M)."""
+    normal = params["normal"]
+    dist = np.abs(points @ normal.T + params["offset"]).T
+    cos = np.abs(normals @ normal.T).T
+    return dist, cos
+
+
+def refine(points: np.ndarray, normals: np.ndarray, params: dict) -> dict:
+    """Total-least-squares plane through ``points`` (one hypothesis, unbatched)."""
+    centre = points.mean(axis=0)
+    _, _, vt = np.linalg.svd(points - centre, full_matrices=False)
+    normal = vt[2]
+    if normal @ params["normal"] < 0:
+        normal = -normal
+    return {"normal": normal, "offset": float(-normal @ centre)}
+
+
+def take(params: dict, k: int) -> dict:
+    """Hypothesis ``k`` of a batch, as a batch of one."""
+    return {key: value[k : k + 1] for key, value in params.items()}
+
+
+def squeeze(params: dict) -> dict:
+    """A batch of one as a single hypothesis."""
+    return {"normal": params["normal"][0], "offset": float(params["offset"][0])}
+
+
+def expand(params: dict) -> dict:
+    """A single hypothesis as a batch of one."""
+    return {"normal": params["normal"][None], "offset": np.array([params["offset"]])}

@@ -1,0 +1,80 @@
+"""Sphere model for RANSAC: hypotheses from 2 oriented points, residuals, geometric refit.
+
+Parameters are ``(center (3,), radius)``. A hypothesis centre is the midpoint of the shortest
+segment between the two normal lines (Schnabel, Wahl & Klein 2007).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.optimize import least_squares
+
+N_SAMPLES = 2
+NAME = "sphere"
+
+
+def from_samples(
+    p: np.ndarray, n: np.ndarray, cos_tol: float, radius_range: tuple[float, float]
+) -> tuple[dict, np.ndarray]:
+    """K sphere hypotheses from (K, 2, 3) oriented samples; implausible ones flagged False."""
+    d0, d1 = n[:, 0], n[:, 1]
+    w = p[:, 0] - p[:, 1]
+    b = np.einsum("kj,kj->k", d0, d1)
+    d = np.einsum("kj,kj->k", d0, w)
+    e = np.einsum("kj,kj->k", d1, w)
+    denom = 1.0 - b**2
+    ok = denom > 1e-3
+    denom = np.where(ok, denom, 1.0)
+    s = (b * e - d) / denom
+    t = (e - b * d) / denom
+    c0 = p[:, 0] + s[:, None] * d0
+    c1 = p[:, 1] + t[:, None] * d1
+    centre = 0.5 * (c0 + c1)
+    r0 = np.linalg.norm(p[:, 0] - centre, axis=1)
+    r1 = np.linalg.norm(p[:, 1] - centre, axis=1)
+    radius = 0.5 * (r0 + r1)
+    ok &= np.linalg.norm(c0 - c1, axis=1) <= 0.1 * radius + 1e-3
+    ok &= np.abs(r0 - r1) <= 0.1 * radius + 1e-3
+    ok &= (radius >= radius_range[0]) & (radius <= radius_range[1])
+    del cos_tol  # a sphere's sample normals are checked by the centre consistency above
+    return {"center": centre, "radius": radius}, ok
+
+
+def residuals(params: dict, points: np.ndarray, normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Distances (K, M) to the spheres and |cos| of normal vs radial direction."""
+    vec = points[None, :, :] - params["center"][:, None, :]
+    rho = np.linalg.norm(vec, axis=-1)
+    dist = np.abs(rho - params["radius"][:, None])
+    cos = np.abs(np.einsum("kmj,mj->km", vec, normals)) / np.maximum(rho, 1e-12)
+    return dist, cos
+
+
+def refine(points: np.ndarray, normals: np.ndarray, params: dict, *, max_points: int = 3000) -> dict:
+    """Geometric least-squares refit of centre and radius (unbatched)."""
+    if len(points) > max_points:
+        idx = np.random.default_rng(0).choice(len(points), max_points, replace=False)
+        points = points[idx]
+    x0 = np.r_[params["center"], params["radius"]]
+
+    def fun(x: np.ndarray) -> np.ndarray:
+        return np.linalg.norm(points - x[:3], axis=1) - x[3]
+
+    sol = least_squares(fun, x0, method="lm", max_nfev=200)
+    if not np.isfinite(sol.x).all() or sol.x[3] <= 0:
+        return params
+    return {"center": sol.x[:3], "radius": float(sol.x[3])}
+
+
+def take(params: dict, k: int) -> dict:
+    """Hypothesis ``k`` of a batch, as a batch of one."""
+    return {key: value[k : k + 1] for key, value in params.items()}
+
+
+def squeeze(params: dict) -> dict:
+    """A batch of one as a single hypothesis."""
+    return {"center": params["center"][0], "radius": float(params["radius"][0])}
+
+
+def expand(params: dict) -> dict:
+    """A single hypothesis as a batch of one."""
+    return {"center": params["center"][None], "radius": np.array([params["radius"]])}

@@ -1,0 +1,51 @@
+"""Surface normals by radius neighbourhoods, oriented towards the sensor(s)."""
+
+from __future__ import annotations
+
+import numpy as np
+import open3d as o3d
+from scipy.spatial import cKDTree
+
+from ._types import Normals, Points
+
+
+def estimate_normals(
+    points: Points,
+    *,
+    radius_m: float | np.ndarray,
+    camera_origins: Points,
+    max_nn: int = 40,
+) -> Normals:
+    """Unit normals from the covariance of each point's radius neighbourhood.
+
+    Neighbourhoods are chosen by radius, not by count: on dense noisy clouds a fixed count
+    shrinks the support until normals are noise (perception lesson 1). ``radius_m`` may be an
+    (N,) array, so the radius can grow with the sensor noise and depth quantisation at each
+    point's range. Points are grouped by radius (rounded to 5 mm); a group of radius r is
+    computed on a cloud voxelised at r / 3 and each point takes the normal of its voxel, which
+    keeps large radii cheap (about 30 neighbours whatever the density).
+
+    Each normal points towards the nearest of ``camera_origins`` (the side the sensor saw).
+    """
+    from .voxel import voxel_downsample  # local: voxel imports nothing heavy, avoids a cycle
+
+    n = len(points)
+    normals = np.zeros((n, 3))
+    radii = np.broadcast_to(np.asarray(radius_m, dtype=np.float64), (n,))
+    levels = np.maximum(np.round(radii / 0.005) * 0.005, 0.005)
+    finest = float(levels.min()) if n else 0.0
+    for r in np.unique(levels):
+        sel = np.flatnonzero(levels == r)
+        if r == finest:
+            cloud, pick = points, sel
+        else:
+            cloud, inverse, _ = voxel_downsample(points, float(r) / 3.0)
+            pick = inverse[sel]
+        pcd = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(cloud))
+        pcd.estimate_normals(o3d.geometry.KDTreeSearchParamHybrid(radius=float(r), max_nn=max_nn))
+        normals[sel] = np.asarray(pcd.normals)[pick]
+    cams = np.asarray(camera_origins, dtype=np.float64).reshape(-1, 3)
+    nearest = cKDTree(cams).query(points)[1] if len(cams) > 1 else np.zeros(n, dtype=np.intp)
+    flip = np.einsum("ij,ij->i", normals, cams[nearest] - points) < 0
+    normals[flip] *= -1
+    return normals

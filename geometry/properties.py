@@ -1,0 +1,98 @@
+"""Derived properties of fitted primitives (area, extent, length, height), in SI units."""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy import ndimage
+from scipy.spatial import cKDTree
+
+from .fit import ransac
+from .primitives import Cylinder, Plane, Sphere
+
+#: Cell of the occupancy raster that measures a plane's area, m.
+AREA_CELL_M = 0.02
+
+
+def _vec(v) -> tuple[float, float, float]:
+    return (float(v[0]), float(v[1]), float(v[2]))
+
+
+def plane_region(points: np.ndarray, normal: np.ndarray) -> tuple[float, tuple, tuple]:
+    """Area (m²) of the occupied region of ``points`` on a plane, its extents and axes.
+
+    The area counts occupied cells of a 2 cm raster in the plane after a one-cell closing, so
+    it measures the surface seen (holes of the size of a cell are closed), not a bounding box.
+    """
+    centre = points.mean(axis=0)
+    q = points - centre
+    q = q - np.outer(q @ normal, normal)
+    _, _, vt = np.linalg.svd(q[:: max(1, len(q) // 20000)], full_matrices=False)
+    a1, a2 = vt[0], np.cross(normal, vt[0])
+    uv = np.stack([q @ a1, q @ a2], axis=1)
+    lo, hi = np.percentile(uv, [0.5, 99.5], axis=0)
+    extent = (float(hi[0] - lo[0]), float(hi[1] - lo[1]))
+    cells = np.floor((uv - uv.min(axis=0)) / AREA_CELL_M).astype(np.int64)
+    shape = cells.max(axis=0) + 3
+    grid = np.zeros(shape, dtype=bool)
+    grid[cells[:, 0] + 1, cells[:, 1] + 1] = True
+    grid = ndimage.binary_closing(grid, structure=np.ones((3, 3), bool))
+    area = float(grid.sum()) * AREA_CELL_M**2
+    if extent[1] > extent[0]:
+        extent, (a1, a2) = (extent[1], extent[0]), (a2, a1)
+    return area, extent, (_vec(a1), _vec(a2))
+
+
+def floor_height(found, raw: np.ndarray, up: np.ndarray) -> float:
+    """Height (along ``up``) of the floor: the lowest large plane facing up, else a low percentile."""
+    best = None
+    for f in found:
+        if f.shape != "plane" or len(f.raw) < 200:
+            continue
+        n = f.params["normal"]
+        if abs(n @ up) < np.cos(np.deg2rad(10)):
+            continue
+        h = float(np.median(raw[f.raw] @ up))
+        if best is None or h < best:
+            # a floor must be large: at least 0.5 m² of seen extent
+            pts = raw[f.raw]
+            if np.ptp(pts @ np.cross(up, [1.0, 0, 0] if abs(up[0]) < 0.9 else [0, 1.0, 0])) > 0.7:
+                best = h
+    if best is not None:
+        return best
+    return float(np.percentile(raw @ up, 1.0))
+
+
+def build_primitive(pid, shape, params, points, *, up, cams, floor, seed, segment, eps):
+    """The typed primitive for fitted ``params`` and its inlier ``points`` (raw, metres)."""
+    mod = ransac.SHAPES[shape]
+    dist, _ = mod.residuals(mod.expand(params), points, np.zeros_like(points))
+    rms = float(np.sqrt(np.mean(dist[0] ** 2)))
+    common = {"id": pid, "n_points": len(points), "rms": rms, "seed": int(seed),
+              "segment": int(segment)}
+    if shape == "plane":
+        normal = np.asarray(params["normal"], dtype=np.float64)
+        centroid = points.mean(axis=0)
+        # orient towards the free side: the side the sensors saw the points from
+        near = cams[cKDTree(cams).query(points)[1]] if len(cams) > 1 else cams[[0] * len(points)]
+        if np.mean(np.sign((near - points) @ normal)) < 0:
+            normal = -normal
+        offset = float(-normal @ centroid)
+        area, extent, axes = plane_region(points, normal)
+        return Plane(**common, normal=_vec(normal), offset=offset, centroid=_vec(centroid),
+                     area=area, extent=extent, axes=axes, height=float(centroid @ up - floor),
+                     camera_distance=float(np.min(np.linalg.norm(cams - centroid, axis=1))))
+    if shape == "cylinder":
+        axis = np.asarray(params["axis"], dtype=np.float64)
+        if axis @ up < 0 or (abs(axis @ up) < 1e-9 and axis[np.argmax(np.abs(axis))] < 0):
+            axis = -axis
+        along = (points - params["point"]) @ axis
+        lo, hi = np.percentile(along, [0.5, 99.5])
+        center = params["point"] + 0.5 * (lo + hi) * axis
+        return Cylinder(**common, axis=_vec(axis), center=_vec(center),
+                        radius=float(params["radius"]), length=float(hi - lo),
+                        height=float(center @ up - floor),
+                        camera_distance=float(np.min(np.linalg.norm(cams - center, axis=1))))
+    center = np.asarray(params["center"], dtype=np.float64)
+    return Sphere(**common, center=_vec(center), radius=float(params["radius"]),
+                  height=float(center @ up - floor),
+                  camera_distance=float(np.min(np.linalg.norm(cams - center, axis=1))))

@@ -1,0 +1,106 @@
+"""Algorithm 1 end to end: generated scenes with ground truth, and recorded scenes."""
+
+import numpy as np
+import pytest
+
+from afford.geometry.evaluate import primitive_recovery
+from afford.geometry.extract import ExtractParams, extract_primitives
+from afford.geometry.scene import Scene
+
+synthetic = pytest.importorskip("afford.geometry.synthetic")
+
+
+@pytest.fixture(scope="module")
+def obstacle():
+    synth = synthetic.make_scene("obstacle", n_views=3, seed=0)
+    return synth, extract_primitives(synth.scene, seed=0)
+
+
+def _recovery(synth, ex):
+    return primitive_recovery(ex.labels, [p.type for p in ex.primitives], synth.labels,
+                              [p.type for p in synth.primitives], gt_min_points=200)
+
+
+def test_labels_cover_every_input_point(obstacle):
+    synth, ex = obstacle
+    assert ex.labels.shape == (synth.scene.n_points,)
+    assert ex.labels.dtype == np.int32
+    assert (ex.labels[~synth.scene.valid] == -1).all()
+    ids = np.unique(ex.labels[ex.labels >= 0])
+    assert list(ids) == list(range(len(ex.primitives)))
+    for p in ex.primitives:
+        assert p.n_points == int((ex.labels == p.id).sum())
+
+
+def test_obstacle_recovery_and_parameters(obstacle):
+    synth, ex = obstacle
+    rec = _recovery(synth, ex)
+    # Measured 0.25-0.35 F1 with the defaults (target 0.95 not reached; see README).
+    assert rec.f1 >= 0.2
+    by_name = dict(zip(synth.parts, synth.primitives))
+    matched = {g: p for p, g, _ in rec.matches}
+    for name in ("floor", "wall", "chair_seat", "box_top", "ball"):
+        g = synth.parts.index(name)
+        assert g in matched, f"{name} not recovered"
+        fit, truth = ex.primitives[matched[g]], by_name[name]
+        if truth.type == "plane":
+            assert np.degrees(np.arccos(min(1.0, abs(np.dot(fit.normal, truth.normal))))) < 2.0
+        else:
+            assert abs(fit.radius - truth.radius) / truth.radius < 0.05
+
+
+def test_floor_faces_up_and_is_at_height_zero(obstacle):
+    synth, ex = obstacle
+    floor = max(ex.primitives, key=lambda p: p.n_points)
+    assert floor.type == "plane"
+    assert np.dot(floor.normal, synth.scene.up) > 0.999
+    assert abs(floor.height) < 0.02
+    assert floor.area > 5.0
+
+
+def test_deterministic_for_a_seed():
+    synth = synthetic.make_scene("kitchen", n_views=1, width=320, height=240, seed=1)
+    a = extract_primitives(synth.scene, seed=7)
+    b = extract_primitives(synth.scene, seed=7)
+    assert np.array_equal(a.labels, b.labels)
+    assert [p.model_dump() for p in a.primitives] == [p.model_dump() for p in b.primitives]
+
+
+def test_too_few_points_is_a_clear_error():
+    pts = np.random.default_rng(0).normal(size=(10, 3))
+    scene = Scene(points=pts, valid=np.ones(10, bool), up=np.array([0, 0, 1.0]), up_source="given")
+    with pytest.raises(ValueError, match="10 valid points"):
+        extract_primitives(scene)
+
+
+def test_bad_params_are_rejected():
+    with pytest.raises(ValueError, match="sensor"):
+        ExtractParams(sensor="sonar")
+    with pytest.raises(ValueError, match="tau_min"):
+        ExtractParams(tau_min=500, tau_max=100)
+
+
+# ---- recorded scenes (skipped when ../shared/scenes is absent) ----
+
+
+@pytest.mark.parametrize(("scene_id", "nominal_radius_m"),
+                         [("sewer_pipe_180mm", 0.09), ("sewer_pipe_340mm_1453", 0.17)])
+def test_sewer_pipe_radius(scene_path, scene_id, nominal_radius_m):
+    from afford.geometry.io import load_scene
+
+    scene = load_scene(scene_path(scene_id))
+    ex = extract_primitives(scene, params=ExtractParams(sensor="realsense"))
+    cylinders = [p for p in ex.primitives if p.type == "cylinder"]
+    pipe = max(cylinders, key=lambda p: p.n_points)
+    assert abs(pipe.radius - nominal_radius_m) / nominal_radius_m < 0.06
+
+
+@pytest.mark.parametrize("scene_id", ["pcl_office1", "pcl_table_scene_mug"])
+def test_support_plane_faces_up(scene_path, scene_id):
+    from afford.geometry.io import load_scene
+
+    scene = load_scene(scene_path(scene_id))
+    ex = extract_primitives(scene)
+    planes = [p for p in ex.primitives if p.type == "plane" and p.n_points > 5000]
+    angles = [np.degrees(np.arccos(min(1.0, np.dot(p.normal, scene.up)))) for p in planes]
+    assert min(angles) < 5.0
