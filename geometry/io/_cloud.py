@@ -1,0 +1,72 @@
+"""What a cloud-file reader returns before it becomes a `Scene`, and shared helpers."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+
+__all__ = ["CloudData", "colors_from_columns", "unpack_rgb"]
+
+
+@dataclass(frozen=True, eq=False)
+class CloudData:
+    """The raw contents of one cloud file.
+
+    Attributes
+    ----------
+    points : (N, 3) float64
+        Coordinates in file order, in the file's units; NaN rows are the file's invalid points.
+    colors : (N, 3) uint8 or None
+        RGB per point when the file has colour.
+    fields : dict of (N,) or (N, k) arrays
+        Every other per-point field (``label``, ``intensity``, normals...), in file order.
+    meta : dict
+        Format details: ``format``, ``encoding``, ``width``/``height`` for organized clouds, ...
+    """
+
+    points: npt.NDArray[np.float64]
+    colors: npt.NDArray[np.uint8] | None = None
+    fields: dict[str, np.ndarray] = field(default_factory=dict)
+    meta: dict[str, object] = field(default_factory=dict)
+
+    @property
+    def n_points(self) -> int:
+        """Number of points, invalid ones included."""
+        return int(self.points.shape[0])
+
+
+def unpack_rgb(packed: np.ndarray) -> npt.NDArray[np.uint8]:
+    """Split packed colours into (N, 3) uint8 RGB.
+
+    Parameters
+    ----------
+    packed : (N,) float32 or uint32 / int32
+        PCL's packing: a ``float32`` whose 4 bytes hold ``0x00RRGGBB`` (``rgb`` of type ``F``; the
+        bits are reinterpreted, never cast), or an integer ``0xAARRGGBB`` (``rgba`` of type ``U``).
+
+    Returns
+    -------
+    (N, 3) uint8
+    """
+    arr = np.ascontiguousarray(packed)
+    if arr.dtype.kind == "f":
+        bits = arr.astype(np.float32, copy=False).view(np.uint32)
+    else:
+        bits = arr.astype(np.uint32, copy=False)
+    rgb = np.empty((bits.shape[0], 3), dtype=np.uint8)
+    rgb[:, 0] = (bits >> 16) & 0xFF
+    rgb[:, 1] = (bits >> 8) & 0xFF
+    rgb[:, 2] = bits & 0xFF
+    return rgb
+
+
+def colors_from_columns(cols: np.ndarray) -> npt.NDArray[np.uint8]:
+    """(N, 3) colour columns in 0..255 or 0..1 (floats) -> uint8 RGB."""
+    raw = np.asarray(cols)
+    c = raw.astype(np.float64)
+    finite = c[np.isfinite(c)]
+    if raw.dtype.kind == "f" and finite.size and finite.max() <= 1.0:
+        c = c * 255.0
+    return np.clip(np.rint(np.nan_to_num(c)), 0, 255).astype(np.uint8)

@@ -1,0 +1,476 @@
+"""`load_scene`: one entry point for cloud files, manifest folders and RGB-D frame folders."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from ..scene import Scene
+from ..up import resolve_up_info
+from ._cloud import CloudData
+from ._errors import SceneReadError, UnitsError
+from .pcd import read_pcd
+from .ply import read_ply
+from .rgbd import (
+    DEFAULT_DEPTH_SCALE_M,
+    Intrinsics,
+    RGBDFrames,
+    find_frames,
+    fuse_frames,
+    read_intrinsics,
+    read_pose,
+)
+from .text import read_npy, read_xyz
+
+__all__ = ["MIN_VALID_POINTS", "SUPPORTED_INPUTS", "load_scene", "read_cloud"]
+
+MIN_VALID_POINTS = 3
+"""Fewer valid points than this is not a scene."""
+
+SUPPORTED_INPUTS = (
+    "cloud files .ply (ascii/binary), .pcd (ascii/binary/binary_compressed), .xyz/.txt (N x 3 or "
+    "N x 6), .npy (N x 3 or N x 6); a folder with a scene.yaml manifest; a folder of RGB-D frames "
+    "(*depth*.png/.tiff + camera-intrinsics.txt or intrinsics.json/yaml, optional *.pose.txt)"
+)
+
+_READERS = {
+    ".pcd": read_pcd,
+    ".ply": read_ply,
+    ".xyz": read_xyz,
+    ".txt": read_xyz,
+    ".csv": read_xyz,
+    ".npy": read_npy,
+}
+
+# Millimetre detection (robust: far outliers such as the sewer pipes' z = -65.535 m don't count).
+_MM_SPREAD = 50.0  # median distance of valid points from their median, in file units
+_MM_ABS = 100.0  # median distance from the origin, in file units
+
+
+def read_cloud(path: str | Path) -> CloudData:
+    """Read one cloud file by its extension (see `SUPPORTED_INPUTS`)."""
+    path = Path(path)
+    reader = _READERS.get(path.suffix.lower())
+    if reader is None:
+        raise SceneReadError(
+            path,
+            f"unsupported input {path.suffix or '(no extension)'!r}; supported: {SUPPORTED_INPUTS}",
+        )
+    if not path.is_file():
+        raise SceneReadError(path, "file not found")
+    return reader(path)
+
+
+def _check_points(path: Path, points: np.ndarray, valid: np.ndarray, *, scale_given: bool) -> None:
+    n, n_valid = points.shape[0], int(valid.sum())
+    if n == 0:
+        raise SceneReadError(path, "empty cloud: 0 points")
+    if n_valid == 0:
+        raise SceneReadError(path, f"no valid points: all {n} points are NaN / invalid")
+    if n_valid < MIN_VALID_POINTS:
+        raise SceneReadError(
+            path,
+            f"{n_valid} valid point{'s' if n_valid != 1 else ''} of {n}, need at least "
+            f"{MIN_VALID_POINTS}",
+        )
+    idx = np.flatnonzero(valid)
+    if idx.size > 200_000:  # robust statistics need no more than a regular subsample
+        idx = idx[:: idx.size // 200_000]
+    p = points[idx]
+    med = np.median(p, axis=0)
+    spread = float(np.median(np.linalg.norm(p - med, axis=1)))
+    mag = float(np.median(np.linalg.norm(p, axis=1)))
+    if spread > _MM_SPREAD or (not scale_given and mag > _MM_ABS):
+        what = f"median distance from the median point {spread:.1f}"
+        if spread <= _MM_SPREAD:
+            what = f"median distance from the origin {mag:.1f}"
+        raise UnitsError(
+            path, f"coordinates look like millimetres ({what}; metres expected): pass "
+            "--scale 0.001 (scale=0.001)" + ("" if spread > _MM_SPREAD else
+            ", or --scale 1 if they are metres far from the origin"),
+        )  # fmt: skip
+
+
+def _manifest_up(up_block: Any, key: str | None, fused: bool) -> npt.NDArray[np.float64] | None:
+    """The manifest's up vector when its status is known / estimated, else None."""
+    if not isinstance(up_block, dict):
+        return None
+    status = str(up_block.get("status", "")).lower()
+    if not (status.startswith("known") or status.startswith("estimated")):
+        return None
+    vec = up_block.get("vector_world") if fused else None
+    if vec is None:
+        vec = up_block.get("vector")
+    if vec is None and key is not None and isinstance(up_block.get(key), dict):
+        vec = up_block[key].get("vector")  # per-file vectors (3DMatch pair: src / ref)
+    if vec is None:
+        return None
+    arr = np.asarray(vec, dtype=np.float64).reshape(-1)
+    return arr if arr.shape == (3,) and np.linalg.norm(arr) > 0 else None
+
+
+def _parse_depth_scale(fmt: Any) -> float | None:
+    if not isinstance(fmt, dict) or "depth_scale" not in fmt:
+        return None
+    try:
+        return float(str(fmt["depth_scale"]).split()[0])
+    except ValueError:
+        return None
+
+
+def _parse_invalid(fmt: Any) -> tuple[int, ...] | None:
+    if not isinstance(fmt, dict) or "invalid_values" not in fmt:
+        return None
+    tokens = str(fmt["invalid_values"]).replace(",", " ").replace("and", " ").split()
+    try:
+        return tuple(int(t) for t in tokens)
+    except ValueError:
+        return None
+
+
+def _manifest_intrinsics(block: Any) -> dict[str, float] | None:
+    """fx, fy, cx, cy (and depth scale) from the manifest's intrinsics block, if it has them."""
+    if not isinstance(block, dict):
+        return None
+    for cand in (block, block.get("depth_ir"), block.get("depth")):
+        if isinstance(cand, dict) and all(k in cand for k in ("fx", "fy", "cx", "cy")):
+            out = {k: float(cand[k]) for k in ("fx", "fy", "cx", "cy")}
+            for key in ("depth_scale_m_per_unit", "depth_scale_m"):
+                if key in block:
+                    out["depth_scale_m"] = float(block[key])
+            return out
+    return None
+
+
+def _load_manifest(folder: Path, *, max_frames: int | None) -> dict[str, Any]:
+    import yaml
+
+    mpath = folder / "scene.yaml"
+    loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+    try:
+        doc = yaml.load(mpath.read_text(encoding="utf-8"), Loader=loader)
+    except yaml.MarkedYAMLError as exc:
+        line = exc.problem_mark.line + 1 if exc.problem_mark is not None else None
+        raise SceneReadError(mpath, f"invalid YAML: {exc.problem}", line=line) from None
+    except (OSError, yaml.YAMLError) as exc:
+        raise SceneReadError(mpath, f"cannot read the manifest: {exc}") from None
+    if not isinstance(doc, dict):
+        raise SceneReadError(mpath, "manifest must be a mapping")
+    files = doc.get("files")
+    if not isinstance(files, list) or not files:
+        raise SceneReadError(mpath, "manifest has no files list", field="files")
+
+    def by_role(role: str) -> list[dict[str, Any]]:
+        out = [f for f in files if isinstance(f, dict) and f.get("role") == role]
+        for f in out:
+            if "path" not in f:
+                raise SceneReadError(mpath, f"a {role} entry has no path", field="files")
+        return sorted(out, key=lambda f: f.get("frame", 0) if f.get("frame") is not None else 0)
+
+    frame = (doc.get("coordinate_frame") or {}).get("name")
+    return {"doc": doc, "path": mpath, "by_role": by_role, "frame": frame}
+
+
+def _manifest_entry(path: Path) -> tuple[dict[str, Any], dict[str, Any]] | None:
+    """The manifest of the file's folder and the file's entry, if the folder has one listing it."""
+    folder = path.parent
+    if not (folder / "scene.yaml").is_file():
+        return None
+    try:
+        man = _load_manifest(folder, max_frames=None)
+    except SceneReadError:
+        return None  # a broken manifest beside a readable file does not stop the file
+    for f in man["by_role"]("cloud"):
+        if (folder / f["path"]).resolve() == path.resolve():
+            return man, f
+    return None
+
+
+def _frames_from_manifest(folder: Path, man: dict[str, Any]) -> RGBDFrames:
+    doc, by_role, mpath = man["doc"], man["by_role"], man["path"]
+    depth = by_role("depth")
+    notes: list[str] = []
+    colour = {f.get("frame", 0): folder / f["path"] for f in by_role("color")}
+    pose = {f.get("frame", 0): folder / f["path"] for f in by_role("pose")}
+    keys = [f.get("frame", 0) for f in depth]
+    depth_paths = tuple(folder / f["path"] for f in depth)
+    for p in depth_paths:
+        if not p.is_file():
+            raise SceneReadError(p, "depth file listed in the manifest is missing")
+    color_paths = tuple(colour.get(k) for k in keys) if colour else None
+    quirk = str((depth[0].get("format") or {}).get("quirk", "")).lower()
+    if color_paths is not None and "not" in quirk and "registered" in quirk:
+        color_paths = None
+        notes.append("colour not used: the manifest says depth and colour are not registered")
+    poses = None
+    if pose:
+        missing = [folder / f["path"] for f, k in zip(depth, keys, strict=True) if k not in pose]
+        if missing:
+            raise SceneReadError(missing[0], "manifest lists poses, but none for this frame")
+        poses = np.stack([read_pose(pose[k]) for k in keys])
+    from .rgbd import _read_image_array
+
+    first = _read_image_array(depth_paths[0])
+    height, width = first.shape[:2]
+    intr = _manifest_intrinsics(doc.get("intrinsics"))
+    scale = (intr or {}).get("depth_scale_m") or _parse_depth_scale(depth[0].get("format"))
+    intr_file = None
+    if intr is None:
+        for f in by_role("intrinsics"):
+            intr_file = folder / f["path"]
+            intrinsics, file_scale = read_intrinsics(intr_file, width=width, height=height)
+            scale = scale or file_scale
+            break
+        else:
+            raise SceneReadError(
+                mpath,
+                "RGB-D scene without intrinsics: the manifest has no fx, fy, cx, cy and "
+                "no role: intrinsics file",
+                field="intrinsics",
+            )
+    else:
+        intrinsics = Intrinsics(
+            fx=intr["fx"], fy=intr["fy"], cx=intr["cx"], cy=intr["cy"], width=width, height=height
+        )
+    if scale is None:
+        scale = DEFAULT_DEPTH_SCALE_M
+        notes.append(f"depth scale not given: assumed {scale} m per unit")
+    invalid = _parse_invalid(depth[0].get("format")) or (0,)
+    source = {"path": str(folder), "manifest": str(mpath), "notes": notes}
+    if intr_file is not None:
+        source["intrinsics_file"] = str(intr_file)
+    return RGBDFrames(
+        depth_paths=depth_paths,
+        color_paths=color_paths,
+        poses=poses,
+        intrinsics=intrinsics,
+        depth_scale_m=float(scale),
+        invalid_values=invalid,
+        source=source,
+    )
+
+
+def _manifest_camera_origins(folder: Path, man: dict[str, Any]) -> npt.NDArray[np.float64] | None:
+    """Sensor positions of a manifest cloud: ``sensor.camera_origins_world``, else the
+    translations of its ``role: pose`` files (camera-to-world), else None (sensor at the origin).
+    """
+    sensor = man["doc"].get("sensor") or {}
+    listed = sensor.get("camera_origins_world") if isinstance(sensor, dict) else None
+    if listed:
+        try:
+            origins = np.asarray(listed, dtype=np.float64).reshape(-1, 3)
+        except (TypeError, ValueError):
+            raise SceneReadError(man["path"], "sensor.camera_origins_world must be a list of "
+                                 "[x, y, z] triples", field="sensor.camera_origins_world") from None
+        if np.isfinite(origins).all():
+            return origins
+        raise SceneReadError(man["path"], "non-finite camera origin",
+                             field="sensor.camera_origins_world")
+    poses = man["by_role"]("pose")
+    if poses:
+        return np.stack([read_pose(folder / f["path"])[:3, 3] for f in poses])
+    return None
+
+
+def _concat_clouds(paths: list[Path]) -> tuple[CloudData, list[dict[str, Any]]]:
+    clouds = [read_cloud(p) for p in paths]
+    metas = [dict(c.meta, path=str(p), n_points=c.n_points) for c, p in
+             zip(clouds, paths, strict=True)]  # fmt: skip
+    if len(clouds) == 1:
+        return clouds[0], metas
+    points = np.concatenate([c.points for c in clouds])
+    colors = None
+    if all(c.colors is not None for c in clouds):
+        colors = np.concatenate([c.colors for c in clouds])
+    common = set(clouds[0].fields).intersection(*(c.fields for c in clouds[1:]))
+    fields = {
+        k: np.concatenate([c.fields[k] for c in clouds])
+        for k in sorted(common)
+        if len({c.fields[k].shape[1:] for c in clouds}) == 1
+    }
+    meta = dict(clouds[0].meta, organized=False)
+    return CloudData(points=points, colors=colors, fields=fields, meta=meta), metas
+
+
+def load_scene(
+    path: str | Path,
+    *,
+    up: npt.ArrayLike | str | None = None,
+    scale: float | None = None,
+    max_frames: int | None = None,
+    voxel_m: float | None = None,
+) -> Scene:
+    """Load a scene from a cloud file, a manifest folder or a folder of RGB-D frames.
+
+    Parameters
+    ----------
+    path : str or Path
+        * a cloud file: ``.pcd``, ``.ply``, ``.xyz`` / ``.txt``, ``.npy``;
+        * a folder with a ``scene.yaml`` manifest (``../shared/scenes`` format): its
+          ``role: cloud`` files (several are concatenated in frame order: ``source["notes"]``
+          says so), else its ``role: depth`` frames with the manifest's intrinsics and optional
+          ``role: pose`` files;
+        * a folder of RGB-D frames without a manifest (see `afford.geometry.io.rgbd.find_frames`).
+    up : (3,) array, ``"auto"`` or None
+        See `afford.geometry.up.resolve_up`; None uses the manifest, then camera poses, then an
+        estimate.
+    scale : float, optional
+        Multiplies every coordinate (``0.001`` for a cloud in millimetres); applied before the
+        units check.
+    max_frames : int, optional
+        Use at most this many frames (clouds or depth images) of a sequence.
+    voxel_m : float, optional
+        Voxel-filter fused RGB-D frames at this size (clouds are never filtered).
+
+    Returns
+    -------
+    Scene
+        Points in file order (invalid ones kept as NaN rows), ``up`` and ``up_source``,
+        ``source`` with ``path``, ``format``, ``n_points``, ``frame`` and ``notes``.
+
+    Raises
+    ------
+    SceneReadError
+        Missing file, unsupported input, corrupt or truncated data, empty / all-NaN / fewer
+        than 3 valid points (one line naming the file, line and field).
+    UnitsError
+        Coordinates that look like millimetres (message names ``--scale``).
+    """
+    path = Path(path)
+    if scale is not None and not (np.isfinite(scale) and scale > 0):
+        raise SceneReadError(path, f"scale must be a positive number, got {scale}")
+    if max_frames is not None and max_frames < 1:
+        raise SceneReadError(path, f"max_frames must be >= 1, got {max_frames}")
+    if not path.exists():
+        raise SceneReadError(path, f"no such file or folder; supported: {SUPPORTED_INPUTS}")
+
+    notes: list[str] = []
+    manifest_up = None
+    frame = None
+    rgbd: RGBDFrames | None = None
+    cloud: CloudData | None = None
+    cloud_cameras: npt.NDArray[np.float64] | None = None
+    source: dict[str, Any] = {"path": str(path)}
+
+    if path.is_dir():
+        man = (
+            _load_manifest(path, max_frames=max_frames) if (path / "scene.yaml").is_file() else None
+        )
+        if man is not None:
+            frame = man["frame"]
+            source["manifest"] = str(man["path"])
+            clouds = man["by_role"]("cloud")
+            if clouds:
+                sel = clouds[:max_frames] if max_frames else clouds
+                paths = [path / f["path"] for f in sel]
+                cloud, metas = _concat_clouds(paths)
+                if len(paths) > 1:
+                    notes.append(
+                        f"{len(paths)} clouds concatenated in manifest order "
+                        f"({', '.join(p.name for p in paths)}); each stays in its own frame "
+                        "unless the manifest says they share one"
+                    )
+                source["files"] = metas
+                cloud_cameras = _manifest_camera_origins(path, man)
+                key = paths[0].stem
+                manifest_up = _manifest_up(man["doc"].get("up_direction"), key, fused=False)
+            elif man["by_role"]("depth"):
+                rgbd = _frames_from_manifest(path, man).head(max_frames)
+                manifest_up = _manifest_up(
+                    man["doc"].get("up_direction"), None, fused=rgbd.poses is not None
+                )
+                if rgbd.poses is not None and manifest_up is not None:
+                    blk = man["doc"].get("up_direction") or {}
+                    if "vector_world" not in blk:
+                        manifest_up = None  # a camera-frame vector does not apply to the world
+            else:
+                raise SceneReadError(
+                    man["path"],
+                    "manifest lists no role: cloud or role: depth file",
+                    field="files",
+                )
+        else:
+            try:
+                rgbd = find_frames(path).head(max_frames)
+            except SceneReadError as exc:
+                raise SceneReadError(
+                    path, f"folder holds no scene ({exc.message}); supported: {SUPPORTED_INPUTS}"
+                ) from None
+    else:
+        cloud = read_cloud(path)
+        source["files"] = [dict(cloud.meta, path=str(path), n_points=cloud.n_points)]
+        entry = _manifest_entry(path)
+        if entry is not None:  # a file of a manifest folder: take its frame and up from there
+            man, _ = entry
+            frame = man["frame"]
+            source["manifest"] = str(man["path"])
+            manifest_up = _manifest_up(man["doc"].get("up_direction"), path.stem, fused=False)
+
+    if rgbd is not None:
+        if rgbd.poses is None and len(rgbd) > 1:
+            raise SceneReadError(
+                path,
+                f"{len(rgbd)} RGB-D frames without camera poses: register them first with "
+                "`afford register` (or use max_frames=1 for one frame)",
+            )
+        scene = fuse_frames(
+            rgbd, voxel_m=voxel_m, up=up, manifest_up=manifest_up,
+            frame_name=frame if rgbd.poses is None else None,
+        )  # fmt: skip
+        points = scene.points
+        valid = scene.valid
+        colors, fields = scene.colors, {}
+        camera_origins = scene.camera_origins
+        source.update(scene.source)
+        source["path"] = str(path)
+        notes = [*scene.source.get("notes", []), *notes]
+        up_result = (scene.up, scene.up_source, scene.source.get("up"))
+        frame = scene.source.get("frame")
+    else:
+        assert cloud is not None
+        points = cloud.points
+        valid = np.isfinite(points).all(axis=1)
+        colors, fields = cloud.colors, cloud.fields
+        camera_origins = np.zeros((1, 3)) if cloud_cameras is None else cloud_cameras
+        up_result = None
+        source["format"] = cloud.meta.get("format")
+        source["encoding"] = cloud.meta.get("encoding")
+        if cloud.meta.get("organized"):
+            source["width"], source["height"] = cloud.meta["width"], cloud.meta["height"]
+            if frame is None:
+                frame = "camera_optical"
+                notes.append("frame assumed camera_optical (organized cloud)")
+
+    if scale is not None and scale != 1.0:
+        points = points * scale
+        camera_origins = camera_origins * scale
+        notes.append(f"coordinates multiplied by scale {scale}")
+    _check_points(path, points, valid, scale_given=scale is not None)
+
+    if up_result is not None:  # RGB-D: resolved by fuse_frames (a scale leaves directions as is)
+        up_vec, up_source, up_info = up_result
+    else:
+        up_vec, up_source, up_info = resolve_up_info(
+            points, valid, up=up, frame=frame, manifest_up=manifest_up
+        )
+    if (up_result is None and cloud_cameras is None and frame
+            and not frame.startswith(("camera", "sensor", "fragment"))):
+        notes.append(f"frame {frame} has no sensor at its origin: camera_origins is a placeholder")
+    source["frame"] = frame
+    source["n_points"] = int(points.shape[0])
+    source["n_valid"] = int(valid.sum())
+    source["up"] = up_info
+    source["notes"] = notes
+    return Scene(
+        points=np.ascontiguousarray(points, dtype=np.float64),
+        valid=valid,
+        up=np.asarray(up_vec, dtype=np.float64),
+        up_source=up_source,
+        colors=colors,
+        fields=dict(fields),
+        camera_origins=camera_origins,
+        source=source,
+    )

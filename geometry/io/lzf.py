@@ -1,0 +1,97 @@
+"""LZF decompression in pure Python (the codec of PCD ``DATA binary_compressed``).
+
+PCL compresses with liblzf; the Python binding ``python-lzf`` ships no wheels, so this module
+decodes the format itself. The stream is a sequence of tokens, each led by a control byte ``c``:
+
+* ``c < 32``: a literal run of ``c + 1`` bytes follows;
+* otherwise a back reference: length ``(c >> 5) + 2`` (when ``c >> 5 == 7`` one more byte is added
+  to the length), offset ``((c & 0x1f) << 8) + next_byte + 1`` bytes back from the output end.
+
+Literal runs and non-overlapping back references are copied as slices; an overlapping reference
+(offset shorter than the length: a repeated byte or pattern) is expanded by repeating its period,
+so no byte is copied one at a time.
+
+References
+----------
+.. [1] M. Lehmann, liblzf 3.6, ``lzf_d.c`` (the reference decoder).
+"""
+
+from __future__ import annotations
+
+__all__ = ["LZFError", "lzf_decompress"]
+
+
+class LZFError(ValueError):
+    """A corrupt or truncated LZF stream; the message says where it broke."""
+
+
+def lzf_decompress(data: bytes | bytearray | memoryview, expected_size: int) -> bytearray:
+    """Decompress one LZF stream.
+
+    Parameters
+    ----------
+    data : bytes-like
+        The compressed stream (exactly the compressed bytes, no header).
+    expected_size : int, >= 0
+        Size of the decompressed data in bytes (PCD stores it in its header); the output must
+        have exactly this size.
+
+    Returns
+    -------
+    bytearray
+        The decompressed bytes, ``len == expected_size``.
+
+    Raises
+    ------
+    LZFError
+        When the stream ends inside a token, a back reference points before the start of the
+        output, or the output size differs from ``expected_size``.
+    """
+    src = bytes(data)
+    n_in = len(src)
+    out = bytearray(expected_size)
+    ip = 0
+    op = 0
+    while ip < n_in:
+        ctrl = src[ip]
+        ip += 1
+        if ctrl < 32:  # literal run
+            run = ctrl + 1
+            end = op + run
+            if ip + run > n_in:
+                raise LZFError(f"literal run of {run} bytes at input offset {ip - 1} is truncated")
+            if end > expected_size:
+                raise LZFError(f"output overflows the expected {expected_size} bytes")
+            out[op:end] = src[ip : ip + run]
+            ip += run
+            op = end
+            continue
+        length = ctrl >> 5
+        if length == 7:
+            if ip >= n_in:
+                raise LZFError(f"back reference at input offset {ip - 1} is truncated")
+            length += src[ip]
+            ip += 1
+        if ip >= n_in:
+            raise LZFError(f"back reference at input offset {ip - 1} is truncated")
+        dist = ((ctrl & 0x1F) << 8) + src[ip] + 1
+        ip += 1
+        length += 2
+        ref = op - dist
+        if ref < 0:
+            raise LZFError(f"back reference before the start of the output at input offset {ip}")
+        end = op + length
+        if end > expected_size:
+            raise LZFError(f"output overflows the expected {expected_size} bytes")
+        if dist >= length:  # no overlap: one slice copy
+            out[op:end] = out[ref : ref + length]
+        elif dist == 1:  # a run of one byte
+            out[op:end] = bytes((out[ref],)) * length
+        else:  # repeating pattern of period `dist`
+            pattern = bytes(out[ref:op])
+            reps = length // dist + 1
+            out[op:end] = (pattern * reps)[:length]
+        op = end
+    if op != expected_size:
+        raise LZFError(f"decompressed {op} bytes, the header says {expected_size}")
+    return out

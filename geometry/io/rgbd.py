@@ -1,0 +1,643 @@
+"""RGB-D frames: depth images, intrinsics, camera poses, back-projection and fusion.
+
+Conventions
+-----------
+* Back-projected points are in the depth camera's optical frame (``camera_optical``: x right,
+  y down, z forward, metres): ``p = ((u - cx) z / fx, (v - cy) z / fy, z)`` for pixel column ``u``
+  and row ``v``; no lens undistortion is applied.
+* Poses are camera-to-world 4 x 4 matrices, ``p_world = T_world_camera @ p_camera``.
+* Fused clouds keep every pixel of every frame (frame order, then row-major pixel order), invalid
+  pixels as NaN rows, unless the caller asks for a voxel filter.
+
+The registration stage (``afford.geometry.register``) estimates poses for frames that have none
+and calls `fuse_frames` with them.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+import numpy.typing as npt
+
+from ..scene import Scene
+from ._errors import SceneReadError
+
+__all__ = [
+    "DEFAULT_DEPTH_SCALE_M",
+    "Intrinsics",
+    "RGBDFrames",
+    "backproject",
+    "find_frames",
+    "fuse_frames",
+    "read_color",
+    "read_depth",
+    "read_intrinsics",
+    "read_pose",
+    "voxel_filter",
+]
+
+DEFAULT_DEPTH_SCALE_M = 0.001
+"""Metres per depth unit assumed when nothing says otherwise (uint16 millimetres, Kinect-class)."""
+
+_DEPTH_EXT = (".png", ".tif", ".tiff")
+_COLOR_EXT = (".jpg", ".jpeg", ".png", ".tif", ".tiff")
+_DEPTH_TOKEN = re.compile(r"depth", re.IGNORECASE)
+_COLOR_TOKEN = re.compile(r"colou?r|rgb", re.IGNORECASE)
+_POSE_TOKEN = re.compile(r"pose", re.IGNORECASE)
+
+
+@dataclass(frozen=True, slots=True)
+class Intrinsics:
+    """Pinhole camera model of a depth camera (pixels; no distortion).
+
+    Attributes
+    ----------
+    fx, fy : float
+        Focal lengths, pixels.
+    cx, cy : float
+        Principal point, pixels (column, row).
+    width, height : int
+        Image size, pixels.
+    """
+
+    fx: float
+    fy: float
+    cx: float
+    cy: float
+    width: int
+    height: int
+
+    @property
+    def matrix(self) -> npt.NDArray[np.float64]:
+        """The 3 x 3 camera matrix ``K``."""
+        return np.array([[self.fx, 0.0, self.cx], [0.0, self.fy, self.cy], [0.0, 0.0, 1.0]])
+
+    @classmethod
+    def from_matrix(cls, K: npt.ArrayLike, width: int, height: int) -> Intrinsics:
+        """Build from a 3 x 3 camera matrix ``K`` and the image size."""
+        k = np.asarray(K, dtype=np.float64)
+        if k.shape != (3, 3):
+            raise ValueError(f"camera matrix must be 3 x 3, got shape {k.shape}")
+        return cls(
+            fx=float(k[0, 0]), fy=float(k[1, 1]), cx=float(k[0, 2]), cy=float(k[1, 2]),
+            width=int(width), height=int(height),
+        )  # fmt: skip
+
+
+@dataclass(frozen=True, eq=False)
+class RGBDFrames:
+    """A sequence of depth frames that share one camera.
+
+    Attributes
+    ----------
+    depth_paths : tuple of Path
+        Depth images in frame order.
+    color_paths : tuple of (Path or None), or None
+        Colour image per frame (None entries where a frame has none), or None for no colour.
+    poses : (F, 4, 4) float64 or None
+        Camera-to-world pose per frame, or None when the frames are not registered.
+    intrinsics : Intrinsics
+        Depth camera model.
+    depth_scale_m : float
+        Metres per depth unit (0.001 for uint16 millimetres).
+    invalid_values : tuple of int
+        Raw depth values that mean "no measurement".
+    source : dict
+        Where all this came from (folder, intrinsics file, notes).
+    """
+
+    depth_paths: tuple[Path, ...]
+    color_paths: tuple[Path | None, ...] | None
+    poses: npt.NDArray[np.float64] | None
+    intrinsics: Intrinsics
+    depth_scale_m: float
+    invalid_values: tuple[int, ...] = (0,)
+    source: dict[str, object] = field(default_factory=dict)
+
+    def __len__(self) -> int:
+        return len(self.depth_paths)
+
+    def head(self, n: int | None) -> RGBDFrames:
+        """The first ``n`` frames (all when ``n`` is None)."""
+        if n is None or n >= len(self):
+            return self
+        if n < 1:
+            raise ValueError(f"max_frames must be >= 1, got {n}")
+        return replace(
+            self,
+            depth_paths=self.depth_paths[:n],
+            color_paths=None if self.color_paths is None else self.color_paths[:n],
+            poses=None if self.poses is None else self.poses[:n],
+        )
+
+
+# --------------------------------------------------------------------------------------- images
+def _read_image_array(path: Path) -> np.ndarray:
+    suffix = path.suffix.lower()
+    try:
+        if suffix in (".tif", ".tiff"):
+            import tifffile
+
+            return np.asarray(tifffile.imread(path))
+        if suffix == ".npy":
+            return np.load(path, allow_pickle=False)
+        from PIL import Image
+
+        with Image.open(path) as img:
+            return np.asarray(img)
+    except FileNotFoundError:
+        raise SceneReadError(path, "file not found") from None
+    except Exception as exc:  # PIL/tifffile raise many types for corrupt files
+        raise SceneReadError(path, f"cannot read the image: {exc}") from None
+
+
+def read_depth(
+    path: str | Path, *, depth_scale_m: float, invalid_values: tuple[int, ...] = (0,)
+) -> npt.NDArray[np.float32]:
+    """Read a depth image in metres.
+
+    Parameters
+    ----------
+    path : str or Path
+        16-bit PNG (Pillow), TIFF (tifffile) or ``.npy``; one channel.
+    depth_scale_m : float, > 0
+        Metres per raw unit (0.001 for millimetres; TUM uses 1/5000). No default on purpose.
+    invalid_values : tuple of int
+        Raw values meaning "no measurement" (0, and 65535 for 7-Scenes).
+
+    Returns
+    -------
+    (H, W) float32
+        Depth in metres; NaN where the raw value is invalid, non-finite or not positive.
+    """
+    path = Path(path)
+    if not depth_scale_m > 0:
+        raise SceneReadError(path, f"depth scale must be > 0 m per unit, got {depth_scale_m}")
+    raw = _read_image_array(path)
+    if raw.ndim == 3 and raw.shape[2] == 1:
+        raw = raw[:, :, 0]
+    if raw.ndim != 2:
+        raise SceneReadError(path, f"a depth image has one channel, this one has shape {raw.shape}")
+    if raw.dtype == np.uint8:
+        raise SceneReadError(path, "8-bit image: depth images are 16-bit (or float)")
+    if raw.dtype.kind not in "uif":
+        raise SceneReadError(path, f"depth image has dtype {raw.dtype}")
+    invalid = ~np.isfinite(raw) if raw.dtype.kind == "f" else np.zeros(raw.shape, dtype=bool)
+    if invalid_values:
+        invalid |= np.isin(raw, np.asarray(invalid_values))
+    depth = raw.astype(np.float32) * np.float32(depth_scale_m)
+    invalid |= ~(depth > 0)
+    depth[invalid] = np.nan
+    return depth
+
+
+def read_color(path: str | Path) -> npt.NDArray[np.uint8]:
+    """Read a colour image as (H, W, 3) uint8 RGB (grey repeated, alpha dropped, 16 bit scaled)."""
+    path = Path(path)
+    arr = _read_image_array(path)
+    if arr.ndim == 2:
+        arr = np.repeat(arr[:, :, None], 3, axis=2)
+    if arr.ndim != 3 or arr.shape[2] not in (3, 4):
+        raise SceneReadError(path, f"a colour image has 3 channels, this one has shape {arr.shape}")
+    arr = arr[:, :, :3]
+    if arr.dtype == np.uint16:
+        arr = (arr >> 8).astype(np.uint8)
+    elif arr.dtype.kind == "f":
+        arr = np.clip(np.rint(arr * (255.0 if np.nanmax(arr) <= 1.0 else 1.0)), 0, 255)
+    return np.ascontiguousarray(arr, dtype=np.uint8)
+
+
+def _rays(intrinsics: Intrinsics) -> npt.NDArray[np.float64]:
+    """(H*W, 3) rays ``((u - cx)/fx, (v - cy)/fy, 1)`` in row-major pixel order."""
+    u = (np.arange(intrinsics.width, dtype=np.float64) - intrinsics.cx) / intrinsics.fx
+    v = (np.arange(intrinsics.height, dtype=np.float64) - intrinsics.cy) / intrinsics.fy
+    rays = np.ones((intrinsics.height, intrinsics.width, 3))
+    rays[:, :, 0] = u[None, :]
+    rays[:, :, 1] = v[:, None]
+    return rays.reshape(-1, 3)
+
+
+def backproject(depth_m: npt.ArrayLike, intrinsics: Intrinsics) -> npt.NDArray[np.float64]:
+    """Back-project a depth image into camera-optical points.
+
+    Parameters
+    ----------
+    depth_m : (H, W) array
+        Depth (distance along the optical axis), metres; NaN where invalid.
+    intrinsics : Intrinsics
+        Must match the image size.
+
+    Returns
+    -------
+    (H*W, 3) float64
+        ``camera_optical`` points in row-major pixel order; NaN rows where the depth is invalid.
+    """
+    depth = np.asarray(depth_m, dtype=np.float64)
+    if depth.shape != (intrinsics.height, intrinsics.width):
+        raise ValueError(
+            f"depth image is {depth.shape[1] if depth.ndim == 2 else '?'} x "
+            f"{depth.shape[0]} px, the intrinsics are {intrinsics.width} x {intrinsics.height}"
+        )
+    pts = _rays(intrinsics) * depth.reshape(-1, 1)
+    pts[~np.isfinite(depth.reshape(-1))] = np.nan
+    return pts
+
+
+# ----------------------------------------------------------------------------- intrinsics/poses
+_XML_TAG = r"<{tag}>\s*([^<]+?)\s*</{tag}>"
+
+
+def _xml_value(text: str, tag: str) -> float | None:
+    m = re.search(_XML_TAG.format(tag=tag), text)
+    return float(m.group(1)) if m else None
+
+
+def read_intrinsics(
+    path: str | Path, *, width: int | None = None, height: int | None = None
+) -> tuple[Intrinsics, float | None]:
+    """Read a camera model file; returns the intrinsics and the depth scale if the file has one.
+
+    Parameters
+    ----------
+    path : str or Path
+        One of: a text 3 x 3 camera matrix (``camera-intrinsics.txt``, 7-Scenes) or four numbers
+        ``fx fy cx cy``; JSON/YAML with ``fx fy cx cy`` (optional ``width height depth_scale``)
+        or Open3D's ``intrinsic_matrix`` (column-major) + ``width``/``height``; an OpenCV
+        FileStorage XML (``IR_intrinsic_params`` preferred for depth, as CAPE's
+        ``calib_params.xml``); a PCL grabber XML (``<depth><focal_length_x>...``,
+        ``z_multiplication_factor``).
+    width, height : int, optional
+        Image size when the file does not give it (taken from the depth images).
+    """
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8", errors="replace")
+    except OSError as exc:
+        raise SceneReadError(path, f"cannot read: {exc.strerror or exc}") from None
+    suffix = path.suffix.lower()
+    scale: float | None = None
+    fx = fy = cx = cy = None
+    try:
+        if suffix in (".json", ".yaml", ".yml"):
+            if suffix == ".json":
+                doc = json.loads(text)
+            else:
+                import yaml
+
+                doc = yaml.safe_load(text)
+            if not isinstance(doc, dict):
+                raise SceneReadError(path, "intrinsics file must hold a mapping")
+            if "intrinsic_matrix" in doc:
+                k = np.asarray(doc["intrinsic_matrix"], dtype=np.float64).reshape(3, 3).T
+                fx, fy, cx, cy = k[0, 0], k[1, 1], k[0, 2], k[1, 2]
+            else:
+                missing = [k for k in ("fx", "fy", "cx", "cy") if k not in doc]
+                if missing:
+                    raise SceneReadError(
+                        path, f"intrinsics file lacks {', '.join(missing)}", field=missing[0]
+                    )
+                fx, fy, cx, cy = (float(doc[k]) for k in ("fx", "fy", "cx", "cy"))
+            width = int(doc.get("width", width) or 0) or width
+            height = int(doc.get("height", height) or 0) or height
+            for key in ("depth_scale_m", "depth_scale_m_per_unit", "depth_scale"):
+                if key in doc:
+                    scale = float(doc[key])
+                    break
+        elif suffix == ".xml":
+            if "focal_length_x" in text:  # PCL grabber
+                block = re.search(r"<depth>(.*?)</depth>", text, re.S)
+                body = block.group(1) if block else text
+                fx, fy = _xml_value(body, "focal_length_x"), _xml_value(body, "focal_length_y")
+                cx, cy = (
+                    _xml_value(body, "principal_point_x"),
+                    _xml_value(body, "principal_point_y"),
+                )
+                scale = _xml_value(body, "z_multiplication_factor")
+            else:  # OpenCV FileStorage
+                mats = dict(
+                    re.findall(r"<(\w*intrinsic\w*)[^>]*>.*?<data>(.*?)</data>", text, re.S)
+                )
+                if not mats:
+                    raise SceneReadError(path, "no *intrinsic* matrix in this XML file")
+                name = next((k for k in mats if re.match(r"(ir|depth)", k, re.I)), next(iter(mats)))
+                k = np.array(mats[name].split(), dtype=np.float64).reshape(3, 3)
+                fx, fy, cx, cy = k[0, 0], k[1, 1], k[0, 2], k[1, 2]
+        else:
+            vals = np.array(text.replace(",", " ").split(), dtype=np.float64)
+            if vals.size == 9:
+                k = vals.reshape(3, 3)
+                fx, fy, cx, cy = k[0, 0], k[1, 1], k[0, 2], k[1, 2]
+            elif vals.size == 4:
+                fx, fy, cx, cy = vals
+            else:
+                raise SceneReadError(
+                    path, f"expected a 3 x 3 camera matrix or fx fy cx cy, got {vals.size} numbers"
+                )
+    except SceneReadError:
+        raise
+    except (ValueError, TypeError, KeyError) as exc:
+        raise SceneReadError(path, f"cannot read the camera model: {exc}") from None
+    if None in (fx, fy, cx, cy):
+        raise SceneReadError(path, "camera model lacks one of fx, fy, cx, cy")
+    if not (fx > 0 and fy > 0):
+        raise SceneReadError(path, f"focal lengths must be > 0, got fx={fx}, fy={fy}")
+    if width is None or height is None:
+        raise SceneReadError(path, "image size unknown: give width and height")
+    return Intrinsics(float(fx), float(fy), float(cx), float(cy), int(width), int(height)), scale
+
+
+def read_pose(path: str | Path) -> npt.NDArray[np.float64]:
+    """Read a 4 x 4 camera-to-world pose (whitespace text); rejects non-rigid or non-finite ones."""
+    path = Path(path)
+    try:
+        T = np.loadtxt(path, dtype=np.float64, ndmin=2)
+    except (OSError, ValueError) as exc:
+        raise SceneReadError(path, f"cannot read the pose: {exc}") from None
+    if T.shape != (4, 4):
+        raise SceneReadError(path, f"a pose is a 4 x 4 matrix, got shape {T.shape}")
+    if not np.isfinite(T).all():
+        raise SceneReadError(path, "pose has non-finite entries (tracking lost?)")
+    R = T[:3, :3]
+    if np.abs(R.T @ R - np.eye(3)).max() > 1e-3 or np.abs(T[3] - [0, 0, 0, 1]).max() > 1e-9:
+        raise SceneReadError(path, "pose is not a rigid transform (rotation not orthonormal)")
+    return T
+
+
+# ------------------------------------------------------------------------------------ discovery
+def _natural_key(path: Path) -> list:
+    return [int(t) if t.isdigit() else t for t in re.split(r"(\d+)", path.name)]
+
+
+def _frame_key(path: Path, token: re.Pattern[str]) -> str:
+    name = path.name
+    for ext in (".txt", *_COLOR_EXT):
+        if name.lower().endswith(ext):
+            name = name[: -len(ext)]
+            break
+    return token.sub("", name, count=1).strip("._-").lower()
+
+
+def find_frames(folder: str | Path) -> RGBDFrames:
+    """Find RGB-D frames in a folder without a manifest.
+
+    Recognised: depth images whose name contains ``depth`` (``frame-000000.depth.png``,
+    ``*_depth.tiff``, ``depth_0.png``, or any image in a ``depth/`` sub-folder), colour images
+    with the same name but ``color``/``colour``/``rgb`` (``.jpg``/``.png``/``.tiff``), poses
+    ``*pose*.txt`` with the same frame name, and one camera model: ``camera-intrinsics.txt``,
+    ``intrinsics.json``/``.yaml``/``.yml``/``.txt``, or a calibration ``*.xml``
+    (see `read_intrinsics`). The depth scale comes from the camera model file, else
+    `DEFAULT_DEPTH_SCALE_M` (noted in ``source["notes"]``).
+
+    Raises
+    ------
+    SceneReadError
+        No depth images, no camera model, or poses for only some frames.
+    """
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise SceneReadError(folder, "not a folder")
+    files = sorted((p for p in folder.iterdir() if p.is_file()), key=_natural_key)
+    depth = [p for p in files if p.suffix.lower() in _DEPTH_EXT and _DEPTH_TOKEN.search(p.name)]
+    for sub in ("depth",):
+        if not depth and (folder / sub).is_dir():
+            depth = sorted(
+                (p for p in (folder / sub).iterdir() if p.suffix.lower() in _DEPTH_EXT),
+                key=_natural_key,
+            )
+    if not depth:
+        raise SceneReadError(folder, "no depth images (*depth*.png / .tiff) in this folder")
+    notes: list[str] = []
+
+    color_by_key = {
+        _frame_key(p, _COLOR_TOKEN): p
+        for p in files
+        if p.suffix.lower() in _COLOR_EXT and _COLOR_TOKEN.search(p.name)
+        and not _DEPTH_TOKEN.search(p.name)
+    }  # fmt: skip
+    pose_by_key = {
+        _frame_key(p, _POSE_TOKEN): p
+        for p in files
+        if p.suffix.lower() == ".txt" and _POSE_TOKEN.search(p.name)
+    }
+    keys = [_frame_key(p, _DEPTH_TOKEN) for p in depth]
+    colors = tuple(color_by_key.get(k) for k in keys)
+    color_paths = colors if any(c is not None for c in colors) else None
+    pose_files = [pose_by_key.get(k) for k in keys]
+    poses = None
+    if any(p is not None for p in pose_files):
+        missing = [d for d, p in zip(depth, pose_files, strict=True) if p is None]
+        if missing:
+            raise SceneReadError(
+                missing[0],
+                f"no pose file for this depth frame ({len(missing)} of {len(depth)} "
+                "frames lack one); give every frame a pose or none",
+            )
+        poses = np.stack([read_pose(p) for p in pose_files])
+
+    first = _read_image_array(depth[0])
+    height, width = first.shape[:2]
+    candidates = [
+        folder / n
+        for n in ("camera-intrinsics.txt", "intrinsics.json", "intrinsics.yaml", "intrinsics.yml",
+                  "intrinsics.txt", "calib_params.xml")
+    ]  # fmt: skip
+    candidates += [p for p in files if p.suffix.lower() == ".xml"]
+    intr_path = next((p for p in candidates if p.is_file()), None)
+    if intr_path is None:
+        raise SceneReadError(
+            folder,
+            "RGB-D frames need intrinsics: add camera-intrinsics.txt (3 x 3) or "
+            "intrinsics.json/yaml with fx, fy, cx, cy, depth_scale",
+        )
+    intrinsics, scale = read_intrinsics(intr_path, width=width, height=height)
+    if scale is None:
+        scale = DEFAULT_DEPTH_SCALE_M
+        notes.append(f"depth scale not given: assumed {scale} m per unit (uint16 millimetres)")
+    invalid = (0, 65535) if first.dtype == np.uint16 else (0,)
+    return RGBDFrames(
+        depth_paths=tuple(depth),
+        color_paths=color_paths,
+        poses=poses,
+        intrinsics=intrinsics,
+        depth_scale_m=float(scale),
+        invalid_values=invalid,
+        source={"path": str(folder), "intrinsics_file": str(intr_path), "notes": notes},
+    )
+
+
+# --------------------------------------------------------------------------------------- fusion
+def voxel_filter(
+    points: npt.NDArray[np.float64],
+    colors: npt.NDArray[np.uint8] | None,
+    *,
+    voxel_m: float,
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.uint8] | None]:
+    """Replace the finite points of each ``voxel_m`` cube by their mean (colour: mean colour).
+
+    Returns the filtered points (voxel order) and colours; non-finite rows are dropped.
+    """
+    if not voxel_m > 0:
+        raise ValueError(f"voxel_m must be > 0, got {voxel_m}")
+    ok = np.isfinite(points).all(axis=1)
+    pts = points[ok]
+    if pts.shape[0] == 0:
+        return pts.reshape(0, 3), None if colors is None else colors[:0]
+    keys = np.floor((pts - pts.min(axis=0)) / voxel_m).astype(np.int64)
+    _, inverse, counts = np.unique(keys, axis=0, return_inverse=True, return_counts=True)
+    inverse = inverse.reshape(-1)
+    n = counts.shape[0]
+    out = np.zeros((n, 3))
+    for j in range(3):
+        out[:, j] = np.bincount(inverse, weights=pts[:, j], minlength=n) / counts
+    out_c = None
+    if colors is not None:
+        c = colors[ok].astype(np.float64)
+        out_c = np.zeros((n, 3), dtype=np.uint8)
+        for j in range(3):
+            out_c[:, j] = np.rint(np.bincount(inverse, weights=c[:, j], minlength=n) / counts)
+    return out, out_c
+
+
+def fuse_frames(
+    frames: RGBDFrames,
+    poses: npt.NDArray[np.float64] | None = None,
+    *,
+    voxel_m: float | None = None,
+    up: npt.ArrayLike | str | None = None,
+    manifest_up: npt.ArrayLike | None = None,
+    frame_name: str | None = None,
+) -> Scene:
+    """Back-project every frame and express it in the world frame of the poses.
+
+    Parameters
+    ----------
+    frames : RGBDFrames
+        The frames (see `find_frames`).
+    poses : (F, 4, 4) array, optional
+        Camera-to-world poses overriding ``frames.poses`` (the registration stage passes its own).
+        A single frame without any pose is used as is (world = its camera frame).
+    voxel_m : float, optional
+        If given, the fused cloud is voxel-filtered at this size (then points no longer line up
+        with pixels). By default every pixel of every frame is kept.
+    up, manifest_up
+        Passed to `afford.geometry.up.resolve_up` (with the camera poses).
+    frame_name : str, optional
+        Name of the world frame for ``source`` (``"camera_optical"`` for one unposed frame).
+
+    Returns
+    -------
+    Scene
+        ``points`` (F*H*W, 3) in frame then pixel order (NaN rows for invalid pixels),
+        ``camera_origins`` the pose translations, ``colors`` when every frame has a colour image
+        of the depth image's size.
+
+    Raises
+    ------
+    SceneReadError
+        Several frames without poses (register them first: ``afford register``), a pose count
+        that differs from the frame count, a frame whose size differs from the first.
+    """
+    from ..up import resolve_up_info  # local: up.py imports open3d lazily too
+
+    n = len(frames)
+    if n == 0:
+        raise SceneReadError(frames.source.get("path", "<frames>"), "no depth frames")
+    folder = frames.source.get("path", str(frames.depth_paths[0].parent))
+    notes = list(frames.source.get("notes", []))
+    if poses is None:
+        poses = frames.poses
+    identity_pose = False
+    if poses is None:
+        if n > 1:
+            raise SceneReadError(
+                folder,
+                f"{n} depth frames have no camera poses: register them first with "
+                "`afford register` (or pass max_frames=1 to use one frame)",
+            )
+        poses = np.eye(4)[None]
+        identity_pose = True
+        frame_name = frame_name or "camera_optical"
+        notes.append("single frame without a pose: world frame = its camera optical frame")
+    poses = np.asarray(poses, dtype=np.float64)
+    if poses.shape != (n, 4, 4):
+        raise SceneReadError(folder, f"expected {n} poses of 4 x 4, got shape {poses.shape}")
+    if not np.isfinite(poses).all():
+        bad = int(np.flatnonzero(~np.isfinite(poses).all(axis=(1, 2)))[0])
+        raise SceneReadError(frames.depth_paths[bad], "pose of this frame is not finite")
+
+    intr = frames.intrinsics
+    rays = _rays(intr)
+    hw = intr.width * intr.height
+    points = np.empty((n * hw, 3))  # every row is written in the loop below
+    colors = np.zeros((n * hw, 3), dtype=np.uint8) if frames.color_paths is not None else None
+    for i, dpath in enumerate(frames.depth_paths):
+        depth = read_depth(
+            dpath, depth_scale_m=frames.depth_scale_m, invalid_values=frames.invalid_values
+        )
+        if depth.shape != (intr.height, intr.width):
+            raise SceneReadError(
+                dpath,
+                f"depth image is {depth.shape[1]} x {depth.shape[0]} px, expected "
+                f"{intr.width} x {intr.height} (the intrinsics / first frame)",
+            )
+        z = depth.reshape(-1, 1).astype(np.float64)
+        R, t = poses[i, :3, :3], poses[i, :3, 3]
+        # p_world = R @ (ray * z) + t, written column by column: BLAS matmul is ~15x slower on
+        # arrays holding NaN rows (measured 270 ms vs 17 ms per 640 x 480 frame).
+        out = points[i * hw : (i + 1) * hw]
+        np.multiply(rays[:, 0:1], R[:, 0], out=out)
+        out += rays[:, 1:2] * R[:, 1]
+        out += R[:, 2]  # the rays' z component is 1
+        out *= z
+        out += t
+        if colors is not None:
+            cpath = frames.color_paths[i]
+            rgb = read_color(cpath) if cpath is not None else None
+            if rgb is None or rgb.shape[:2] != depth.shape:
+                why = "missing" if rgb is None else f"{rgb.shape[1]} x {rgb.shape[0]} px"
+                notes.append(f"colour dropped: frame {i} colour image {why}")
+                colors = None
+            else:
+                colors[i * hw : (i + 1) * hw] = rgb.reshape(-1, 3)
+    valid = np.isfinite(points).all(axis=1)
+    source: dict[str, object] = {
+        "path": str(folder),
+        "format": "rgbd",
+        "frames": n,
+        "depth_files": [str(p) for p in frames.depth_paths],
+        "intrinsics": {k: getattr(intr, k) for k in ("fx", "fy", "cx", "cy", "width", "height")},
+        "depth_scale_m": frames.depth_scale_m,
+        "invalid_values": list(frames.invalid_values),
+        "frame": frame_name or "world (frame of the camera poses)",
+    }
+    for key in ("intrinsics_file", "manifest"):
+        if key in frames.source:
+            source[key] = frames.source[key]
+    if voxel_m is not None:
+        n_before = int(valid.sum())
+        points, colors = voxel_filter(points, colors, voxel_m=voxel_m)
+        valid = np.ones(points.shape[0], dtype=bool)
+        notes.append(
+            f"voxel-filtered at {voxel_m} m: {n_before} valid pixels -> {points.shape[0]} points "
+            "(points no longer line up with pixels)"
+        )
+    source["n_points"] = int(points.shape[0])
+    source["notes"] = notes
+    up_vec, up_source, info = resolve_up_info(
+        points, valid, up=up, frame=frame_name, manifest_up=manifest_up,
+        camera_poses=None if identity_pose else poses,
+    )  # fmt: skip
+    source["up"] = info
+    return Scene(
+        points=points,
+        valid=valid,
+        up=up_vec,
+        up_source=up_source,
+        colors=colors,
+        camera_origins=poses[:, :3, 3].copy(),
+        source=source,
+    )

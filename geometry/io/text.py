@@ -1,0 +1,124 @@
+"""Plain arrays: ``.xyz`` / ``.txt`` text (N x 3 or N x 6, whitespace or comma) and ``.npy``."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ._cloud import CloudData, colors_from_columns
+from ._errors import SceneReadError
+
+__all__ = ["read_npy", "read_xyz"]
+
+
+def _first_bad_line(path: Path, delimiter: str | None) -> tuple[int | None, str]:
+    """Locate the first malformed row (error path only, so a plain loop is fine)."""
+    width = None
+    with path.open("r", encoding="utf-8", errors="replace") as fh:
+        for lineno, raw in enumerate(fh, start=1):
+            text = raw.split("#", 1)[0].strip()
+            if not text:
+                continue
+            tokens = [t.strip() for t in text.split(delimiter)]
+            for t in tokens:
+                try:
+                    float(t)
+                except ValueError:
+                    return lineno, f"{t!r} is not a number"
+            if width is None:
+                width = len(tokens)
+            elif len(tokens) != width:
+                return lineno, f"{len(tokens)} values on this row, {width} on the first"
+    return None, "unreadable values"
+
+
+def _from_table(path: Path, arr: np.ndarray, fmt: str) -> CloudData:
+    if arr.ndim != 2 or arr.shape[1] not in (3, 6):
+        raise SceneReadError(
+            path,
+            f"expected an N x 3 (xyz) or N x 6 (xyz rgb) table, got shape {arr.shape}",
+        )
+    xyz = arr[:, :3].astype(np.float64)
+    bad = ~np.isfinite(xyz).all(axis=1)
+    if bad.any():
+        xyz[bad] = np.nan
+    colors = colors_from_columns(arr[:, 3:6]) if arr.shape[1] == 6 else None
+    return CloudData(points=xyz, colors=colors, meta={"format": fmt, "columns": int(arr.shape[1])})
+
+
+def read_xyz(path: str | Path) -> CloudData:
+    """Read a text cloud: one point per line, ``x y z`` or ``x y z r g b``.
+
+    Parameters
+    ----------
+    path : str or Path
+        ``.xyz`` / ``.txt``; values separated by whitespace or commas; ``#`` starts a comment.
+        Colours are 0..255, or 0..1 when every colour value is at most 1.
+
+    Returns
+    -------
+    CloudData
+
+    Raises
+    ------
+    SceneReadError
+        Naming the line of a non-number or of a row with a different number of columns.
+    """
+    path = Path(path)
+    try:
+        with path.open("r", encoding="utf-8", errors="replace") as fh:
+            head = fh.read(4096)
+    except OSError as exc:
+        raise SceneReadError(path, f"cannot read: {exc.strerror or exc}") from None
+    delimiter = "," if "," in head else None
+    try:
+        arr = np.loadtxt(path, delimiter=delimiter, comments="#", ndmin=2, dtype=np.float64)
+    except ValueError:
+        line, why = _first_bad_line(path, delimiter)
+        raise SceneReadError(path, f"not a numeric table: {why}", line=line) from None
+    if arr.size == 0:
+        arr = arr.reshape(0, 3)
+    return _from_table(path, arr, "xyz")
+
+
+def read_npy(path: str | Path) -> CloudData:
+    """Read an ``.npy`` array: (N, 3) xyz or (N, 6) xyz + rgb (0..255 or 0..1).
+
+    A structured array with fields ``x``, ``y``, ``z`` (and optionally ``red``/``green``/``blue``
+    or ``r``/``g``/``b``) is accepted too; its other fields go to ``fields``.
+
+    Raises
+    ------
+    SceneReadError
+        A pickled object array, a file numpy cannot read, or any other shape.
+    """
+    path = Path(path)
+    try:
+        arr = np.load(path, allow_pickle=False)
+    except (OSError, ValueError, EOFError) as exc:
+        raise SceneReadError(path, f"not a readable .npy array: {exc}") from None
+    if isinstance(arr, np.lib.npyio.NpzFile):  # pragma: no cover - .npz is not dispatched here
+        raise SceneReadError(path, "an .npz archive, expected a single .npy array")
+    if arr.dtype.names:
+        names = arr.dtype.names
+        if not {"x", "y", "z"} <= set(names):
+            raise SceneReadError(path, f"structured array has no x, y, z fields: {names}")
+        xyz = np.stack([arr["x"], arr["y"], arr["z"]], axis=1).astype(np.float64).reshape(-1, 3)
+        bad = ~np.isfinite(xyz).all(axis=1)
+        xyz[bad] = np.nan
+        colors = None
+        for trio in (("red", "green", "blue"), ("r", "g", "b")):
+            if set(trio) <= set(names):
+                colors = colors_from_columns(np.stack([arr[c] for c in trio], axis=1))
+                break
+        used = {"x", "y", "z", "red", "green", "blue", "r", "g", "b"}
+        fields = {
+            k: np.ascontiguousarray(arr[k]).reshape(len(xyz), *arr.dtype[k].shape)
+            for k in names
+            if k not in used
+        }
+        return CloudData(points=xyz, colors=colors, fields=fields, meta={"format": "npy"})
+    if arr.dtype.kind not in "fiu":
+        raise SceneReadError(path, f"expected a numeric array, got dtype {arr.dtype}")
+    return _from_table(path, arr, "npy")
