@@ -1,0 +1,230 @@
+"""Syntax tree of a rule file: frozen, slotted nodes, each with its source span.
+
+Spans never take part in equality (``field(compare=False)``), so two trees that mean the same
+thing compare equal wherever they came from; ``fmt`` relies on this to prove it preserves meaning.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+
+@dataclass(frozen=True, slots=True)
+class Span:
+    """Where a node sits in its file: 1-based lines and columns, end exclusive."""
+
+    file: str
+    line: int
+    col: int
+    end_line: int
+    end_col: int
+
+
+_NOSPAN = Span("<none>", 0, 0, 0, 0)
+
+
+# ---- expressions ---------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, slots=True)
+class Number:
+    value: float
+    text: str
+    unit: str | None
+    span: Span = field(default=_NOSPAN, compare=False, repr=False)
+
+
+@dataclass(frozen=True, slots=True)
+class Bool:
+    value: bool
+    span: Span = field(default=_NOSPAN, compare=False, repr=False)
+
+
+@dataclass(frozen=True, slots=True)
+class Name:
+    name: str
+    span: Span = field(default=_NOSPAN, compare=False, repr=False)
+
+
+@dataclass(frozen=True, slots=True)
+class Attr:
+    obj: str
+    name: str
+    span: Span = field(default=_NOSPAN, compare=False, repr=False)
+
+
+@dataclass(frozen=True, slots=True)
+class Call:
+    func: str
+    args: tuple[Expr, ...]
+    span: Span = field(default=_NOSPAN, compare=False, repr=False)
+
+
+@dataclass(frozen=True, slots=True)
+class Neg:
+    operand: Expr
+    span: Span = field(default=_NOSPAN, compare=False, repr=False)
+
+
+@dataclass(frozen=True, slots=True)
+class BinOp:
+    op: str  # + - * /
+    left: Expr
+    right: Expr
+    span: Span = field(default=_NOSPAN, compare=False, repr=False)
+
+
+@dataclass(frozen=True, slots=True)
+class Compare:
+    op: str  # >= <= > <
+    left: Expr
+    right: Expr
+    span: Span = field(default=_NOSPAN, compare=False, repr=False)
+
+
+@dataclass(frozen=True, slots=True)
+class InRange:
+    value: Expr
+    lo: Expr
+    hi: Expr
+    span: Span = field(default=_NOSPAN, compare=False, repr=False)
+
+
+@dataclass(frozen=True, slots=True)
+class Direction:
+    rel: str  # aligned | perpendicular
+    vector: Expr
+    direction: Expr
+    tol: Expr
+    span: Span = field(default=_NOSPAN, compare=False, repr=False)
+
+
+@dataclass(frozen=True, slots=True)
+class Not:
+    operand: Expr
+    span: Span = field(default=_NOSPAN, compare=False, repr=False)
+
+
+@dataclass(frozen=True, slots=True)
+class Logic:
+    op: str  # and | or
+    left: Expr
+    right: Expr
+    span: Span = field(default=_NOSPAN, compare=False, repr=False)
+
+
+Expr = (
+    Number | Bool | Name | Attr | Call | Neg | BinOp | Compare | InRange | Direction | Not | Logic
+)
+
+# ---- statements ----------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, slots=True)
+class Include:
+    path: str
+    span: Span = field(default=_NOSPAN, compare=False, repr=False)
+
+
+@dataclass(frozen=True, slots=True)
+class Const:
+    name: str
+    expr: Expr
+    span: Span = field(default=_NOSPAN, compare=False, repr=False)
+    name_span: Span = field(default=_NOSPAN, compare=False, repr=False)
+
+
+@dataclass(frozen=True, slots=True)
+class Override:
+    name: str
+    expr: Expr
+    span: Span = field(default=_NOSPAN, compare=False, repr=False)
+    name_span: Span = field(default=_NOSPAN, compare=False, repr=False)
+
+
+@dataclass(frozen=True, slots=True)
+class RobotItem:
+    name: str
+    kind: str  # string | list | expr
+    value: str | Expr | tuple[tuple[str, str], ...]
+    span: Span = field(default=_NOSPAN, compare=False, repr=False)
+
+
+@dataclass(frozen=True, slots=True)
+class Robot:
+    name: str
+    items: tuple[RobotItem, ...]
+    span: Span = field(default=_NOSPAN, compare=False, repr=False)
+
+
+@dataclass(frozen=True, slots=True)
+class ClassAttr:
+    name: str
+    value: str | float  # strings keep their text without quotes
+    text: str  # source text of the value (quotes included for strings)
+    span: Span = field(default=_NOSPAN, compare=False, repr=False)
+
+
+@dataclass(frozen=True, slots=True)
+class ClassDecl:
+    name: str
+    parent: str | None
+    attrs: tuple[ClassAttr, ...] | None  # None: no body
+    span: Span = field(default=_NOSPAN, compare=False, repr=False)
+    name_span: Span = field(default=_NOSPAN, compare=False, repr=False)
+    parent_span: Span = field(default=_NOSPAN, compare=False, repr=False)
+
+
+@dataclass(frozen=True, slots=True)
+class Clause:
+    shape: str
+    cond: Expr
+    span: Span = field(default=_NOSPAN, compare=False, repr=False)
+
+
+@dataclass(frozen=True, slots=True)
+class Validate:
+    strategy: str
+    shapes: tuple[str, ...] | None  # None: every shape of the affordance
+    action: tuple[str, ...]
+    along: Expr | None
+    measure: str
+    op: str
+    threshold: Expr
+    span: Span = field(default=_NOSPAN, compare=False, repr=False)
+    strategy_span: Span = field(default=_NOSPAN, compare=False, repr=False)
+    action_span: Span = field(default=_NOSPAN, compare=False, repr=False)
+    measure_span: Span = field(default=_NOSPAN, compare=False, repr=False)
+
+
+@dataclass(frozen=True, slots=True)
+class ConfItem:
+    key: str
+    value: float
+    text: str
+    span: Span = field(default=_NOSPAN, compare=False, repr=False)
+
+
+@dataclass(frozen=True, slots=True)
+class Confidence:
+    items: tuple[ConfItem, ...]
+    span: Span = field(default=_NOSPAN, compare=False, repr=False)
+
+
+@dataclass(frozen=True, slots=True)
+class Affordance:
+    name: str
+    parent: str
+    items: tuple[Clause | Validate | Confidence, ...]
+    span: Span = field(default=_NOSPAN, compare=False, repr=False)
+    name_span: Span = field(default=_NOSPAN, compare=False, repr=False)
+    parent_span: Span = field(default=_NOSPAN, compare=False, repr=False)
+
+
+Stmt = Include | Const | Override | Robot | ClassDecl | Affordance | Confidence
+
+
+@dataclass(frozen=True, slots=True)
+class RuleFile:
+    path: str
+    statements: tuple[Stmt, ...]
