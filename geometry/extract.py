@@ -59,6 +59,11 @@ class ExtractParams:
     radius_range_m : accepted cylinder / sphere radii, m.
     plane_preference : a curved model loses to the plane when the plane explains this fraction
         of its score.
+    flat_fraction : a curved model also loses when one plane found among its own inliers
+        scores this fraction of it.
+    min_plane_width_m : planar clusters narrower than this (m) are left to the thin pass.
+    min_arc_deg : a curved model must be seen over at least this arc round its axis (cylinder)
+        or centre (sphere), deg, or it is a plane within the noise.
     knn : neighbourhood size of localised sampling.
     max_primitives : hard cap on primitives per scene.
     thin_pass : run the fine pass for thin cylinders on left-over raw points.
@@ -67,7 +72,7 @@ class ExtractParams:
     """
 
     voxel_m: float = 0.015
-    tau_min: int = 60
+    tau_min: int = 150
     tau_max: int = 12000
     sensor: str = "kinect"
     eps_sigmas: float = 3.5
@@ -79,6 +84,9 @@ class ExtractParams:
     cluster_tolerance_m: float = 0.05
     radius_range_m: tuple[float, float] = (0.01, 3.0)
     plane_preference: float = 0.8
+    min_arc_deg: float = 60.0
+    min_plane_width_m: float = 0.08
+    flat_fraction: float = 0.5
     knn: int = 24
     max_primitives: int = 300
     thin_pass: bool = True
@@ -152,11 +160,123 @@ def _seed_for(seed: int, *keys: int) -> int:
     return int(np.random.SeedSequence([seed, *(k % 2**32 for k in keys)]).generate_state(1)[0])
 
 
+def _narrow(points: np.ndarray, normal: np.ndarray, params: ExtractParams) -> bool:
+    """Is a planar cluster a strip narrower than ``min_plane_width_m`` (a post, a leg, a rail)?"""
+    q = points - points.mean(axis=0)
+    q -= np.outer(q @ normal, normal)
+    sv = np.linalg.svd(q[:: max(1, len(q) // 5000)], compute_uv=False)
+    n = len(q[:: max(1, len(q) // 5000)])
+    width = 4.0 * sv[1] / np.sqrt(max(n, 1))  # ±2σ of the minor in-plane axis
+    return bool(width < params.min_plane_width_m)
+
+
+def _knn(shape: str, params: ExtractParams) -> int:
+    """Sampling neighbourhood: curved shapes need their two samples further apart, or the
+    axis (the cross product of two noisy, nearly parallel normals) is noise."""
+    return params.knn if shape == "plane" else 3 * params.knn
+
+
+def _flat_explains(fit, p, n_of, e, c, fraction: float, *, params, rng) -> ransac.ShapeFit | None:
+    """A plane that explains ``fraction`` of a curved fit's own MSAC score, if there is one.
+
+    The plane is searched by RANSAC among the curved fit's inliers (so a cylinder wrapped round a
+    box edge is caught by the box's top face alone) with the curved model's own normals (like
+    with like), then re-scored on all points with the plane normals.
+    """
+    sel = np.flatnonzero(fit.inliers)
+    if len(sel) > 4000:
+        sel = rng.choice(sel, 4000, replace=False)
+    n = n_of[fit.shape][sel]
+    flat = ransac.best_fit("plane", p[sel], n, e[sel], c[sel], sub=np.arange(len(sel)),
+                           tree=cKDTree(p[sel]), knn=params.knn, rng=rng,
+                           radius_range=params.radius_range_m)
+    if flat is None or flat.score < fraction * fit.score * len(sel) / max(fit.count, 1):
+        return None
+    mask, score = ransac.score_single("plane", flat.params, p, n_of["plane"], e, c)
+    return ransac.ShapeFit("plane", flat.params, mask, score, int(mask.sum()))
+
+
+def _arc_deg(fit: ransac.ShapeFit, p: np.ndarray) -> float:
+    """How far round its axis (cylinder) or centre (sphere) a curved fit's inliers reach, deg.
+
+    Curvature is only evidence when the surface turns visibly: a cylinder whose inliers span a
+    few degrees of arc is a plane within the noise, whatever its score.
+    """
+    pts = p[fit.inliers]
+    if len(pts) < 10:
+        return 0.0
+    if fit.shape == "sphere":
+        d = pts - fit.params["center"]
+        d /= np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-12)
+        mean = d.mean(axis=0)
+        mean /= max(np.linalg.norm(mean), 1e-12)
+        return float(2 * np.degrees(np.arccos(np.clip(np.percentile(d @ mean, 5), -1, 1))))
+    axis = fit.params["axis"]
+    radial = pts - fit.params["point"]
+    radial -= np.outer(radial @ axis, axis)
+    u = radial.mean(axis=0)
+    if np.linalg.norm(u) < 1e-9:  # seen all round: the mean radial vector cancels out
+        return 360.0
+    u /= np.linalg.norm(u)
+    w = np.cross(axis, u)
+    ang = np.degrees(np.arctan2(radial @ w, radial @ u))
+    bins = np.bincount(((ang + 180.0) // 10).astype(int).clip(0, 35), minlength=36)
+    return 10.0 * float((bins >= max(2, 0.005 * len(pts))).sum())
+
+
+def _choose(fits, p, n_of, e, c, *, params: ExtractParams, radius_range, rng):
+    """The winning model of one Algorithm 1 iteration.
+
+    The best MSAC score wins, with two checks between planes and curved shapes, because loose
+    far-range thresholds let either imitate the other: a curved winner is replaced by a plane
+    that explains its inliers nearly as well (a large-radius cylinder on a box face), and a
+    plane winner is replaced by a curved model that explains the plane's inliers clearly
+    better (a plane through the top of a pipe), found by RANSAC on those inliers alone.
+    """
+    fits = {k: f for k, f in fits.items()
+            if k == "plane" or "plane" not in fits or _arc_deg(f, p) >= params.min_arc_deg}
+    best = max(fits.values(), key=lambda f: f.score)
+    if best.shape != "plane" and "plane" in fits:
+        flat = fits["plane"]
+        if flat.score >= params.plane_preference * best.score:
+            best = flat
+        else:
+            best = _flat_explains(best, p, n_of, e, c, params.flat_fraction, params=params,
+                                  rng=rng) or best
+    if best.shape != "plane":
+        return best
+    sel = np.flatnonzero(best.inliers)
+    if len(sel) > 4000:
+        sel = rng.choice(sel, 4000, replace=False)
+    _, plane_here = ransac.score_single("plane", best.params, p[sel], n_of["plane"][sel], e[sel],
+                                        c[sel])
+    local_tree = cKDTree(p[sel])
+    for shape in (s for s in fits if s != "plane"):
+        local = ransac.best_fit(shape, p[sel], n_of[shape][sel], e[sel], c[sel],
+                                sub=np.arange(len(sel)), tree=local_tree,
+                                knn=_knn(shape, params), rng=rng, radius_range=radius_range,
+                                max_batches=10)
+        if local is None or local.score < plane_here / params.plane_preference:
+            continue
+        mask, score = ransac.score_single(shape, local.params, p, n_of[shape], e, c)
+        curved = ransac.ShapeFit(shape, local.params, mask, score, int(mask.sum()))
+        if (score > best.score and _arc_deg(curved, p) >= params.min_arc_deg
+                and _flat_explains(curved, p, n_of, e, c, params.flat_fraction, params=params,
+                                   rng=rng) is None):
+            best = curved
+    return best
+
+
 def _algorithm1(
     pts, nrm, eps, cos_min, members, *, params: ExtractParams, shapes, radius_range, tau_min,
     seed: int, segment: int, found: list[_Found], raw_of=None, on_step=None,
 ):
-    """Run Algorithm 1 on the points ``members`` (indices into pts) of one segment."""
+    """Run Algorithm 1 on the points ``members`` (indices into pts) of one segment.
+
+    ``nrm`` maps each shape to the normals its inlier test uses: planes take normals from a
+    neighbourhood wide enough to average depth quantisation away, curved shapes take normals
+    from a small one, which keeps a pipe's curvature that a wide one would flatten.
+    """
     remaining = np.asarray(members)
     failures = 0
     iteration = 0
@@ -164,45 +284,38 @@ def _algorithm1(
         iteration += 1
         it_seed = _seed_for(seed, segment, iteration)
         rng = np.random.default_rng(it_seed)
-        p, n, e, c = pts[remaining], nrm[remaining], eps[remaining], cos_min[remaining]
+        p, e, c = pts[remaining], eps[remaining], cos_min[remaining]
+        n_of = {shape: nrm[shape][remaining] for shape in shapes}
         m = len(remaining)
         sub = rng.choice(m, params.tau_max, replace=False) if m > params.tau_max else np.arange(m)
         tree = cKDTree(p)
         fits = {}
         for shape in shapes:
-            fit = ransac.best_fit(shape, p, n, e, c, sub=sub, tree=tree, knn=params.knn, rng=rng,
-                                  radius_range=radius_range)
+            fit = ransac.best_fit(shape, p, n_of[shape], e, c, sub=sub, tree=tree,
+                                  knn=_knn(shape, params), rng=rng, radius_range=radius_range)
             if fit is not None:
                 fits[shape] = fit
         if not fits:
             break
-        best = max(fits.values(), key=lambda f: f.score)
-        if best.shape != "plane" and "plane" in fits:
-            flat = fits["plane"]
-            if flat.score >= params.plane_preference * best.score:
-                best = flat
-            else:  # does a plane explain the curved model's own inliers?
-                sel = best.inliers
-                pl = ransac.SHAPES["plane"].refine(p[sel], n[sel], {"normal": n[sel].mean(0)})
-                mask, explained = ransac.score_single("plane", pl, p[sel], n[sel], e[sel], c[sel])
-                if explained >= params.plane_preference * best.score:
-                    full = np.zeros(m, dtype=bool)
-                    full[np.flatnonzero(sel)[mask]] = True
-                    best = ransac.ShapeFit("plane", pl, full, explained, int(mask.sum()))
+        best = _choose(fits, p, n_of, e, c, params=params, radius_range=radius_range, rng=rng)
         if best.count <= tau_min:
             break
         inliers = np.flatnonzero(best.inliers)
         clusters = euclidean_clusters(p[inliers], tolerance_m=params.cluster_tolerance_m,
                                       min_points=tau_min)
-        taken = clusters >= 0
         mod = ransac.SHAPES[best.shape]
+        n = n_of[best.shape]
         for cid in range(int(clusters.max(initial=-1)) + 1):
             sel = inliers[clusters == cid]
+            if best.shape == "plane" and _narrow(p[sel], best.params["normal"], params):
+                clusters[clusters == cid] = -1  # a strip: a thin cylinder's job (fine pass)
+                continue
             fit_params = mod.refine(p[sel], n[sel], best.params) if len(sel) > 10 else best.params
             if best.shape != "plane" and not radius_range[0] <= fit_params["radius"] <= radius_range[1]:
                 fit_params = best.params
             found.append(_Found(best.shape, fit_params, np.zeros(0, np.intp), remaining[sel],
                                 segment, it_seed))
+        taken = clusters >= 0
         if taken.any():
             failures = 0
             drop = inliers[taken]
@@ -265,7 +378,9 @@ def extract_primitives(
     t = time.perf_counter()
     notify("normals", 0.0)
     radius = _normal_radius(z_vox, params)
-    nrm = estimate_normals(vox, radius_m=radius, camera_origins=cams)
+    nrm_wide = estimate_normals(vox, radius_m=radius, camera_origins=cams)
+    nrm_small = estimate_normals(vox, radius_m=radius.min(), camera_origins=cams)
+    nrm = {"plane": nrm_wide, "cylinder": nrm_small, "sphere": nrm_small}
     eps, cos_min = _thresholds(z_vox, params, floor_m=0.4 * params.voxel_m)
     timings["normals"] = time.perf_counter() - t
 
@@ -304,6 +419,7 @@ def extract_primitives(
                     shapes=("plane", "cylinder", "sphere"), radius_range=radius_range,
                     tau_min=params.tau_min, seed=seed, segment=int(sid), found=found,
                     on_step=on_step)
+    found = _merge_similar(found, vox, nrm_wide, eps, params)
     timings["ransac"] = time.perf_counter() - t
 
     t = time.perf_counter()
@@ -346,6 +462,81 @@ def extract_primitives(
     notify("done", 1.0)
     stats = {"n_voxels": len(vox), "n_segments": len(seg_ids), "floor_height": h0}
     return Extraction(tuple(primitives), labels, seg_out, timings, params, stats)
+
+
+def _similar(a: _Found, b: _Found, tol_m: float) -> bool:
+    """Do two fits of one shape describe the same surface (parameters only)?
+
+    ``tol_m`` is the distance threshold at their range: radii and axes may differ by that much
+    (thin cylinders' radii are no better known than the noise).
+    """
+    if a.shape != b.shape:
+        return False
+    cos10 = np.cos(np.deg2rad(10.0))
+    if a.shape == "plane":
+        return abs(float(a.params["normal"] @ b.params["normal"])) >= cos10
+    ra, rb = a.params["radius"], b.params["radius"]
+    if abs(ra - rb) > max(0.2 * max(ra, rb), tol_m):
+        return False
+    if a.shape == "sphere":
+        gap = float(np.linalg.norm(a.params["center"] - b.params["center"]))
+        return gap < max(0.3 * max(ra, rb), tol_m)
+    if abs(float(a.params["axis"] @ b.params["axis"])) < cos10:
+        return False
+    d = b.params["point"] - a.params["point"]
+    d = d - (d @ a.params["axis"]) * a.params["axis"]
+    return float(np.linalg.norm(d)) < max(0.5 * max(ra, rb), tol_m)
+
+
+def _merge_similar(found: list[_Found], pts, nrm, eps, params: ExtractParams) -> list[_Found]:
+    """Merge coarse fits of one surface that RANSAC returned in pieces (far walls in slabs,
+    a pipe in arcs): same shape, similar parameters, each lying on the other's surface within
+    the thresholds, and touching (closer than the clustering tolerance)."""
+    n = len(found)
+    parent = list(range(n))
+
+    def root(i: int) -> int:
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    trees: dict[int, cKDTree] = {}
+    for i in range(n):
+        for j in range(i + 1, n):
+            a, b = found[i], found[j]
+            tol = float(np.median(eps[np.r_[a.voxels[:200], b.voxels[:200]]]))
+            if root(i) == root(j) or not _similar(a, b, tol):
+                continue
+            pb = pts[b.voxels]
+            if np.median(_distance_to(a, pb) / eps[b.voxels]) > 1.0:
+                continue
+            if np.median(_distance_to(b, pts[a.voxels]) / eps[a.voxels]) > 1.0:
+                continue
+            if i not in trees:
+                trees[i] = cKDTree(pts[a.voxels])
+            gap = trees[i].query(pb[:: max(1, len(pb) // 2000)], k=1)[0].min()
+            if gap <= params.cluster_tolerance_m:
+                parent[root(j)] = root(i)
+    groups: dict[int, list[int]] = {}
+    for i in range(n):
+        groups.setdefault(root(i), []).append(i)
+    merged = []
+    for members in groups.values():
+        first = found[members[0]]
+        if len(members) == 1:
+            merged.append(first)
+            continue
+        vox = np.concatenate([found[k].voxels for k in members])
+        mod = ransac.SHAPES[first.shape]
+        biggest = max((found[k] for k in members), key=lambda f: len(f.voxels))
+        refit = mod.refine(pts[vox], nrm[vox], biggest.params)
+        if first.shape != "plane" and not (
+            params.radius_range_m[0] <= refit["radius"] <= params.radius_range_m[1]
+        ):
+            refit = biggest.params
+        merged.append(_Found(first.shape, refit, first.raw, vox, biggest.segment, biggest.seed))
+    return merged
 
 
 def _distance_to(found: _Found, points: np.ndarray) -> np.ndarray:
@@ -393,13 +584,14 @@ def _thin_pass(raw, raw_label, z_raw, cams, params: ExtractParams, seed: int, fo
         return
     fine, inv, _ = voxel_downsample(raw[left], params.thin_voxel_m)
     z = _ranges(fine, cams)
-    keep = z < 2.5  # beyond, depth steps exceed a thin cylinder's diameter
+    keep = z < 3.0  # beyond, depth steps (2.9 cm) exceed a thin cylinder's diameter
     groups = euclidean_clusters(fine[keep], tolerance_m=0.02, min_points=params.thin_tau_min)
     if groups.max(initial=-1) < 0:
         return
     idx = np.flatnonzero(keep)
     pts = fine[idx]
-    nrm = estimate_normals(pts, radius_m=max(3 * params.thin_voxel_m, 0.012), camera_origins=cams)
+    nrm_fine = estimate_normals(pts, radius_m=max(3 * params.thin_voxel_m, 0.012), camera_origins=cams)
+    nrm = dict.fromkeys(("plane", "cylinder", "sphere"), nrm_fine)
     thin_params = replace(params, eps_max_m=0.012, normal_tol_far_deg=params.normal_tol_deg)
     eps, cos_min = _thresholds(z[idx], thin_params, floor_m=0.003)
     start = len(found)
@@ -410,20 +602,26 @@ def _thin_pass(raw, raw_label, z_raw, cams, params: ExtractParams, seed: int, fo
                     radius_range=(params.radius_range_m[0], params.thin_max_radius_m),
                     tau_min=params.thin_tau_min, seed=seed, segment=-(gid + 2), found=found)
     # keep only plausible thin curved primitives; planes here are scraps of bigger surfaces
-    new = found[start:]
+    new = _merge_similar(found[start:], pts, nrm_fine, eps, thin_params)
     del found[start:]
-    fine_label = np.full(len(fine), -1, dtype=np.int32)
-    for f in new:
-        if f.shape == "plane" or not _plausible_thin(f, pts[f.voxels]):
-            continue
-        found.append(f)
-        fine_label[idx[f.voxels]] = len(found) - 1
-    cand = fine_label[inv]
-    eps_raw, _ = _thresholds(z_raw[left], thin_params, floor_m=0.004)
-    for i in np.unique(cand[cand >= 0]):
-        sel = np.flatnonzero(cand == i)
-        ok = _distance_to(found[i], raw[left[sel]]) <= eps_raw[sel]
-        raw_label[left[sel[ok]]] = i
+    found.extend(f for f in new if f.shape != "plane" and _plausible_thin(f, pts[f.voxels]))
+    # Raw points left over join the nearest thin primitive whose surface they lie on, within
+    # its extent: its fine-voxel inliers alone miss the raw noise around a 3 cm leg.
+    eps_raw, _ = _thresholds(z_raw[left], params, floor_m=0.004)
+    eps_raw = np.minimum(eps_raw, 0.02)
+    best = np.full(len(left), np.inf)
+    for i in range(start, len(found)):
+        f = found[i]
+        d = _distance_to(f, raw[left])
+        inside = d <= eps_raw
+        if f.shape == "cylinder":
+            axis, point = f.params["axis"], f.params["point"]
+            along = (raw[left] - point) @ axis
+            seen = (pts[f.voxels] - point) @ axis
+            inside &= (along >= seen.min() - 0.02) & (along <= seen.max() + 0.02)
+        better = inside & (d < best)
+        best[better] = d[better]
+        raw_label[left[better]] = i
 
 
 def _plausible_thin(f: _Found, pts: np.ndarray) -> bool:

@@ -36,9 +36,7 @@ def refine(points: np.ndarray, normals: np.ndarray, params: dict) -> dict:
     """Total-least-squares plane through ``points`` (one hypothesis, unbatched)."""
     centre = points.mean(axis=0)
     _, _, vt = np.linalg.svd(points - centre, full_matrices=False)
-    normal = vt[2]
-    if normal @ params["normal"] < 0:
-        normal = -normal
+    normal = vt[2] if vt[2] @ params["normal"] >= 0 else -vt[2]
     return {"normal": normal, "offset": float(-normal @ centre)}
 
 
