@@ -56,7 +56,8 @@ class ExtractParams:
     normal_tol_deg, normal_tol_far_deg : normal tolerance near (≤ 1.5 m) and from 3.5 m range, deg.
     normal_radius_m : smallest normal-estimation radius, m (grows with range).
     cluster_tolerance_m : Euclidean clustering link length, m.
-    radius_range_m : accepted cylinder / sphere radii, m.
+    radius_range_m : accepted cylinder radii, m (a tunnel is a cylinder too).
+    sphere_radius_range_m : accepted sphere radii, m.
     plane_preference : a curved model loses to the plane when the plane explains this fraction
         of its score.
     flat_fraction : a curved model also loses when one plane found among its own inliers
@@ -83,8 +84,9 @@ class ExtractParams:
     normal_radius_m: float = 0.035
     cluster_tolerance_m: float = 0.05
     radius_range_m: tuple[float, float] = (0.01, 3.0)
+    sphere_radius_range_m: tuple[float, float] = (0.01, 1.0)
     plane_preference: float = 0.8
-    min_arc_deg: float = 60.0
+    min_arc_deg: float = 75.0
     min_plane_width_m: float = 0.08
     flat_fraction: float = 0.5
     knn: int = 24
@@ -170,6 +172,14 @@ def _narrow(points: np.ndarray, normal: np.ndarray, params: ExtractParams) -> bo
     return bool(width < params.min_plane_width_m)
 
 
+def _radii(shape: str, radius_range, params: ExtractParams) -> tuple[float, float]:
+    """Accepted radii of ``shape``: the pass's cylinder range, narrowed for spheres."""
+    if shape != "sphere":
+        return radius_range
+    lo, hi = params.sphere_radius_range_m
+    return (max(lo, radius_range[0]), min(hi, radius_range[1]))
+
+
 def _knn(shape: str, params: ExtractParams) -> int:
     """Sampling neighbourhood: curved shapes need their two samples further apart, or the
     axis (the cross product of two noisy, nearly parallel normals) is noise."""
@@ -190,21 +200,35 @@ def _flat_explains(fit, p, n_of, e, c, fraction: float, *, params, rng) -> ransa
     flat = ransac.best_fit("plane", p[sel], n, e[sel], c[sel], sub=np.arange(len(sel)),
                            tree=cKDTree(p[sel]), knn=params.knn, rng=rng,
                            radius_range=params.radius_range_m)
-    if flat is None or flat.score < fraction * fit.score * len(sel) / max(fit.count, 1):
+    if flat is None:
+        return None
+    # Compare both models on the curved fit's inliers at half the threshold, where a plane
+    # through a pipe loses the points its curvature takes away and a plane on a box face loses
+    # nothing (at full far-range thresholds both explain almost everything).
+    half = 0.5 * e[sel]
+    _, flat_tight = ransac.score_single("plane", flat.params, p[sel], n, half, c[sel])
+    _, curved_tight = ransac.score_single(fit.shape, fit.params, p[sel], n, half, c[sel])
+    if flat_tight < fraction * curved_tight:
         return None
     mask, score = ransac.score_single("plane", flat.params, p, n_of["plane"], e, c)
     return ransac.ShapeFit("plane", flat.params, mask, score, int(mask.sum()))
 
 
-def _arc_deg(fit: ransac.ShapeFit, p: np.ndarray) -> float:
-    """How far round its axis (cylinder) or centre (sphere) a curved fit's inliers reach, deg.
+def _arc_deg(fit: ransac.ShapeFit, p: np.ndarray, tolerance_m: float) -> float:
+    """How far round its axis (cylinder) or centre (sphere) a curved fit's largest connected
+    piece of inliers reaches, deg.
 
     Curvature is only evidence when the surface turns visibly: a cylinder whose inliers span a
-    few degrees of arc is a plane within the noise, whatever its score.
+    few degrees of arc is a plane within the noise, whatever its score. The largest piece is
+    measured because a 1 m cylinder can pass through a box top and a patch of wall, whose
+    union spans a wide arc that no single surface does.
     """
     pts = p[fit.inliers]
     if len(pts) < 10:
         return 0.0
+    pts = pts[:: max(1, len(pts) // 20000)]
+    pieces = euclidean_clusters(pts, tolerance_m=tolerance_m)
+    pts = pts[pieces == 0]
     if fit.shape == "sphere":
         d = pts - fit.params["center"]
         d /= np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-12)
@@ -215,13 +239,13 @@ def _arc_deg(fit: ransac.ShapeFit, p: np.ndarray) -> float:
     radial = pts - fit.params["point"]
     radial -= np.outer(radial @ axis, axis)
     u = radial.mean(axis=0)
-    if np.linalg.norm(u) < 1e-9:  # seen all round: the mean radial vector cancels out
+    if np.linalg.norm(u) < 1e-3 * fit.params["radius"]:  # seen all round: mean cancels out
         return 360.0
     u /= np.linalg.norm(u)
     w = np.cross(axis, u)
-    ang = np.degrees(np.arctan2(radial @ w, radial @ u))
-    bins = np.bincount(((ang + 180.0) // 10).astype(int).clip(0, 35), minlength=36)
-    return 10.0 * float((bins >= max(2, 0.005 * len(pts))).sum())
+    ang = np.degrees(np.arctan2(radial @ w, radial @ u))  # 0 = the mean direction
+    lo, hi = np.percentile(ang, [5.0, 95.0])
+    return float((hi - lo) / 0.9)  # the 5-95 % spread, scaled to the whole arc
 
 
 def _choose(fits, p, n_of, e, c, *, params: ExtractParams, radius_range, rng):
@@ -234,7 +258,8 @@ def _choose(fits, p, n_of, e, c, *, params: ExtractParams, radius_range, rng):
     better (a plane through the top of a pipe), found by RANSAC on those inliers alone.
     """
     fits = {k: f for k, f in fits.items()
-            if k == "plane" or "plane" not in fits or _arc_deg(f, p) >= params.min_arc_deg}
+            if k == "plane" or "plane" not in fits
+            or _arc_deg(f, p, params.cluster_tolerance_m) >= params.min_arc_deg}
     best = max(fits.values(), key=lambda f: f.score)
     if best.shape != "plane" and "plane" in fits:
         flat = fits["plane"]
@@ -254,13 +279,14 @@ def _choose(fits, p, n_of, e, c, *, params: ExtractParams, radius_range, rng):
     for shape in (s for s in fits if s != "plane"):
         local = ransac.best_fit(shape, p[sel], n_of[shape][sel], e[sel], c[sel],
                                 sub=np.arange(len(sel)), tree=local_tree,
-                                knn=_knn(shape, params), rng=rng, radius_range=radius_range,
-                                max_batches=10)
+                                knn=_knn(shape, params), rng=rng,
+                                radius_range=_radii(shape, radius_range, params), max_batches=10)
         if local is None or local.score < plane_here / params.plane_preference:
             continue
         mask, score = ransac.score_single(shape, local.params, p, n_of[shape], e, c)
         curved = ransac.ShapeFit(shape, local.params, mask, score, int(mask.sum()))
-        if (score > best.score and _arc_deg(curved, p) >= params.min_arc_deg
+        if (score > best.score
+                and _arc_deg(curved, p, params.cluster_tolerance_m) >= params.min_arc_deg
                 and _flat_explains(curved, p, n_of, e, c, params.flat_fraction, params=params,
                                    rng=rng) is None):
             best = curved
@@ -292,7 +318,8 @@ def _algorithm1(
         fits = {}
         for shape in shapes:
             fit = ransac.best_fit(shape, p, n_of[shape], e, c, sub=sub, tree=tree,
-                                  knn=_knn(shape, params), rng=rng, radius_range=radius_range)
+                                  knn=_knn(shape, params), rng=rng,
+                                  radius_range=_radii(shape, radius_range, params))
             if fit is not None:
                 fits[shape] = fit
         if not fits:
@@ -311,7 +338,8 @@ def _algorithm1(
                 clusters[clusters == cid] = -1  # a strip: a thin cylinder's job (fine pass)
                 continue
             fit_params = mod.refine(p[sel], n[sel], best.params) if len(sel) > 10 else best.params
-            if best.shape != "plane" and not radius_range[0] <= fit_params["radius"] <= radius_range[1]:
+            lo, hi = _radii(best.shape, radius_range, params)
+            if best.shape != "plane" and not lo <= fit_params["radius"] <= hi:
                 fit_params = best.params
             found.append(_Found(best.shape, fit_params, np.zeros(0, np.intp), remaining[sel],
                                 segment, it_seed))
@@ -464,7 +492,7 @@ def extract_primitives(
     return Extraction(tuple(primitives), labels, seg_out, timings, params, stats)
 
 
-def _similar(a: _Found, b: _Found, tol_m: float) -> bool:
+def _similar(a: _Found, b: _Found, tol_m: float, max_angle_deg: float = 10.0) -> bool:
     """Do two fits of one shape describe the same surface (parameters only)?
 
     ``tol_m`` is the distance threshold at their range: radii and axes may differ by that much
@@ -472,7 +500,7 @@ def _similar(a: _Found, b: _Found, tol_m: float) -> bool:
     """
     if a.shape != b.shape:
         return False
-    cos10 = np.cos(np.deg2rad(10.0))
+    cos10 = np.cos(np.deg2rad(max_angle_deg))
     if a.shape == "plane":
         return abs(float(a.params["normal"] @ b.params["normal"])) >= cos10
     ra, rb = a.params["radius"], b.params["radius"]
@@ -488,55 +516,60 @@ def _similar(a: _Found, b: _Found, tol_m: float) -> bool:
     return float(np.linalg.norm(d)) < max(0.5 * max(ra, rb), tol_m)
 
 
-def _merge_similar(found: list[_Found], pts, nrm, eps, params: ExtractParams) -> list[_Found]:
-    """Merge coarse fits of one surface that RANSAC returned in pieces (far walls in slabs,
-    a pipe in arcs): same shape, similar parameters, each lying on the other's surface within
-    the thresholds, and touching (closer than the clustering tolerance)."""
-    n = len(found)
-    parent = list(range(n))
+def _merge_similar(
+    found: list[_Found], pts, nrm, eps, params: ExtractParams, *, max_angle_deg: float = 10.0
+) -> list[_Found]:
+    """Merge fits of one surface that RANSAC returned in pieces (far walls in slabs, a pipe or
+    a tunnel in arcs, a leg in stubs).
 
-    def root(i: int) -> int:
-        while parent[i] != i:
-            parent[i] = parent[parent[i]]
-            i = parent[i]
-        return i
+    Two fits merge when they have one shape and similar parameters, touch (closer than the
+    clustering tolerance), and one refitted model explains their union about as well as each
+    explains its own points (inlier fraction within the distance thresholds, at least 90 % of
+    theirs). Merging repeats until no pair qualifies.
+    """
+    groups = [f for f in found]
+    rng = np.random.default_rng(0)
 
-    trees: dict[int, cKDTree] = {}
-    for i in range(n):
-        for j in range(i + 1, n):
-            a, b = found[i], found[j]
-            tol = float(np.median(eps[np.r_[a.voxels[:200], b.voxels[:200]]]))
-            if root(i) == root(j) or not _similar(a, b, tol):
-                continue
-            pb = pts[b.voxels]
-            if np.median(_distance_to(a, pb) / eps[b.voxels]) > 1.0:
-                continue
-            if np.median(_distance_to(b, pts[a.voxels]) / eps[a.voxels]) > 1.0:
-                continue
-            if i not in trees:
-                trees[i] = cKDTree(pts[a.voxels])
-            gap = trees[i].query(pb[:: max(1, len(pb) // 2000)], k=1)[0].min()
-            if gap <= params.cluster_tolerance_m:
-                parent[root(j)] = root(i)
-    groups: dict[int, list[int]] = {}
-    for i in range(n):
-        groups.setdefault(root(i), []).append(i)
-    merged = []
-    for members in groups.values():
-        first = found[members[0]]
-        if len(members) == 1:
-            merged.append(first)
-            continue
-        vox = np.concatenate([found[k].voxels for k in members])
-        mod = ransac.SHAPES[first.shape]
-        biggest = max((found[k] for k in members), key=lambda f: len(f.voxels))
-        refit = mod.refine(pts[vox], nrm[vox], biggest.params)
-        if first.shape != "plane" and not (
-            params.radius_range_m[0] <= refit["radius"] <= params.radius_range_m[1]
-        ):
-            refit = biggest.params
-        merged.append(_Found(first.shape, refit, first.raw, vox, biggest.segment, biggest.seed))
-    return merged
+    def sample(idx: np.ndarray, k: int = 3000) -> np.ndarray:
+        return idx if len(idx) <= k else rng.choice(idx, k, replace=False)
+
+    def inlier_fraction(f: _Found, idx: np.ndarray) -> float:
+        return float(np.mean(_distance_to(f, pts[idx]) <= eps[idx]))
+
+    own = [inlier_fraction(f, sample(f.voxels)) for f in groups]
+    changed = True
+    while changed:
+        changed = False
+        for i in range(len(groups)):
+            for j in range(i + 1, len(groups)):
+                a, b = groups[i], groups[j]
+                tol = float(np.median(eps[np.r_[a.voxels[:200], b.voxels[:200]]]))
+                if not _similar(a, b, 2.0 * tol, max_angle_deg):
+                    continue
+                sa, sb = sample(a.voxels), sample(b.voxels)
+                gap = cKDTree(pts[sa]).query(pts[sb[:: max(1, len(sb) // 1000)]], k=1)[0].min()
+                if gap > params.cluster_tolerance_m:
+                    continue
+                union = np.concatenate([a.voxels, b.voxels])
+                mod = ransac.SHAPES[a.shape]
+                big = a if len(a.voxels) >= len(b.voxels) else b
+                su = sample(union)
+                refit = mod.refine(pts[su], nrm[su], big.params)
+                lo, hi = _radii(a.shape, params.radius_range_m, params)
+                if a.shape != "plane" and not lo <= refit["radius"] <= hi:
+                    continue
+                merged = _Found(a.shape, refit, a.raw, union, big.segment, big.seed)
+                frac = inlier_fraction(merged, su)
+                expect = (own[i] * len(a.voxels) + own[j] * len(b.voxels)) / len(union)
+                if frac < 0.9 * expect:
+                    continue
+                groups[i], own[i] = merged, frac
+                del groups[j], own[j]
+                changed = True
+                break
+            if changed:
+                break
+    return groups
 
 
 def _distance_to(found: _Found, points: np.ndarray) -> np.ndarray:
@@ -602,7 +635,7 @@ def _thin_pass(raw, raw_label, z_raw, cams, params: ExtractParams, seed: int, fo
                     radius_range=(params.radius_range_m[0], params.thin_max_radius_m),
                     tau_min=params.thin_tau_min, seed=seed, segment=-(gid + 2), found=found)
     # keep only plausible thin curved primitives; planes here are scraps of bigger surfaces
-    new = _merge_similar(found[start:], pts, nrm_fine, eps, thin_params)
+    new = _merge_similar(found[start:], pts, nrm_fine, eps, thin_params, max_angle_deg=20.0)
     del found[start:]
     found.extend(f for f in new if f.shape != "plane" and _plausible_thin(f, pts[f.voxels]))
     # Raw points left over join the nearest thin primitive whose surface they lie on, within

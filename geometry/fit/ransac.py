@@ -61,7 +61,13 @@ def _sample(mod, pts, nrm, tree, sub, knn, k, rng, cos_tol, radius_range):
     _, neighbours = tree.query(pts[seeds], k=kk)
     neighbours = neighbours.reshape(k, kk)
     picks = rng.integers(1, kk, size=(k, mod.N_SAMPLES - 1)) if kk > 1 else np.zeros((k, 1), int)
-    idx = np.concatenate([seeds[:, None], np.take_along_axis(neighbours, picks, axis=1)], axis=1)
+    others = np.take_along_axis(neighbours, picks, axis=1)
+    if mod is not plane:
+        # A quarter of the pairs take their partner anywhere in the subset: two normals a few cm apart
+        # on a 2 m tunnel wall are parallel within the noise, so large radii need far pairs.
+        far = rng.random(k) < 0.25
+        others[far, 0] = sub[rng.integers(len(sub), size=int(far.sum()))]
+    idx = np.concatenate([seeds[:, None], others], axis=1)
     p, n = pts[idx], nrm[idx]
     if mod is plane:
         return plane.from_samples(p, n, cos_tol)
