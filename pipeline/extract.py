@@ -1,0 +1,308 @@
+"""One call from a scene to its ``afford.extract/1`` result: the CLI and the HTTP API both use it.
+
+:func:`run_extract` loads a scene (any format :func:`afford.geometry.io.load_scene` reads, or an
+already loaded :class:`~afford.geometry.scene.Scene`), runs Algorithm 1
+(:func:`afford.geometry.extract.extract_primitives`), optionally evaluates affordance rules on the
+primitives (:mod:`afford.engine`), and returns an :class:`ExtractResult` whose
+:meth:`~ExtractResult.to_json` is the output contract::
+
+    {"schema": "afford.extract/1",
+     "input": {"path", "format", "n_points", "n_valid", ...loader details},
+     "up": [x, y, z], "up_source": "given" | "manifest" | "camera_poses" | "estimated" | "default",
+     "timings_s": {"load": s, <extraction stages>: s, ["rules": s,] "total": s},
+     "primitives": [{"id", "type", "n_points", "params": {...}}, ...],
+     "hypotheses": [...]}
+
+Per-point outputs (``extraction.labels``, ``extraction.segments``) are (N,) int32 arrays over the
+input points in file order, invalid points included (label -1).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+if TYPE_CHECKING:  # heavy modules are imported when used
+    from afford.geometry.extract import Extraction, ExtractParams
+    from afford.geometry.scene import Scene
+
+SCHEMA = "afford.extract/1"
+"""Schema string of :meth:`ExtractResult.to_json`; bump it on any incompatible change."""
+
+TOP_LEVEL_KEYS = ("schema", "input", "up", "up_source", "timings_s", "primitives", "hypotheses")
+"""The keys of the ``afford.extract/1`` document, in order."""
+
+UpArg = None | str | Sequence[float]
+
+__all__ = ["SCHEMA", "TOP_LEVEL_KEYS", "ExtractResult", "jsonable", "run_extract"]
+
+
+@dataclass(frozen=True, eq=False)
+class ExtractResult:
+    """What :func:`run_extract` found in one scene.
+
+    Attributes
+    ----------
+    scene : Scene
+        The loaded scene (points in file order, up direction and how it was obtained).
+    extraction : Extraction
+        Algorithm 1's output: ``primitives``, per-point ``labels`` (and ``segments``), timings.
+    hypotheses : tuple
+        Affordance hypotheses from the rules (each with ``to_json()``); empty without rules.
+    timings_s : dict of str to float
+        Wall time per stage in seconds: ``load``, the extraction stages, ``rules`` (with rules)
+        and ``total``.
+    rules_path : str or None
+        The rule file evaluated, if any.
+    """
+
+    scene: Scene
+    extraction: Extraction
+    hypotheses: tuple[Any, ...] = ()
+    timings_s: dict[str, float] = field(default_factory=dict)
+    rules_path: str | None = None
+
+    @property
+    def primitives(self) -> tuple[Any, ...]:
+        """The extracted primitives (``Plane`` / ``Cylinder`` / ``Sphere``)."""
+        return tuple(self.extraction.primitives)
+
+    @property
+    def labels(self) -> np.ndarray:
+        """(N,) int32 primitive id per input point, -1 where none."""
+        return np.asarray(self.extraction.labels, dtype=np.int32)
+
+    def to_json(self) -> dict[str, Any]:
+        """The ``afford.extract/1`` document (plain JSON types; non-finite floats become null)."""
+        scene = self.scene
+        source = dict(scene.source) if scene.source else {}
+        inp: dict[str, Any] = {
+            "path": source.pop("path", None),
+            "format": source.pop("format", None),
+            "n_points": scene.n_points,
+            "n_valid": scene.n_valid,
+        }
+        source.pop("n_points", None)
+        source.pop("n_valid", None)
+        inp.update(source)
+        if self.rules_path is not None:
+            inp.setdefault("rules", self.rules_path)
+        doc = {
+            "schema": SCHEMA,
+            "input": inp,
+            "up": [float(v) for v in np.asarray(scene.up, dtype=float).reshape(3)],
+            "up_source": scene.up_source,
+            "timings_s": {k: round(float(v), 6) for k, v in self.timings_s.items()},
+            "primitives": [p.to_json() for p in self.extraction.primitives],
+            "hypotheses": [h.to_json() for h in self.hypotheses],
+        }
+        return jsonable(doc)
+
+
+def jsonable(obj: Any) -> Any:
+    """``obj`` with numpy scalars/arrays, paths and tuples turned into plain JSON types.
+
+    Non-finite floats become ``None`` so that the document is strict JSON.
+    """
+    if isinstance(obj, Mapping):
+        return {str(k): jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (str, bool)) or obj is None:
+        return obj
+    if isinstance(obj, (int, np.integer)):
+        return int(obj)
+    if isinstance(obj, (float, np.floating)):
+        value = float(obj)
+        return value if math.isfinite(value) else None
+    if isinstance(obj, np.bool_):
+        return bool(obj)
+    if isinstance(obj, np.ndarray):
+        return jsonable(obj.tolist())
+    if isinstance(obj, (list, tuple, set, frozenset)):
+        return [jsonable(v) for v in obj]
+    if isinstance(obj, os.PathLike):
+        return os.fspath(obj)
+    if hasattr(obj, "to_json"):
+        return jsonable(obj.to_json())
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        return jsonable(dataclasses.asdict(obj))
+    return str(obj)
+
+
+def _parse_up(up: UpArg) -> str | tuple[float, float, float] | None:
+    """Validate ``up``: None, ``"auto"``, a ``"x,y,z"`` string or three numbers (not all zero)."""
+    if up is None:
+        return None
+    if isinstance(up, str):
+        text = up.strip().lower()
+        if text == "auto":
+            return "auto"
+        parts = text.replace(" ", "").split(",")
+    else:
+        parts = list(up)
+    try:
+        vec = tuple(float(p) for p in parts)
+    except (TypeError, ValueError):
+        raise ValueError(f"up: expected 'auto' or three numbers x,y,z, got {up!r}") from None
+    if len(vec) != 3 or not all(math.isfinite(v) for v in vec):
+        raise ValueError(f"up: expected 'auto' or three finite numbers x,y,z, got {up!r}")
+    if math.hypot(*vec) < 1e-12:
+        raise ValueError(f"up: the zero vector has no direction ({up!r})")
+    return vec  # type: ignore[return-value]
+
+
+def _with_up(scene: Scene, up: str | tuple[float, float, float] | None) -> Scene:
+    """Apply an explicit up direction to an already loaded scene."""
+    if up is None:
+        return scene
+    if up == "auto":
+        from afford.geometry.up import resolve_up
+
+        frame = scene.source.get("frame") if scene.source else None
+        vec, source = resolve_up(scene.points, scene.valid, up="auto", frame=frame)
+        return dataclasses.replace(scene, up=np.asarray(vec, dtype=float), up_source=source)
+    vec = np.asarray(up, dtype=float)
+    return dataclasses.replace(scene, up=vec / np.linalg.norm(vec), up_source="given")
+
+
+def _make_params(params: ExtractParams | Mapping[str, Any] | None) -> ExtractParams | None:
+    if params is None or not isinstance(params, Mapping):
+        return params
+    from afford.geometry.extract import ExtractParams
+
+    names = {f.name for f in dataclasses.fields(ExtractParams)}
+    unknown = sorted(set(params) - names)
+    if unknown:
+        raise ValueError(f"unknown extraction parameter(s): {', '.join(unknown)}")
+    return ExtractParams(**dict(params))
+
+
+def run_extract(
+    scene: str | os.PathLike[str] | Scene,
+    *,
+    up: UpArg = None,
+    scale: float | None = None,
+    seed: int = 0,
+    rules: str | os.PathLike[str] | Any | None = None,
+    params: ExtractParams | Mapping[str, Any] | None = None,
+    progress: Callable[[str, float], None] | None = None,
+) -> ExtractResult:
+    """Load a scene, extract its primitives (Algorithm 1) and, with rules, its hypotheses.
+
+    Parameters
+    ----------
+    scene : path or Scene
+        A cloud file (PLY, PCD, XYZ/TXT, NPY), a folder with a ``scene.yaml`` manifest, or an
+        already loaded scene.
+    up : None, "auto", "x,y,z" or (3,) floats
+        Up direction: None takes the manifest's / camera poses' / loader default, ``"auto"``
+        estimates it from the dominant horizontal support plane, a vector is used as given.
+    scale : float, optional
+        Factor from file units to metres (0.001 for millimetres); only with a path.
+    seed : int
+        RANSAC seed; the same seed gives the same output.
+    rules : path or rule set, optional
+        Affordance rules (``.aff``) evaluated on the primitives; None gives no hypotheses.
+    params : ExtractParams or mapping, optional
+        Tuning parameters of Algorithm 1 (a mapping is passed to ``ExtractParams(**params)``);
+        None takes the documented defaults.
+    progress : callable(stage, done), optional
+        Called with a stage name and its completion in [0, 1].
+
+    Returns
+    -------
+    ExtractResult
+        Use ``.to_json()`` for the ``afford.extract/1`` document.
+
+    Raises
+    ------
+    afford.geometry.io.SceneReadError
+        The scene cannot be read (names the file, line and field).
+    afford.engine.RuleError
+        The rule file does not parse or check.
+    ValueError
+        Bad parameters (``up``, ``scale``, ``params``).
+    """
+    t_start = time.perf_counter()
+    report = progress if progress is not None else (lambda stage, done: None)
+    up_arg = _parse_up(up)
+    if scale is not None and not (
+        isinstance(scale, (int, float)) and math.isfinite(scale) and scale > 0
+    ):
+        raise ValueError(f"scale: expected a positive number, got {scale!r}")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
+        raise ValueError(f"seed: expected an integer, got {seed!r}")
+    extract_params = _make_params(params)
+
+    # Rules first: a typo in the rule file should not cost a whole extraction.
+    ruleset, rules_path = None, None
+    t_rules_load = 0.0
+    if rules is not None:
+        from afford import engine
+
+        t0 = time.perf_counter()
+        if isinstance(rules, (str, os.PathLike)):
+            rules_path = os.fspath(rules)
+            ruleset = engine.load_rules(rules_path)
+        else:
+            ruleset = rules
+            rules_path = getattr(rules, "path", None)
+            rules_path = None if rules_path is None else os.fspath(rules_path)
+        t_rules_load = time.perf_counter() - t0
+
+    timings: dict[str, float] = {}
+    report("load", 0.0)
+    t0 = time.perf_counter()
+    if isinstance(scene, (str, os.PathLike)):
+        from afford.geometry.io import load_scene
+
+        loaded = load_scene(Path(scene), up=up_arg, scale=scale)
+    else:
+        if scale is not None:
+            raise ValueError("scale applies when reading a file; this scene is already loaded")
+        loaded = _with_up(scene, up_arg)
+    timings["load"] = time.perf_counter() - t0
+    report("load", 1.0)
+
+    report("prepare", 0.0)  # importing the fitting stack (scipy, open3d) takes a moment
+    from afford.geometry.extract import extract_primitives
+
+    try:
+        extraction = extract_primitives(
+            loaded, params=extract_params, seed=int(seed), progress=progress
+        )
+    except ValueError as exc:
+        # Algorithm 1 rejects the scene itself (too few valid points, ...): name the input.
+        where = loaded.source.get("path") if loaded.source else None
+        if type(exc) is ValueError and where and str(where) not in str(exc):
+            raise ValueError(f"{where}: {exc}") from exc
+        raise
+    for stage, seconds in dict(getattr(extraction, "timings_s", {}) or {}).items():
+        if stage in ("load", "total", "rules"):
+            stage = f"extract_{stage}"
+        timings[str(stage)] = float(seconds)
+
+    hypotheses: tuple[Any, ...] = ()
+    if ruleset is not None:
+        from afford import engine
+
+        report("rules", 0.0)
+        t0 = time.perf_counter()
+        hypotheses = tuple(engine.evaluate(ruleset, extraction.primitives, up=loaded.up))
+        timings["rules"] = t_rules_load + time.perf_counter() - t0
+        report("rules", 1.0)
+    timings["total"] = time.perf_counter() - t_start
+    return ExtractResult(
+        scene=loaded,
+        extraction=extraction,
+        hypotheses=hypotheses,
+        timings_s=timings,
+        rules_path=rules_path,
+    )

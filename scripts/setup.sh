@@ -1,0 +1,107 @@
+#!/usr/bin/env bash
+# Set up afford in ./.venv on Debian/Ubuntu with nothing but Python 3 installed.
+#
+#   bash scripts/setup.sh && .venv/bin/afford demo
+#   bash scripts/setup.sh && .venv/bin/python -m pytest -q
+#
+# 1. System libraries open3d needs (libusb-1.0-0, libgl1, libegl1, libx11-6, libgomp1) and the
+#    venv module (python3-venv): installed with apt-get when run as root, otherwise named in a
+#    message (exit 1).
+# 2. .venv created if missing (or broken).
+# 3. pip install -e '.[test]', skipped when pyproject.toml is unchanged since the last run
+#    (a stamp file .venv/.afford-setup holds its hash). AFFORD_SETUP_FORCE=1 reinstalls.
+#
+# Environment: PYTHON (default python3), VENV (default .venv), AFFORD_SETUP_FORCE.
+set -euo pipefail
+
+cd "$(dirname "${BASH_SOURCE[0]}")/.."
+PYTHON="${PYTHON:-python3}"
+VENV="${VENV:-.venv}"
+STAMP="$VENV/.afford-setup"
+
+say() { printf 'setup: %s\n' "$*" >&2; }
+die() { printf 'setup: error: %s\n' "$*" >&2; exit 1; }
+
+# -- Python -----------------------------------------------------------------------------------
+command -v "$PYTHON" >/dev/null 2>&1 \
+    || die "$PYTHON not found; install Python >= 3.10 (Debian/Ubuntu: apt-get install -y python3)"
+"$PYTHON" -c 'import sys; sys.exit(sys.version_info < (3, 10))' \
+    || die "afford needs Python >= 3.10, $PYTHON is $("$PYTHON" -V 2>&1)"
+
+# -- system packages --------------------------------------------------------------------------
+APT_UPDATED=0
+install_system() {  # install_system PACKAGE... (root only; caller checked)
+    if [ "$APT_UPDATED" = 0 ]; then
+        say "apt-get update"
+        DEBIAN_FRONTEND=noninteractive apt-get update -qq >&2
+        APT_UPDATED=1
+    fi
+    say "apt-get install -y $*"
+    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends "$@" >&2
+}
+
+need_system() {  # need_system "why" PACKAGE...: install as root, else name them and stop
+    local why="$1"; shift
+    if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
+        install_system "$@"
+    else
+        die "missing system package(s) $* ($why); install them with:  sudo apt-get install -y $*  (then re-run this script)"
+    fi
+}
+
+LDCONFIG="$(command -v ldconfig || true)"
+for candidate in /sbin/ldconfig /usr/sbin/ldconfig; do
+    [ -n "$LDCONFIG" ] && break
+    [ -x "$candidate" ] && LDCONFIG="$candidate"
+done
+have_lib() {  # have_lib SONAME
+    if [ -n "$LDCONFIG" ]; then
+        "$LDCONFIG" -p 2>/dev/null | grep -q -F "$1 "
+    else
+        compgen -G "/usr/lib/*/$1" >/dev/null || compgen -G "/lib/*/$1" >/dev/null
+    fi
+}
+
+# shared libraries open3d's Python module links against, and their Debian/Ubuntu packages
+missing=()
+for pair in libusb-1.0.so.0:libusb-1.0-0 libGL.so.1:libgl1 libEGL.so.1:libegl1 \
+            libX11.so.6:libx11-6 libgomp.so.1:libgomp1; do
+    have_lib "${pair%%:*}" || missing+=("${pair##*:}")
+done
+if [ "${#missing[@]}" -gt 0 ]; then
+    need_system "shared libraries open3d needs" "${missing[@]}"
+fi
+
+if ! "$PYTHON" -c 'import ensurepip, venv' >/dev/null 2>&1; then
+    pyver="$("$PYTHON" -c 'import sys; print(f"{sys.version_info[0]}.{sys.version_info[1]}")')"
+    if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
+        install_system python3-venv || install_system "python${pyver}-venv"
+        "$PYTHON" -c 'import ensurepip, venv' >/dev/null 2>&1 \
+            || install_system "python${pyver}-venv"
+    else
+        die "'$PYTHON -m venv' is unavailable (missing system package python3-venv); install it with:  sudo apt-get install -y python3-venv  (then re-run this script)"
+    fi
+fi
+
+# -- virtual environment ----------------------------------------------------------------------
+if [ ! -x "$VENV/bin/python" ] || ! "$VENV/bin/python" -c 'import sys' >/dev/null 2>&1; then
+    [ -e "$VENV" ] && say "$VENV is broken; recreating it"
+    rm -rf "$VENV"
+    say "creating $VENV"
+    "$PYTHON" -m venv "$VENV"
+    rm -f "$STAMP"
+fi
+
+hash_of() { "$VENV/bin/python" -c 'import hashlib, sys; print(hashlib.sha256(open(sys.argv[1], "rb").read()).hexdigest())' "$1"; }
+want="$(hash_of pyproject.toml) $("$VENV/bin/python" -V 2>&1)"
+have="$(cat "$STAMP" 2>/dev/null || true)"
+if [ "${AFFORD_SETUP_FORCE:-0}" != 1 ] && [ "$want" = "$have" ] && [ -x "$VENV/bin/afford" ]; then
+    say "$VENV is up to date (pyproject.toml unchanged)"
+else
+    say "installing afford and its test dependencies into $VENV (pip install -e '.[test]')"
+    "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check -e '.[test]' >&2
+    "$VENV/bin/python" -c 'import open3d, afford' \
+        || die "the installed packages do not import (see the message above)"
+    printf '%s\n' "$want" > "$STAMP"
+    say "done: $VENV/bin/afford"
+fi
