@@ -172,6 +172,26 @@ def _with_up(scene: Scene, up: str | tuple[float, float, float] | None) -> Scene
     return dataclasses.replace(scene, up=vec / np.linalg.norm(vec), up_source="given")
 
 
+def _load(path: Path, *, up, scale, progress) -> Scene:
+    """Load a scene; RGB-D frames without camera poses are registered first (afford register)."""
+    from afford.geometry.io import SceneReadError, load_frames, load_scene
+
+    frames = load_frames(path) if path.is_dir() else None
+    if frames is None or frames.poses is not None or len(frames) < 2:
+        return load_scene(path, up=up, scale=scale)
+    if scale is not None:
+        raise SceneReadError(path, "scale applies to cloud files; depth frames carry their own "
+                             "depth scale")
+    from afford.geometry.register import fuse_registered, register_frames
+
+    n = len(frames)
+    result = register_frames(frames, progress=lambda i, total: progress("register", i / (total or n)))
+    if not np.isfinite(result.poses).all(axis=(1, 2)).any():
+        raise SceneReadError(path, "no frame could be tracked; see `afford register` for details")
+    scene = fuse_registered(frames, result.poses)
+    return _with_up(scene, up)
+
+
 def _make_params(params: ExtractParams | Mapping[str, Any] | None) -> ExtractParams | None:
     if params is None or not isinstance(params, Mapping):
         return params
@@ -261,9 +281,7 @@ def run_extract(
     report("load", 0.0)
     t0 = time.perf_counter()
     if isinstance(scene, (str, os.PathLike)):
-        from afford.geometry.io import load_scene
-
-        loaded = load_scene(Path(scene), up=up_arg, scale=scale)
+        loaded = _load(Path(scene), up=up_arg, scale=scale, progress=report)
     else:
         if scale is not None:
             raise ValueError("scale applies when reading a file; this scene is already loaded")

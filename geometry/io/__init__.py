@@ -7,7 +7,7 @@ clouds in millimetres raise its subclass `UnitsError`.
 
 from ._cloud import CloudData, unpack_rgb
 from ._errors import SceneReadError, UnitsError
-from ._load import MIN_VALID_POINTS, SUPPORTED_INPUTS, load_scene, read_cloud
+from ._load import MIN_VALID_POINTS, SUPPORTED_INPUTS, load_frames, load_scene, read_cloud
 from .lzf import LZFError, lzf_decompress
 from .pcd import read_pcd
 from .ply import read_ply
@@ -39,6 +39,7 @@ __all__ = [
     "backproject",
     "find_frames",
     "fuse_frames",
+    "load_frames",
     "load_scene",
     "lzf_decompress",
     "read_cloud",

@@ -295,6 +295,20 @@ def _concat_clouds(paths: list[Path]) -> tuple[CloudData, list[dict[str, Any]]]:
     return CloudData(points=points, colors=colors, fields=fields, meta=meta), metas
 
 
+def load_frames(path: str | Path, *, max_frames: int | None = None) -> RGBDFrames | None:
+    """The RGB-D frames of a folder (``scene.yaml`` manifest or frame files), or None when the
+    path holds a point cloud instead. Raises SceneReadError for a folder that holds neither."""
+    path = Path(path)
+    if not path.is_dir():
+        return None
+    if (path / "scene.yaml").is_file():
+        man = _load_manifest(path, max_frames=max_frames)
+        if man["by_role"]("cloud") or not man["by_role"]("depth"):
+            return None
+        return _frames_from_manifest(path, man).head(max_frames)
+    return find_frames(path).head(max_frames)
+
+
 def load_scene(
     path: str | Path,
     *,
