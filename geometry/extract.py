@@ -63,6 +63,7 @@ class ExtractParams:
     flat_fraction : a curved model also loses when one plane found among its own inliers
         scores this fraction of it.
     min_plane_width_m : planar clusters narrower than this (m) are left to the thin pass.
+    strip_width_m : planar clusters narrower than this (m) are re-tested as cylinders.
     min_arc_deg : a curved model must be seen over at least this arc round its axis (cylinder)
         or centre (sphere), deg, or it is a plane within the noise.
     knn : neighbourhood size of localised sampling.
@@ -88,6 +89,7 @@ class ExtractParams:
     plane_preference: float = 0.8
     min_arc_deg: float = 75.0
     min_plane_width_m: float = 0.08
+    strip_width_m: float = 0.3
     flat_fraction: float = 0.5
     knn: int = 24
     max_primitives: int = 300
@@ -162,14 +164,49 @@ def _seed_for(seed: int, *keys: int) -> int:
     return int(np.random.SeedSequence([seed, *(k % 2**32 for k in keys)]).generate_state(1)[0])
 
 
-def _narrow(points: np.ndarray, normal: np.ndarray, params: ExtractParams) -> bool:
-    """Is a planar cluster a strip narrower than ``min_plane_width_m`` (a post, a leg, a rail)?"""
-    q = points - points.mean(axis=0)
+def _plane_width(points: np.ndarray, normal: np.ndarray) -> float:
+    """Width of a planar cluster across its minor in-plane axis (±2σ), m."""
+    q = points[:: max(1, len(points) // 5000)]
+    q = q - q.mean(axis=0)
     q -= np.outer(q @ normal, normal)
-    sv = np.linalg.svd(q[:: max(1, len(q) // 5000)], compute_uv=False)
-    n = len(q[:: max(1, len(q) // 5000)])
-    width = 4.0 * sv[1] / np.sqrt(max(n, 1))  # ±2σ of the minor in-plane axis
-    return bool(width < params.min_plane_width_m)
+    sv = np.linalg.svd(q, compute_uv=False)
+    return float(4.0 * sv[1] / np.sqrt(max(len(q), 1)))
+
+
+def _curved_strip(sel, p, n_of, e, c, *, params: ExtractParams, radius_range, rng):
+    """A cylinder that explains a narrow planar cluster ``sel`` and the surface around it.
+
+    Returns ``(params, inliers)`` with inliers indexing ``p`` (the strip's connected piece of
+    the cylinder's inliers), or None. The strip alone looks flat by construction, so the
+    cylinder is judged on all its inliers: it must reach round the axis (arc test), hold more
+    points than the strip, and not be explained by one plane at half the threshold.
+    """
+    sub = sel if len(sel) <= 4000 else rng.choice(sel, 4000, replace=False)
+    nrm = n_of["cylinder"]
+    fit = ransac.best_fit("cylinder", p[sub], nrm[sub], e[sub], c[sub], sub=np.arange(len(sub)),
+                          tree=cKDTree(p[sub]), knn=_knn("cylinder", params), rng=rng,
+                          radius_range=radius_range, max_batches=10)
+    if fit is None or fit.params["radius"] > 0.5 * params.strip_width_m:
+        return None
+    mask, _ = ransac.score_single("cylinder", fit.params, p, nrm, e, c)
+    mask[sel] = True
+    idx = np.flatnonzero(mask)
+    pieces = euclidean_clusters(p[idx], tolerance_m=params.cluster_tolerance_m)
+    in_strip = np.isin(idx, sel)
+    piece = np.bincount(pieces[in_strip & (pieces >= 0)]).argmax()
+    idx = idx[pieces == piece]
+    if len(idx) < 1.2 * len(sel):
+        return None
+    full = np.zeros(len(p), dtype=bool)
+    full[idx] = True
+    _, score = ransac.score_single("cylinder", fit.params, p[idx], nrm[idx], e[idx], c[idx])
+    whole = ransac.ShapeFit("cylinder", fit.params, full, score, len(idx))
+    if _arc_deg(whole, p, params.cluster_tolerance_m) < params.min_arc_deg:
+        return None
+    if _flat_explains(whole, p, n_of, e, c, params.flat_fraction, params=params,
+                      rng=rng) is not None:
+        return None
+    return fit.params, idx
 
 
 def _radii(shape: str, radius_range, params: ExtractParams) -> tuple[float, float]:
@@ -332,21 +369,36 @@ def _algorithm1(
                                       min_points=tau_min)
         mod = ransac.SHAPES[best.shape]
         n = n_of[best.shape]
+        extra: list[np.ndarray] = []
         for cid in range(int(clusters.max(initial=-1)) + 1):
             sel = inliers[clusters == cid]
-            if best.shape == "plane" and _narrow(p[sel], best.params["normal"], params):
-                clusters[clusters == cid] = -1  # a strip: a thin cylinder's job (fine pass)
-                continue
-            fit_params = mod.refine(p[sel], n[sel], best.params) if len(sel) > 10 else best.params
-            lo, hi = _radii(best.shape, radius_range, params)
-            if best.shape != "plane" and not lo <= fit_params["radius"] <= hi:
-                fit_params = best.params
-            found.append(_Found(best.shape, fit_params, np.zeros(0, np.intp), remaining[sel],
+            shape, fit_params, sel_mod = best.shape, best.params, mod
+            if shape == "plane":
+                width = _plane_width(p[sel], best.params["normal"])
+                if width < params.min_plane_width_m:
+                    clusters[clusters == cid] = -1  # a strip: a thin cylinder's job (fine pass)
+                    continue
+                if width < params.strip_width_m and "cylinder" in shapes:
+                    # a long narrow "plane" is often a pipe or rail seen through loose
+                    # far-range thresholds: a cylinder that explains the strip better wins
+                    curved = _curved_strip(sel, p, n_of, e, c, params=params,
+                                           radius_range=radius_range, rng=rng)
+                    if curved is not None:
+                        shape, sel_mod = "cylinder", ransac.SHAPES["cylinder"]
+                        fit_params, sel = curved
+                        extra.append(sel)
+            n = n_of[shape]
+            if len(sel) > 10:
+                fit_params = sel_mod.refine(p[sel], n[sel], fit_params)
+            lo, hi = _radii(shape, radius_range, params)
+            if shape != "plane" and not lo <= fit_params["radius"] <= hi:
+                fit_params = best.params if shape == best.shape else curved[0]
+            found.append(_Found(shape, fit_params, np.zeros(0, np.intp), remaining[sel],
                                 segment, it_seed))
         taken = clusters >= 0
         if taken.any():
             failures = 0
-            drop = inliers[taken]
+            drop = np.unique(np.concatenate([inliers[taken], *extra]))
         else:
             failures += 1
             drop = inliers
@@ -439,13 +491,22 @@ def extract_primitives(
         notify("ransac", min(done[0] / total, 1.0))
 
     radius_range = params.radius_range_m
-    for sid in seg_ids[order]:
-        members = np.flatnonzero(seg_vox == sid)
+    by_segment = np.argsort(seg_vox, kind="stable")
+    starts = np.searchsorted(seg_vox[by_segment], seg_ids)
+    ends = np.searchsorted(seg_vox[by_segment], seg_ids, side="right")
+    # Segments too small for a primitive are pooled and run last as one more "segment":
+    # over-segmentation (flying pixels, quantisation strips) must not make surfaces vanish.
+    small = [by_segment[starts[k]:ends[k]] for k in order if seg_sizes[k] <= params.tau_min]
+    runs = [(int(seg_ids[k]), by_segment[starts[k]:ends[k]]) for k in order
+            if seg_sizes[k] > params.tau_min]
+    if small:
+        runs.append((-1, np.concatenate(small)))
+    for sid, members in runs:
         if len(members) <= params.tau_min:
             continue
         _algorithm1(vox, nrm, eps, cos_min, members, params=params,
                     shapes=("plane", "cylinder", "sphere"), radius_range=radius_range,
-                    tau_min=params.tau_min, seed=seed, segment=int(sid), found=found,
+                    tau_min=params.tau_min, seed=seed, segment=sid, found=found,
                     on_step=on_step)
     found = _merge_similar(found, vox, nrm_wide, eps, params)
     timings["ransac"] = time.perf_counter() - t
@@ -664,7 +725,7 @@ def _plausible_thin(f: _Found, pts: np.ndarray) -> bool:
     axis, point, radius = f.params["axis"], f.params["point"], f.params["radius"]
     vec = pts - point
     along = vec @ axis
-    if np.ptp(along) < 4 * radius:
+    if np.ptp(along) < 2 * radius:  # a mug is 2.5 radii tall
         return False
     radial = vec - np.outer(along, axis)
     u = radial[0] / max(np.linalg.norm(radial[0]), 1e-12)

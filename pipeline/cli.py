@@ -124,6 +124,25 @@ def _add_extract(subparsers: Any) -> None:
     )
     p.add_argument("--figure", metavar="OUT.png", default=None, help="write a Fig. 3c-style PNG")
     p.add_argument(
+        "--segments-figure",
+        metavar="OUT.png",
+        default=None,
+        help="write a Fig. 3b-style PNG of the segmentation",
+    )
+    p.add_argument(
+        "--segmentation",
+        choices=("euclidean", "lccp"),
+        default="euclidean",
+        help="segments Algorithm 1 runs on: Euclidean connected components of the voxel cloud, "
+        "or locally convex connected patches (LCCP, Stein et al. 2014)",
+    )
+    p.add_argument(
+        "--sensor",
+        choices=("kinect", "realsense", "stereo", "laser"),
+        default=None,
+        help="depth noise model that scales the fit thresholds (default: kinect)",
+    )
+    p.add_argument(
         "--seed", type=int, default=0, metavar="N", help="RANSAC seed; same seed, same output"
     )
     p.add_argument(
@@ -320,6 +339,7 @@ def cmd_extract(args: argparse.Namespace) -> int:
     labels_out = _check_output("--labels", args.labels)
     segments_out = _check_output("--segments", args.segments)
     figure_out = _check_output("--figure", args.figure)
+    segments_figure_out = _check_output("--segments-figure", args.segments_figure)
     if args.tau_min is not None and args.tau_max is not None and args.tau_min >= args.tau_max:
         raise CliError(f"--tau-min {args.tau_min} must be smaller than --tau-max {args.tau_max}")
     overrides = {
@@ -328,6 +348,7 @@ def cmd_extract(args: argparse.Namespace) -> int:
             ("voxel_m", args.voxel),
             ("tau_min", args.tau_min),
             ("tau_max", args.tau_max),
+            ("sensor", args.sensor),
         )
         if value is not None
     }
@@ -343,6 +364,7 @@ def cmd_extract(args: argparse.Namespace) -> int:
                 seed=args.seed,
                 rules=args.rules,
                 params=overrides or None,
+                segmentation=args.segmentation,
                 progress=progress,
             )
             if labels_out is not None:
@@ -356,6 +378,10 @@ def cmd_extract(args: argparse.Namespace) -> int:
                     )
                 else:
                     _save_npy(segments_out, segments)
+            if segments_figure_out is not None:
+                from afford.figures import save_segment_figure
+
+                save_segment_figure(result.scene, result.extraction.segments, segments_figure_out)
             if figure_out is not None:
                 from afford.figures import save_primitive_figure
 

@@ -212,6 +212,7 @@ def run_extract(
     seed: int = 0,
     rules: str | os.PathLike[str] | Any | None = None,
     params: ExtractParams | Mapping[str, Any] | None = None,
+    segmentation: str = "euclidean",
     progress: Callable[[str, float], None] | None = None,
 ) -> ExtractResult:
     """Load a scene, extract its primitives (Algorithm 1) and, with rules, its hypotheses.
@@ -233,6 +234,10 @@ def run_extract(
     params : ExtractParams or mapping, optional
         Tuning parameters of Algorithm 1 (a mapping is passed to ``ExtractParams(**params)``);
         None takes the documented defaults.
+    segmentation : {"euclidean", "lccp"}
+        The segments Algorithm 1 runs on: Euclidean connected components of the voxel cloud
+        (default; measured best on the generated scenes), or LCCP part segmentation
+        (:func:`afford.geometry.segment.lccp`, Stein et al. 2014).
     progress : callable(stage, done), optional
         Called with a stage name and its completion in [0, 1].
 
@@ -260,6 +265,8 @@ def run_extract(
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
         raise ValueError(f"seed: expected an integer, got {seed!r}")
     extract_params = _make_params(params)
+    if segmentation not in ("euclidean", "lccp"):
+        raise ValueError(f"segmentation: expected 'euclidean' or 'lccp', got {segmentation!r}")
 
     # Rules first: a typo in the rule file should not cost a whole extraction.
     ruleset, rules_path = None, None
@@ -289,12 +296,22 @@ def run_extract(
     timings["load"] = time.perf_counter() - t0
     report("load", 1.0)
 
+    segments = None
+    if segmentation == "lccp":
+        from afford.geometry.segment import lccp
+
+        report("segment", 0.0)
+        t0 = time.perf_counter()
+        segments = lccp(loaded.points, camera_origins=loaded.camera_origins)
+        timings["segment"] = time.perf_counter() - t0
+        report("segment", 1.0)
+
     report("prepare", 0.0)  # importing the fitting stack (scipy, open3d) takes a moment
     from afford.geometry.extract import extract_primitives
 
     try:
         extraction = extract_primitives(
-            loaded, params=extract_params, seed=int(seed), progress=progress
+            loaded, params=extract_params, seed=int(seed), segments=segments, progress=progress
         )
     except ValueError as exc:
         # Algorithm 1 rejects the scene itself (too few valid points, ...): name the input.

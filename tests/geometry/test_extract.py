@@ -104,3 +104,15 @@ def test_support_plane_faces_up(scene_path, scene_id):
     planes = [p for p in ex.primitives if p.type == "plane" and p.n_points > 5000]
     angles = [np.degrees(np.arccos(min(1.0, np.dot(p.normal, scene.up)))) for p in planes]
     assert min(angles) < 5.0
+
+
+def test_table_scene_mug_is_a_cylinder(scene_path):
+    from afford.geometry.io import load_scene
+
+    scene = load_scene(scene_path("pcl_table_scene_mug"))
+    ex = extract_primitives(scene)
+    mugs = [p for p in ex.primitives if p.type == "cylinder" and p.n_points > 2000]
+    assert mugs, "no mug-sized cylinder"
+    mug = max(mugs, key=lambda p: p.n_points)
+    assert 0.035 < mug.radius < 0.05  # manifest: r ~ 4 cm
+    assert abs(np.dot(mug.axis, scene.up)) > np.cos(np.radians(15))  # standing on the table
