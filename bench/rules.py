@@ -6,8 +6,9 @@
   ``evaluate_masks`` is the vector core (columns + masks, target <= 50 ms), ``evaluate`` adds
   the Hypothesis objects, ``columns`` is building the per-property columns from pydantic models.
 
-Run: ``.venv/bin/python bench/rules.py [--repeat 5]``. Timings are medians of ``--repeat`` runs
-on whatever machine runs it (noisy on a shared one).
+Run: ``.venv/bin/python bench/rules.py [--repeat 5]``. ``seconds`` is the median and
+``min_seconds`` the minimum of ``--repeat`` runs, on whatever machine runs it (noisy on a shared
+one: compare minima). ``load`` is cold: the parse cache is cleared before each run.
 """
 
 from __future__ import annotations
@@ -97,13 +98,18 @@ def random_primitives(n: int, seed: int = 0):
     return prims
 
 
-def timed(fn, repeat: int) -> float:
+def timed(fn, repeat: int) -> tuple[float, float]:
+    """(min, median) wall-clock seconds of ``repeat`` calls."""
     times = []
     for _ in range(repeat):
         t0 = time.perf_counter()
         fn()
         times.append(time.perf_counter() - t0)
-    return statistics.median(times)
+    return min(times), statistics.median(times)
+
+
+def figures(t: tuple[float, float], prefix: str = "") -> dict[str, float]:
+    return {f"{prefix}seconds": round(t[1], 4), f"{prefix}min_seconds": round(t[0], 4)}
 
 
 def main() -> None:
@@ -128,19 +134,15 @@ def main() -> None:
                 "affordances": 500,
                 "lines": text500.count("\n"),
                 "tokens": n_tokens,
-                "seconds": round(t, 4),
-                "parse_seconds": round(t_parse, 4),
+                **figures(t),
+                **figures(t_parse, "parse_"),
                 "target_seconds": 0.100,
             }
         )
     )
     # reload: the big file is unchanged (parse cached by content), only check + compile run
     t_re = timed(lambda: load_rules_text(text500, "bench500.aff"), args.repeat)
-    print(
-        json.dumps(
-            {"bench": "reload_unchanged_text", "affordances": 500, "seconds": round(t_re, 4)}
-        )
-    )
+    print(json.dumps({"bench": "reload_unchanged_text", "affordances": 500, **figures(t_re)}))
 
     rs50 = load_rules_text(rule_file(50), "bench50.aff")
     prims = random_primitives(10_000)
@@ -156,7 +158,7 @@ def main() -> None:
                 "bench": "columns",
                 "primitives": len(planes),
                 "shape": "plane",
-                "seconds": round(t_cols, 4),
+                **figures(t_cols),
             }
         )
     )
@@ -166,7 +168,7 @@ def main() -> None:
                 "bench": "evaluate_masks",
                 "affordances": 50,
                 "primitives": len(prims),
-                "seconds": round(t_mask, 4),
+                **figures(t_mask),
                 "target_seconds": 0.050,
             }
         )
@@ -178,7 +180,7 @@ def main() -> None:
                 "affordances": 50,
                 "primitives": len(prims),
                 "hypotheses": len(hyps),
-                "seconds": round(t_eval, 4),
+                **figures(t_eval),
             }
         )
     )

@@ -22,6 +22,26 @@ class Span:
 
 _NOSPAN = Span("<none>", 0, 0, 0, 0)
 
+_new = object.__new__
+_set_file, _set_line, _set_col, _set_end_line, _set_end_col = (
+    Span.__dict__[name].__set__ for name in ("file", "line", "col", "end_line", "end_col")
+)
+
+
+def new_span(file: str, line: int, col: int, end_line: int, end_col: int) -> Span:
+    """``Span(file, line, col, end_line, end_col)``, built through the slots directly.
+
+    The parser makes one span per node (~40 000 for a 500-affordance file); the frozen
+    dataclass ``__init__`` (``object.__setattr__`` per field) costs nearly twice as much.
+    """
+    span = _new(Span)
+    _set_file(span, file)
+    _set_line(span, line)
+    _set_col(span, col)
+    _set_end_line(span, end_line)
+    _set_end_col(span, end_col)
+    return span
+
 
 # ---- expressions ---------------------------------------------------------------------------
 

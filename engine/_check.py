@@ -24,7 +24,7 @@ from . import _ast as A
 from ._diagnostics import Diagnostic, RuleError, make_diagnostic
 from ._format import expr_text
 from ._ontology import ClassInfo, Ontology
-from ._parser import parse_rules
+from ._parser import no_gc, parse_rules
 from ._props import DIRECTIONS, FUNCTIONS, PROPS
 from ._units import ANGLE, DIMENSIONLESS, FORCE, LENGTH, UNITS, Dim, dim_name, div, mul
 
@@ -158,14 +158,33 @@ class RuleSet:
 # ---- typed values --------------------------------------------------------------------------
 
 
-@dataclass(frozen=True, slots=True)
 class T:
-    kind: str  # qty | bool | vec | err
-    dim: Dim = DIMENSIONLESS
-    const: Any = None  # python float/bool when known at compile time
-    fn: Fn | None = None
-    directed: bool = True
-    uses_props: bool = False
+    """The type (and compiled form) of one expression; never mutated after construction.
+
+    A plain slotted class rather than a frozen dataclass: the checker builds one per node, and
+    a frozen dataclass's ``__init__`` costs several times more.
+    """
+
+    __slots__ = ("const", "dim", "directed", "fn", "kind", "uses_props")
+
+    def __init__(
+        self,
+        kind: str,  # qty | bool | vec | err
+        dim: Dim = DIMENSIONLESS,
+        const: Any = None,  # python float/bool when known at compile time
+        fn: Fn | None = None,
+        directed: bool = True,
+        uses_props: bool = False,
+    ) -> None:
+        self.kind = kind
+        self.dim = dim
+        self.const = const
+        self.fn = fn
+        self.directed = directed
+        self.uses_props = uses_props
+
+    def __repr__(self) -> str:
+        return f"T({self.kind!r}, {self.dim!r}, const={self.const!r})"
 
     @property
     def is_const(self) -> bool:
@@ -179,6 +198,8 @@ class T:
 
 
 ERR = T("err")
+_ARITH = {"+": np.add, "-": np.subtract, "*": np.multiply, "/": np.divide}
+_CMP = {">=": np.greater_equal, ">": np.greater, "<=": np.less_equal, "<": np.less}
 
 
 def _kind_name(t: T) -> str:
@@ -362,6 +383,10 @@ class _Checker:
         self.confidence: tuple[A.Confidence, _File] | None = None
         self.leaves: list[Leaf] | None = None
         self.negated = False
+        # memoised types: a property or direction read, a literal, a validation threshold
+        self._name_t: dict[str, T] = {}
+        self._number_t: dict[tuple[float, str | None], T] = {}
+        self._threshold_t: dict[int, T] = {}
 
     # diagnostics
     def err(self, span: A.Span, code: str, msg: str) -> None:
@@ -556,10 +581,16 @@ class _Checker:
         return _DISPATCH[type(e)](self, e, shape, ctx)
 
     def _number(self, e: A.Number, shape: str | None, ctx: str) -> T:
-        if e.unit is None:
-            return T("qty", DIMENSIONLESS, e.value)
-        factor, dim = UNITS[e.unit]
-        return T("qty", dim, e.value * factor)
+        key = (e.value, e.unit)
+        t = self._number_t.get(key)
+        if t is None:
+            if e.unit is None:
+                t = T("qty", DIMENSIONLESS, e.value)
+            else:
+                factor, dim = UNITS[e.unit]
+                t = T("qty", dim, e.value * factor)
+            self._number_t[key] = t
+        return t
 
     def _bool(self, e: A.Bool, shape: str | None, ctx: str) -> T:
         return T("bool", const=e.value)
@@ -622,16 +653,22 @@ class _Checker:
                     return ok
 
                 return T("bool", fn=fn, uses_props=True)
-            return T(
-                prop.kind,
-                prop.dim,
-                fn=lambda c, tr: c[name],
-                directed=prop.directed,
-                uses_props=True,
-            )
+            t = self._name_t.get(name)
+            if t is None:
+                t = self._name_t[name] = T(
+                    prop.kind,
+                    prop.dim,
+                    fn=lambda c, tr: c[name],
+                    directed=prop.directed,
+                    uses_props=True,
+                )
+            return t
         if e.name in DIRECTIONS:
-            sign = 1.0 if e.name == "up" else -1.0
-            return T("vec", fn=lambda c, tr: sign * c["up"])
+            t = self._name_t.get(e.name)
+            if t is None:
+                sign = 1.0 if e.name == "up" else -1.0
+                t = self._name_t[e.name] = T("vec", fn=lambda c, tr: sign * c["up"])
+            return t
         options = [*self.consts, *DIRECTIONS]
         if shape is not None:
             options += [n for n, p in PROPS.items() if shape in p.shapes]
@@ -737,11 +774,10 @@ class _Checker:
             if op == "/" and b.const == 0:
                 self.err(e.span, "invalid-value", f"division by zero in {ctx}")
                 return ERR
-            v = {"+": a.const + b.const, "-": a.const - b.const, "*": a.const * b.const}.get(
-                op, a.const / b.const if op == "/" else None
-            )
+            x, y = a.const, b.const
+            v = x + y if op == "+" else x - y if op == "-" else x * y if op == "*" else x / y
             return T("qty", dim, float(v))
-        f = {"+": np.add, "-": np.subtract, "*": np.multiply, "/": np.divide}[op]
+        f = _ARITH[op]
         return T("qty", dim, fn=lambda c, tr: f(a.run(c, tr), b.run(c, tr)), uses_props=True)
 
     def _logic(self, e: A.Logic | A.Not, shape: str | None, ctx: str) -> T:
@@ -811,7 +847,7 @@ class _Checker:
                 return ERR
             idx = self._record(e, "compare", a.dim, e.op)
             op = e.op
-            cmp = {">=": np.greater_equal, ">": np.greater, "<=": np.less_equal, "<": np.less}[op]
+            cmp = _CMP[op]
 
             def fn(c, tr):
                 x, y = a.run(c, tr), b.run(c, tr)
@@ -1114,7 +1150,9 @@ class _Checker:
                     f"{' or '.join(allowed)} (it must {kind}); {v.strategy} {does}",
                 )
                 ok = False
-        thr = self.typed(v.threshold, None, "a validation threshold")
+        thr = self._threshold_t.get(id(v))
+        if thr is None:  # the same for every shape of the affordance
+            thr = self._threshold_t[id(v)] = self.typed(v.threshold, None, "a validation threshold")
         if thr.kind == "err":
             return None
         want_dim = _MEASURE_DIM.get(spec["measure"], FORCE)
@@ -1313,6 +1351,13 @@ def check_and_compile(
     path: str | os.PathLike[str] | None = None, *, text: str | None = None, name: str = "<string>"
 ) -> tuple[RuleSet | None, list[Diagnostic]]:
     """Load ``path`` (or ``text``), check it; returns (rule set or None on errors, diagnostics)."""
+    with no_gc():
+        return _check_and_compile(path, text, name)
+
+
+def _check_and_compile(
+    path: str | os.PathLike[str] | None, text: str | None, name: str
+) -> tuple[RuleSet | None, list[Diagnostic]]:
     lines: dict[str, list[str]] = {}
     diags: list[Diagnostic] = []
     root = Path(name) if text is not None else Path(path)  # type: ignore[arg-type]

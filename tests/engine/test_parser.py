@@ -266,3 +266,151 @@ def test_random_token_soup_only_raises_rule_error(tokens):
     except RuleError:
         return
     check_rules_text(text, "fuzz.aff")  # the checker must not crash on any parsed tree either
+
+
+# ---- the fast parser (custom lexer + tree built during the parse) vs the reference one --------
+
+
+def _dump(x):
+    """Every field, spans included (node equality ignores spans)."""
+    import dataclasses
+
+    if dataclasses.is_dataclass(x):
+        fields = dataclasses.fields(x)
+        return (type(x).__name__, *((f.name, _dump(getattr(x, f.name))) for f in fields))
+    if isinstance(x, tuple):
+        return tuple(_dump(i) for i in x)
+    return (type(x).__name__, x)
+
+
+def _fast_and_reference(text: str):
+    from afford.engine._parser import _parse_fast, _parse_reference
+
+    fast = _parse_fast(text, "t.aff")
+    try:
+        ref = _parse_reference(text, "t.aff").statements
+    except RuleError:
+        ref = None
+    return fast, ref
+
+
+def _agree(text: str) -> None:
+    fast, ref = _fast_and_reference(text)
+    if fast is None:  # the reference parser decides (and parse_rules uses it)
+        return
+    assert ref is not None, f"fast parser accepted what the reference rejects: {text!r}"
+    assert _dump(fast) == _dump(ref), text
+
+
+def test_fast_parser_reads_the_shipped_rules_exactly():
+    from engine_helpers import RULES
+
+    texts = [p.read_text(encoding="utf-8") for p in sorted(RULES.rglob("*.aff"))]
+    assert len(texts) >= 3
+    texts.append(
+        'robot r { s = 2 * 3 m  l = a: "x", b: "y" }\nclass K is L { hands = 2 }\n'
+        "affordance A is K {\n  plane: ((area)) >= (1 m^2) and not (x.y or f(1, (2)))\n"
+        "  sphere: radius in [(1 cm), 2cm] # c\n  validate 1b on plane, sphere: push along\n"
+        "    -(normal), resistance <= 40 N\n  confidence prior = 0.5, refuted = 0.1\n}\n"
+    )
+    for text in texts:
+        fast, ref = _fast_and_reference(text)
+        assert fast is not None  # the fast path is taken, not the fallback
+        assert _dump(fast) == _dump(ref)
+
+
+def test_fast_parser_falls_back_where_the_contextual_lexer_differs():
+    from afford.engine._parser import _parse_fast
+
+    # after a class attribute's number the contextual lexer reads `m` as a name, not a unit
+    text = 'class C { hands = 2 m = "x" }'
+    assert _parse_fast(text, "t.aff") is None
+    (c,) = one(text)
+    assert [a.name for a in c.attrs] == ["hands", "m"]
+
+
+_NAMES = ["x", "area", "andy", "inx", "notable", "m", "s", "N", "cm", "up", "robot_x", "ona"]
+_ATOMS = st.sampled_from(
+    [
+        *_NAMES,
+        "3",
+        "3 cm",
+        "3cm",
+        ".5e1 mm",
+        "2 m^2",
+        "1\n m",
+        "2 #c\n deg",
+        "robot.x",
+        "true",
+        "false",
+        "f(1, x)",
+        "g()",
+        "r.s",
+        "3 m^3",
+        "1 mx",
+    ]
+)
+
+
+def _expressions():
+    def extend(inner):
+        binary = st.tuples(
+            inner, st.sampled_from(["+", "-", "*", "/", ">=", "<", "and", "or"]), inner
+        )
+        return st.one_of(
+            binary.map(" ".join),
+            inner.map(lambda e: f"({e})"),
+            inner.map(lambda e: f"-{e}"),
+            inner.map(lambda e: f"not {e}"),
+            st.tuples(inner, inner, inner).map(lambda t: f"{t[0]} in [{t[1]}, {t[2]}]"),
+            st.tuples(inner, st.sampled_from(["aligned", "perpendicular"]), inner, inner).map(
+                lambda t: f"{t[0]} {t[1]} {t[2]} within {t[3]}"
+            ),
+        )
+
+    return st.recursive(_ATOMS, extend, max_leaves=8)
+
+
+_STATEMENTS = st.one_of(
+    _expressions().map(lambda e: f"const c = {e}"),
+    _expressions().map(lambda e: f"override c = {e}"),
+    _expressions().map(lambda e: f'robot r {{ a = {e}  u = "x"  h = l: "a", r: "b" }}'),
+    st.tuples(_expressions(), _expressions()).map(
+        lambda t: (
+            f"affordance A is B {{\n plane: {t[0]}\n"
+            f" validate 1a on plane, sphere: push along -normal, resistance >= {t[1]}\n}}"
+        )
+    ),
+    st.sampled_from(
+        [
+            'include "b.aff"',
+            "class C",
+            'class C is D { hands = 2 label = "x" }',
+            "confidence prior = 0.5, validated = 0.9",
+            "validate 1a: push, resistance >= 1 N",
+        ]
+    ),
+)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(_STATEMENTS, min_size=1, max_size=4), st.sampled_from(["\n", " ", "\n# c\n"]))
+def test_fast_parser_agrees_with_reference_on_random_programs(statements, sep):
+    _agree(sep.join(statements))
+
+
+_SOUP = [*_TOKENS, "andy", "inx", "3m", "m", "s", ".5", "x.5", "1b", "2a", "#", "", "\t"]
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(st.sampled_from(_SOUP), max_size=30), st.sampled_from([" ", "", "\n"]))
+def test_fast_parser_agrees_with_reference_on_token_soup(tokens, sep):
+    _agree(sep.join(tokens))
+
+
+def test_fast_lexer_knows_every_literal_terminal_of_the_grammar():
+    from afford.engine._parser import _KEYWORDS, _PUNCT, parser
+
+    literals = {t.name: t.pattern.value for t in parser().terminals if t.pattern.type == "str"}
+    mine = {v: k for k, v in _KEYWORDS.items()} | {v: k for k, v in _PUNCT.items()}
+    assert mine == literals
