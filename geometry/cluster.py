@@ -63,3 +63,40 @@ def relabel_by_size(labels: npt.ArrayLike, *, min_points: int = 1) -> npt.NDArra
     new = np.where(counts[inverse] >= min_points, rank[inverse], -1)
     out[keep] = new
     return out
+
+
+def grid_components(points: Points, *, cell_m: float, min_points: int = 1) -> npt.NDArray[np.int32]:
+    """Connected components of occupied grid cells (26-neighbourhood), labelled per point.
+
+    A fast stand-in for :func:`euclidean_clusters` on large clouds: with ``cell_m`` equal to the
+    tolerance, two points closer than it always share a component (their cells touch), but
+    points up to 2·√3·``cell_m`` apart may too. Use it where joining a little more is harmless,
+    such as the initial segment set that Algorithm 1 splits further.
+
+    Returns (N,) int32 component ids ordered by decreasing size, -1 below ``min_points``.
+    """
+    if cell_m <= 0:
+        raise ValueError(f"cell_m must be > 0, got {cell_m}")
+    n = len(points)
+    if n == 0:
+        return np.zeros(0, dtype=np.int32)
+    keys = np.floor((points - points.min(axis=0)) / cell_m).astype(np.int64) + 1
+    dims = keys.max(axis=0) + 2
+    flat = (keys[:, 0] * dims[1] + keys[:, 1]) * dims[2] + keys[:, 2]
+    cells, inverse = np.unique(flat, return_inverse=True)
+    coords = np.stack([cells // (dims[1] * dims[2]), (cells // dims[2]) % dims[1], cells % dims[2]], 1)
+    rows, cols = [], []
+    for dx in (-1, 0, 1):
+        for dy in (-1, 0, 1):
+            for dz in (-1, 0, 1):
+                if (dx, dy, dz) <= (0, 0, 0):  # each unordered pair of cells once
+                    continue
+                nb = ((coords[:, 0] + dx) * dims[1] + coords[:, 1] + dy) * dims[2] + coords[:, 2] + dz
+                pos = np.searchsorted(cells, nb)
+                hit = (pos < len(cells)) & (cells[np.minimum(pos, len(cells) - 1)] == nb)
+                rows.append(np.flatnonzero(hit))
+                cols.append(pos[hit])
+    r, c = np.concatenate(rows), np.concatenate(cols)
+    graph = coo_matrix((np.ones(len(r), dtype=np.int8), (r, c)), shape=(len(cells), len(cells)))
+    _, comp = connected_components(graph, directed=False)
+    return relabel_by_size(comp[inverse.reshape(-1)], min_points=min_points)

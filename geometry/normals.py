@@ -15,6 +15,7 @@ def estimate_normals(
     radius_m: float | np.ndarray,
     camera_origins: Points,
     max_nn: int = 40,
+    finest: Normals | None = None,
 ) -> Normals:
     """Unit normals from the covariance of each point's radius neighbourhood.
 
@@ -26,6 +27,8 @@ def estimate_normals(
     keeps large radii cheap (about 30 neighbours whatever the density).
 
     Each normal points towards the nearest of ``camera_origins`` (the side the sensor saw).
+    ``finest`` may hold normals already computed for all points at the smallest radius; they
+    are reused instead of recomputed.
     """
     from .voxel import voxel_downsample  # local: voxel imports nothing heavy, avoids a cycle
 
@@ -33,10 +36,13 @@ def estimate_normals(
     normals = np.zeros((n, 3))
     radii = np.broadcast_to(np.asarray(radius_m, dtype=np.float64), (n,))
     levels = np.maximum(np.round(radii / 0.005) * 0.005, 0.005)
-    finest = float(levels.min()) if n else 0.0
+    smallest = float(levels.min()) if n else 0.0
     for r in np.unique(levels):
         sel = np.flatnonzero(levels == r)
-        if r == finest:
+        if r == smallest and finest is not None:
+            normals[sel] = finest[sel]
+            continue
+        if r == smallest:
             cloud, pick = points, sel
         else:
             cloud, inverse, _ = voxel_downsample(points, float(r) / 3.0)

@@ -27,8 +27,14 @@ def voxel_downsample(
     keys = np.floor((points - points.min(axis=0)) / voxel_m).astype(np.int64)
     dims = keys.max(axis=0) + 1
     flat = (keys[:, 0] * dims[1] + keys[:, 1]) * dims[2] + keys[:, 2]
-    _, inverse, counts = np.unique(flat, return_inverse=True, return_counts=True)
-    inverse = inverse.reshape(-1)
+    # sort-based unique: numpy's np.unique(return_inverse=True) is several times slower here
+    order = np.argsort(flat, kind="stable")
+    sorted_keys = flat[order]
+    first = np.r_[True, sorted_keys[1:] != sorted_keys[:-1]]
+    group = np.cumsum(first) - 1
+    inverse = np.zeros(len(flat), dtype=np.intp)
+    inverse[order] = group
+    counts = np.bincount(group).astype(np.int64)
     sums = np.zeros((len(counts), 3))
     for axis in range(3):
         sums[:, axis] = np.bincount(inverse, weights=points[:, axis], minlength=len(counts))

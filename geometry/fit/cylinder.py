@@ -54,47 +54,58 @@ def from_samples(
 
 
 def residuals(params: dict, points: np.ndarray, normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Distances (K, M) to the cylinder surfaces and |cos| of normal vs radial direction."""
+    """Distances (K, M) to the cylinder surfaces and |cos| of normal vs radial direction.
+
+    Expanded into matrix products (|v|² − (v·a)² with v = p − c, and the radial·normal term
+    likewise), so K hypotheses over M points cost a few BLAS calls and no (K, M, 3) array.
+    """
     axis, point, radius = params["axis"], params["point"], params["radius"]
-    vec = points[None, :, :] - point[:, None, :]
-    along = np.einsum("kmj,kj->km", vec, axis)
-    radial = vec - along[..., None] * axis[:, None, :]
-    rho = np.linalg.norm(radial, axis=-1)
+    pa = axis @ points.T                                    # (K, M) p·a
+    ca = np.einsum("kj,kj->k", point, axis)[:, None]        # (K, 1) c·a
+    along = pa - ca                                         # v·a
+    sq = (points * points).sum(axis=1)[None, :] - 2.0 * (point @ points.T)
+    sq += (point * point).sum(axis=1)[:, None]              # |v|²
+    rho = np.sqrt(np.maximum(sq - along**2, 0.0))
     dist = np.abs(rho - radius[:, None])
-    cos = np.abs(np.einsum("kmj,mj->km", radial, normals)) / np.maximum(rho, 1e-12)
+    vn = (normals * points).sum(axis=1)[None, :] - point @ normals.T   # v·n
+    an = axis @ normals.T                                   # a·n
+    cos = np.abs(vn - along * an) / np.maximum(rho, 1e-12)
     return dist, cos
 
 
-def _unpack(x: np.ndarray, centre: np.ndarray, u0: np.ndarray, v0: np.ndarray, a0: np.ndarray):
-    # axis = normalised a0 + x0 u0 + x1 v0; axis point = centre + x2 u' + x3 v'; radius x4
-    axis = a0 + x[0] * u0 + x[1] * v0
-    axis = axis / np.linalg.norm(axis)
-    u, v = _orthonormal(axis)
-    point = centre + x[2] * u + x[3] * v
-    return axis, point, x[4]
+def refine(points: np.ndarray, normals: np.ndarray, params: dict, *, max_points: int = 1500) -> dict:
+    """Geometric least-squares refit (axis, axis point, radius) on the inliers (unbatched).
 
-
-def refine(points: np.ndarray, normals: np.ndarray, params: dict, *, max_points: int = 3000) -> dict:
-    """Geometric least-squares refit (axis, axis point, radius) on the inliers (unbatched)."""
+    Parameters: the axis tilts from the hypothesis axis a0 along a fixed basis (u0, v0) of the
+    plane orthogonal to it, and the axis point moves in that plane, so each residual evaluation
+    is a handful of vector operations.
+    """
     if len(points) > max_points:
         idx = np.random.default_rng(0).choice(len(points), max_points, replace=False)
         points = points[idx]
-    a0 = params["axis"]
+    a0 = np.asarray(params["axis"], dtype=np.float64)
     centre = params["point"] + ((points - params["point"]) @ a0).mean() * a0
     u0, v0 = _orthonormal(a0)
+    local = points - centre
     x0 = np.array([0.0, 0.0, 0.0, 0.0, params["radius"]])  # start at the hypothesis
 
     def fun(x: np.ndarray) -> np.ndarray:
-        axis, point, radius = _unpack(x, centre, u0, v0, a0)
-        vec = points - point
-        radial = vec - np.outer(vec @ axis, axis)
-        return np.linalg.norm(radial, axis=1) - radius
+        axis = a0 + x[0] * u0 + x[1] * v0
+        axis = axis / np.sqrt(axis @ axis)
+        vec = local - (x[2] * u0 + x[3] * v0)
+        along = vec @ axis
+        rho2 = np.einsum("ij,ij->i", vec, vec) - along * along
+        return np.sqrt(np.maximum(rho2, 0.0)) - x[4]
 
     sol = least_squares(fun, x0, method="lm", max_nfev=200)
-    axis, point, radius = _unpack(sol.x, centre, u0, v0, a0)
-    if not np.isfinite(radius) or radius <= 0:
+    x = sol.x
+    axis = a0 + x[0] * u0 + x[1] * v0
+    axis /= np.linalg.norm(axis)
+    radius = float(x[4])
+    if not np.isfinite(radius) or radius <= 0 or not np.isfinite(axis).all():
         return params
-    return {"axis": axis, "point": point, "radius": float(radius)}
+    point = centre + x[2] * u0 + x[3] * v0
+    return {"axis": axis, "point": point, "radius": radius}
 
 
 def take(params: dict, k: int) -> dict:

@@ -41,15 +41,19 @@ def from_samples(
 
 
 def residuals(params: dict, points: np.ndarray, normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Distances (K, M) to the spheres and |cos| of normal vs radial direction."""
-    vec = points[None, :, :] - params["center"][:, None, :]
-    rho = np.linalg.norm(vec, axis=-1)
+    """Distances (K, M) to the spheres and |cos| of normal vs radial direction (as matrix
+    products: |p − c|² = |p|² − 2 p·c + |c|², (p − c)·n = p·n − c·n)."""
+    centre = params["center"]
+    sq = (points * points).sum(axis=1)[None, :] - 2.0 * (centre @ points.T)
+    sq += (centre * centre).sum(axis=1)[:, None]
+    rho = np.sqrt(np.maximum(sq, 0.0))
     dist = np.abs(rho - params["radius"][:, None])
-    cos = np.abs(np.einsum("kmj,mj->km", vec, normals)) / np.maximum(rho, 1e-12)
+    vn = (normals * points).sum(axis=1)[None, :] - centre @ normals.T
+    cos = np.abs(vn) / np.maximum(rho, 1e-12)
     return dist, cos
 
 
-def refine(points: np.ndarray, normals: np.ndarray, params: dict, *, max_points: int = 3000) -> dict:
+def refine(points: np.ndarray, normals: np.ndarray, params: dict, *, max_points: int = 1500) -> dict:
     """Geometric least-squares refit of centre and radius (unbatched)."""
     if len(points) > max_points:
         idx = np.random.default_rng(0).choice(len(points), max_points, replace=False)
