@@ -13,7 +13,6 @@ import time
 
 import numpy as np
 import open3d as o3d
-
 from afford.geometry.evaluate import primitive_recovery
 from afford.geometry.extract import extract_primitives
 from afford.geometry.synthetic import make_scene
@@ -45,22 +44,49 @@ def main() -> None:
     args = ap.parse_args()
     synth = make_scene(args.scene, n_views=args.views, seed=args.seed)
     scene = synth.scene
-    base = {"bench": "extract", "scene": args.scene, "n_points": scene.n_points,
-            "n_valid": scene.n_valid}
+    base = {
+        "bench": "extract",
+        "scene": args.scene,
+        "n_points": scene.n_points,
+        "n_valid": scene.n_valid,
+    }
     t0 = time.perf_counter()
     ex = extract_primitives(scene, seed=args.seed)
     total = time.perf_counter() - t0
-    rec = primitive_recovery(ex.labels, [p.type for p in ex.primitives], synth.labels,
-                             [p.type for p in synth.primitives], gt_min_points=200)
-    print(json.dumps({**base, "total_s": round(total, 3),
-                      "stages_s": {k: round(v, 3) for k, v in ex.timings_s.items()},
-                      "points_per_s": round(scene.n_valid / total), "peak_rss_mb": round(peak_rss_mb()),
-                      "n_primitives": len(ex.primitives), "f1": round(rec.f1, 3),
-                      "precision": round(rec.precision, 3), "recall": round(rec.recall, 3)}))
+    rec = primitive_recovery(
+        ex.labels,
+        [p.type for p in ex.primitives],
+        synth.labels,
+        [p.type for p in synth.primitives],
+        gt_min_points=200,
+    )
+    print(
+        json.dumps(
+            {
+                **base,
+                "total_s": round(total, 3),
+                "stages_s": {k: round(v, 3) for k, v in ex.timings_s.items()},
+                "points_per_s": round(scene.n_valid / total),
+                "peak_rss_mb": round(peak_rss_mb()),
+                "n_primitives": len(ex.primitives),
+                "f1": round(rec.f1, 3),
+                "precision": round(rec.precision, 3),
+                "recall": round(rec.recall, 3),
+            }
+        )
+    )
     o3d_s, planes = open3d_plane_loop(scene.points[scene.valid], threshold_m=0.02, seed=args.seed)
-    print(json.dumps({**base, "open3d_plane_loop_s": round(o3d_s, 3), "open3d_planes": planes,
-                      "afford_over_open3d": round(total / o3d_s, 3),
-                      "peak_rss_mb": round(peak_rss_mb())}))
+    print(
+        json.dumps(
+            {
+                **base,
+                "open3d_plane_loop_s": round(o3d_s, 3),
+                "open3d_planes": planes,
+                "afford_over_open3d": round(total / o3d_s, 3),
+                "peak_rss_mb": round(peak_rss_mb()),
+            }
+        )
+    )
 
 
 if __name__ == "__main__":

@@ -15,7 +15,7 @@ Mask = Annotated[npt.NDArray[np.bool_], "(N,)"]
 
 
 def as_points(points: npt.ArrayLike, *, name: str = "points", allow_empty: bool = False) -> Points:
-    """Return ``points`` as a C-contiguous (N, 3) float64 array of finite values, or raise ValueError."""
+    """``points`` as a C-contiguous (N, 3) float64 array of finite values, else ValueError."""
     arr = np.ascontiguousarray(points, dtype=np.float64)
     if arr.ndim != 2 or arr.shape[1] != 3:
         raise ValueError(f"{name}: expected an (N, 3) array, got shape {arr.shape}")

@@ -56,7 +56,7 @@ def relabel_by_size(labels: npt.ArrayLike, *, min_points: int = 1) -> npt.NDArra
     keep = labels >= 0
     if not keep.any():
         return out
-    uniq, inverse, counts = np.unique(labels[keep], return_inverse=True, return_counts=True)
+    _, inverse, counts = np.unique(labels[keep], return_inverse=True, return_counts=True)
     order = np.argsort(-counts, kind="stable")
     rank = np.zeros_like(order)
     rank[order] = np.arange(len(order))
@@ -84,14 +84,20 @@ def grid_components(points: Points, *, cell_m: float, min_points: int = 1) -> np
     dims = keys.max(axis=0) + 2
     flat = (keys[:, 0] * dims[1] + keys[:, 1]) * dims[2] + keys[:, 2]
     cells, inverse = np.unique(flat, return_inverse=True)
-    coords = np.stack([cells // (dims[1] * dims[2]), (cells // dims[2]) % dims[1], cells % dims[2]], 1)
+    coords = np.stack(
+        [cells // (dims[1] * dims[2]), (cells // dims[2]) % dims[1], cells % dims[2]], 1
+    )
     rows, cols = [], []
     for dx in (-1, 0, 1):
         for dy in (-1, 0, 1):
             for dz in (-1, 0, 1):
                 if (dx, dy, dz) <= (0, 0, 0):  # each unordered pair of cells once
                     continue
-                nb = ((coords[:, 0] + dx) * dims[1] + coords[:, 1] + dy) * dims[2] + coords[:, 2] + dz
+                nb = (
+                    ((coords[:, 0] + dx) * dims[1] + coords[:, 1] + dy) * dims[2]
+                    + coords[:, 2]
+                    + dz
+                )
                 pos = np.searchsorted(cells, nb)
                 hit = (pos < len(cells)) & (cells[np.minimum(pos, len(cells) - 1)] == nb)
                 rows.append(np.flatnonzero(hit))

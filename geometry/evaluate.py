@@ -64,7 +64,9 @@ def primitive_recovery(
     counts = np.bincount(gt_labels[gt_labels >= 0], minlength=n_g)
     counted_gt = np.flatnonzero(counts[:n_g] >= max(gt_min_points, 1))
     ious = iou[:, counted_gt] if iou.size else np.zeros((len(pred_types), len(counted_gt)))
-    same = np.array([[pred_types[p] == gt_types[g] for g in counted_gt] for p in range(len(pred_types))])
+    same = np.array(
+        [[pred_types[p] == gt_types[g] for g in counted_gt] for p in range(len(pred_types))]
+    )
     score = np.where(same.reshape(ious.shape), ious, 0.0) if ious.size else ious
     matches = []
     used_p, used_g = set(), set()

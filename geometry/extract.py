@@ -101,15 +101,24 @@ class ExtractParams:
     def __post_init__(self) -> None:
         if self.sensor not in NOISE_MODELS:
             raise ValueError(f"sensor: unknown {self.sensor!r}; choose from {sorted(NOISE_MODELS)}")
-        for name in ("voxel_m", "eps_min_m", "eps_max_m", "normal_radius_m", "cluster_tolerance_m",
-                     "thin_voxel_m", "thin_max_radius_m"):
+        for name in (
+            "voxel_m",
+            "eps_min_m",
+            "eps_max_m",
+            "normal_radius_m",
+            "cluster_tolerance_m",
+            "thin_voxel_m",
+            "thin_max_radius_m",
+        ):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
         if not 3 <= self.tau_min < self.tau_max:
             raise ValueError(f"need 3 <= tau_min < tau_max, got {self.tau_min}, {self.tau_max}")
         lo, hi = self.radius_range_m
         if not 0 < lo < hi:
-            raise ValueError(f"radius_range_m must satisfy 0 < min < max, got {self.radius_range_m}")
+            raise ValueError(
+                f"radius_range_m must satisfy 0 < min < max, got {self.radius_range_m}"
+            )
 
 
 @dataclass(frozen=True)
@@ -142,7 +151,9 @@ def _thresholds(z, params: ExtractParams, *, floor_m: float = 0.0):
     sigma = NOISE_MODELS[params.sensor].sigma(z)
     eps = np.clip(params.eps_sigmas * sigma, max(params.eps_min_m, floor_m), params.eps_max_m)
     t = np.clip((z - 1.5) / 2.0, 0.0, 1.0)
-    tol = np.deg2rad(params.normal_tol_deg + t * (params.normal_tol_far_deg - params.normal_tol_deg))
+    tol = np.deg2rad(
+        params.normal_tol_deg + t * (params.normal_tol_far_deg - params.normal_tol_deg)
+    )
     return eps, np.cos(tol)
 
 
@@ -191,9 +202,19 @@ def _curved_strip(sel, p, n_of, e, c, *, params: ExtractParams, radius_range, rn
     """
     sub = sel if len(sel) <= 4000 else rng.choice(sel, 4000, replace=False)
     nrm = n_of["cylinder"]
-    fit = ransac.best_fit("cylinder", p[sub], nrm[sub], e[sub], c[sub], sub=np.arange(len(sub)),
-                          tree=cKDTree(p[sub]), knn=_knn("cylinder", params), rng=rng,
-                          radius_range=radius_range, max_batches=10)
+    fit = ransac.best_fit(
+        "cylinder",
+        p[sub],
+        nrm[sub],
+        e[sub],
+        c[sub],
+        sub=np.arange(len(sub)),
+        tree=cKDTree(p[sub]),
+        knn=_knn("cylinder", params),
+        rng=rng,
+        radius_range=radius_range,
+        max_batches=10,
+    )
     if fit is None or fit.params["radius"] > 0.5 * params.strip_width_m:
         return None
     mask, _ = ransac.score_single("cylinder", fit.params, p, nrm, e, c)
@@ -211,8 +232,10 @@ def _curved_strip(sel, p, n_of, e, c, *, params: ExtractParams, radius_range, rn
     whole = ransac.ShapeFit("cylinder", fit.params, full, score, len(idx))
     if _arc_deg(whole, p, params.cluster_tolerance_m) < params.min_arc_deg:
         return None
-    if _flat_explains(whole, p, n_of, e, c, params.flat_fraction, params=params,
-                      rng=rng) is not None:
+    if (
+        _flat_explains(whole, p, n_of, e, c, params.flat_fraction, params=params, rng=rng)
+        is not None
+    ):
         return None
     return fit.params, idx
 
@@ -242,9 +265,18 @@ def _flat_explains(fit, p, n_of, e, c, fraction: float, *, params, rng) -> ransa
     if len(sel) > 4000:
         sel = rng.choice(sel, 4000, replace=False)
     n = n_of[fit.shape][sel]
-    flat = ransac.best_fit("plane", p[sel], n, e[sel], c[sel], sub=np.arange(len(sel)),
-                           tree=cKDTree(p[sel]), knn=params.knn, rng=rng,
-                           radius_range=params.radius_range_m)
+    flat = ransac.best_fit(
+        "plane",
+        p[sel],
+        n,
+        e[sel],
+        c[sel],
+        sub=np.arange(len(sel)),
+        tree=cKDTree(p[sel]),
+        knn=params.knn,
+        rng=rng,
+        radius_range=params.radius_range_m,
+    )
     if flat is None:
         return None
     # Compare both models on the curved fit's inliers at half the threshold, where a plane
@@ -302,45 +334,76 @@ def _choose(fits, p, n_of, e, c, *, params: ExtractParams, radius_range, rng):
     plane winner is replaced by a curved model that explains the plane's inliers clearly
     better (a plane through the top of a pipe), found by RANSAC on those inliers alone.
     """
-    fits = {k: f for k, f in fits.items()
-            if k == "plane" or "plane" not in fits
-            or _arc_deg(f, p, params.cluster_tolerance_m) >= params.min_arc_deg}
+    fits = {
+        k: f
+        for k, f in fits.items()
+        if k == "plane"
+        or "plane" not in fits
+        or _arc_deg(f, p, params.cluster_tolerance_m) >= params.min_arc_deg
+    }
     best = max(fits.values(), key=lambda f: f.score)
     if best.shape != "plane" and "plane" in fits:
         flat = fits["plane"]
         if flat.score >= params.plane_preference * best.score:
             best = flat
         else:
-            best = _flat_explains(best, p, n_of, e, c, params.flat_fraction, params=params,
-                                  rng=rng) or best
+            best = (
+                _flat_explains(best, p, n_of, e, c, params.flat_fraction, params=params, rng=rng)
+                or best
+            )
     if best.shape != "plane":
         return best
     sel = np.flatnonzero(best.inliers)
     if len(sel) > 4000:
         sel = rng.choice(sel, 4000, replace=False)
-    _, plane_here = ransac.score_single("plane", best.params, p[sel], n_of["plane"][sel], e[sel],
-                                        c[sel])
+    _, plane_here = ransac.score_single(
+        "plane", best.params, p[sel], n_of["plane"][sel], e[sel], c[sel]
+    )
     local_tree = cKDTree(p[sel])
     for shape in (s for s in fits if s != "plane"):
-        local = ransac.best_fit(shape, p[sel], n_of[shape][sel], e[sel], c[sel],
-                                sub=np.arange(len(sel)), tree=local_tree,
-                                knn=_knn(shape, params), rng=rng,
-                                radius_range=_radii(shape, radius_range, params), max_batches=10)
+        local = ransac.best_fit(
+            shape,
+            p[sel],
+            n_of[shape][sel],
+            e[sel],
+            c[sel],
+            sub=np.arange(len(sel)),
+            tree=local_tree,
+            knn=_knn(shape, params),
+            rng=rng,
+            radius_range=_radii(shape, radius_range, params),
+            max_batches=10,
+        )
         if local is None or local.score < plane_here / params.plane_preference:
             continue
         mask, score = ransac.score_single(shape, local.params, p, n_of[shape], e, c)
         curved = ransac.ShapeFit(shape, local.params, mask, score, int(mask.sum()))
-        if (score > best.score
-                and _arc_deg(curved, p, params.cluster_tolerance_m) >= params.min_arc_deg
-                and _flat_explains(curved, p, n_of, e, c, params.flat_fraction, params=params,
-                                   rng=rng) is None):
+        if (
+            score > best.score
+            and _arc_deg(curved, p, params.cluster_tolerance_m) >= params.min_arc_deg
+            and _flat_explains(curved, p, n_of, e, c, params.flat_fraction, params=params, rng=rng)
+            is None
+        ):
             best = curved
     return best
 
 
 def _algorithm1(
-    pts, nrm, eps, cos_min, members, *, params: ExtractParams, shapes, radius_range, tau_min,
-    seed: int, segment: int, found: list[_Found], raw_of=None, on_step=None,
+    pts,
+    nrm,
+    eps,
+    cos_min,
+    members,
+    *,
+    params: ExtractParams,
+    shapes,
+    radius_range,
+    tau_min,
+    seed: int,
+    segment: int,
+    found: list[_Found],
+    raw_of=None,
+    on_step=None,
 ):
     """Run Algorithm 1 on the points ``members`` (indices into pts) of one segment.
 
@@ -362,9 +425,18 @@ def _algorithm1(
         tree = cKDTree(p)
         fits = {}
         for shape in shapes:
-            fit = ransac.best_fit(shape, p, n_of[shape], e, c, sub=sub, tree=tree,
-                                  knn=_knn(shape, params), rng=rng,
-                                  radius_range=_radii(shape, radius_range, params))
+            fit = ransac.best_fit(
+                shape,
+                p,
+                n_of[shape],
+                e,
+                c,
+                sub=sub,
+                tree=tree,
+                knn=_knn(shape, params),
+                rng=rng,
+                radius_range=_radii(shape, radius_range, params),
+            )
             if fit is not None:
                 fits[shape] = fit
         if not fits:
@@ -388,8 +460,9 @@ def _algorithm1(
                 if width < params.strip_width_m and "cylinder" in shapes:
                     # a long narrow "plane" is often a pipe or rail seen through loose
                     # far-range thresholds: a cylinder that explains the strip better wins
-                    curved = _curved_strip(sel, p, n_of, e, c, params=params,
-                                           radius_range=radius_range, rng=rng)
+                    curved = _curved_strip(
+                        sel, p, n_of, e, c, params=params, radius_range=radius_range, rng=rng
+                    )
                     if curved is not None:
                         shape, sel_mod = "cylinder", ransac.SHAPES["cylinder"]
                         fit_params, sel = curved
@@ -400,8 +473,9 @@ def _algorithm1(
             lo, hi = _radii(shape, radius_range, params)
             if shape != "plane" and not lo <= fit_params["radius"] <= hi:
                 fit_params = best.params if shape == best.shape else curved[0]
-            found.append(_Found(shape, fit_params, np.zeros(0, np.intp), remaining[sel],
-                                segment, it_seed))
+            found.append(
+                _Found(shape, fit_params, np.zeros(0, np.intp), remaining[sel], segment, it_seed)
+            )
         taken = clusters >= 0
         if taken.any():
             failures = 0
@@ -481,8 +555,9 @@ def extract_primitives(
         seg_vox[inverse[::-1]] = segments[valid_idx][::-1]  # first point of each voxel decides
         seg_of_points = segments
     else:
-        seg_vox = grid_components(vox, cell_m=params.cluster_tolerance_m,
-                                  min_points=params.tau_min).astype(np.int64)
+        seg_vox = grid_components(
+            vox, cell_m=params.cluster_tolerance_m, min_points=params.tau_min
+        ).astype(np.int64)
         seg_of_points = None
     seg_ids, seg_sizes = np.unique(seg_vox[seg_vox >= 0], return_counts=True)
     order = np.argsort(-seg_sizes, kind="stable")
@@ -503,18 +578,32 @@ def extract_primitives(
     ends = np.searchsorted(seg_vox[by_segment], seg_ids, side="right")
     # Segments too small for a primitive are pooled and run last as one more "segment":
     # over-segmentation (flying pixels, quantisation strips) must not make surfaces vanish.
-    small = [by_segment[starts[k]:ends[k]] for k in order if seg_sizes[k] <= params.tau_min]
-    runs = [(int(seg_ids[k]), by_segment[starts[k]:ends[k]]) for k in order
-            if seg_sizes[k] > params.tau_min]
+    small = [by_segment[starts[k] : ends[k]] for k in order if seg_sizes[k] <= params.tau_min]
+    runs = [
+        (int(seg_ids[k]), by_segment[starts[k] : ends[k]])
+        for k in order
+        if seg_sizes[k] > params.tau_min
+    ]
     if small:
         runs.append((-1, np.concatenate(small)))
     for sid, members in runs:
         if len(members) <= params.tau_min:
             continue
-        _algorithm1(vox, nrm, eps, cos_min, members, params=params,
-                    shapes=("plane", "cylinder", "sphere"), radius_range=radius_range,
-                    tau_min=params.tau_min, seed=seed, segment=sid, found=found,
-                    on_step=on_step)
+        _algorithm1(
+            vox,
+            nrm,
+            eps,
+            cos_min,
+            members,
+            params=params,
+            shapes=("plane", "cylinder", "sphere"),
+            radius_range=radius_range,
+            tau_min=params.tau_min,
+            seed=seed,
+            segment=sid,
+            found=found,
+            on_step=on_step,
+        )
     found = _merge_similar(found, vox, nrm_wide, eps, params)
     timings["ransac"] = time.perf_counter() - t
 
@@ -544,9 +633,20 @@ def extract_primitives(
     raw_label = remap[raw_label]
     h0 = floor_height(kept, raw, up)
     for new_id, f in enumerate(kept):
-        primitives.append(build_primitive(new_id, f.shape, f.params, raw[f.raw], up=up, cams=cams,
-                                          floor=h0, seed=f.seed, segment=f.segment,
-                                          eps=eps_raw[f.raw]))
+        primitives.append(
+            build_primitive(
+                new_id,
+                f.shape,
+                f.params,
+                raw[f.raw],
+                up=up,
+                cams=cams,
+                floor=h0,
+                seed=f.seed,
+                segment=f.segment,
+                eps=eps_raw[f.raw],
+            )
+        )
     labels[valid_idx] = raw_label
     timings["properties"] = time.perf_counter() - t
     timings["extract_total"] = time.perf_counter() - t0
@@ -595,7 +695,7 @@ def _merge_similar(
     explains its own points (inlier fraction within the distance thresholds, at least 90 % of
     theirs). Merging repeats until no pair qualifies.
     """
-    groups = [f for f in found]
+    groups = list(found)
     rng = np.random.default_rng(0)
 
     def sample(idx: np.ndarray, k: int = 3000) -> np.ndarray:
@@ -683,7 +783,7 @@ def _thin_pass(raw, raw_label, z_raw, cams, params: ExtractParams, seed: int, fo
     left = np.flatnonzero(raw_label < 0)
     if len(left) < params.thin_tau_min:
         return
-    fine, inv, _ = voxel_downsample(raw[left], params.thin_voxel_m)
+    fine, _, _ = voxel_downsample(raw[left], params.thin_voxel_m)
     z = _ranges(fine, cams)
     keep = z < 3.0  # beyond, depth steps (2.9 cm) exceed a thin cylinder's diameter
     groups = euclidean_clusters(fine[keep], tolerance_m=0.02, min_points=params.thin_tau_min)
@@ -691,17 +791,29 @@ def _thin_pass(raw, raw_label, z_raw, cams, params: ExtractParams, seed: int, fo
         return
     idx = np.flatnonzero(keep)
     pts = fine[idx]
-    nrm_fine = estimate_normals(pts, radius_m=max(3 * params.thin_voxel_m, 0.012), camera_origins=cams)
+    nrm_fine = estimate_normals(
+        pts, radius_m=max(3 * params.thin_voxel_m, 0.012), camera_origins=cams
+    )
     nrm = dict.fromkeys(("plane", "cylinder", "sphere"), nrm_fine)
     thin_params = replace(params, eps_max_m=0.012, normal_tol_far_deg=params.normal_tol_deg)
     eps, cos_min = _thresholds(z[idx], thin_params, floor_m=0.003)
     start = len(found)
     for gid in range(int(groups.max()) + 1):
         members = np.flatnonzero(groups == gid)
-        _algorithm1(pts, nrm, eps, cos_min, members, params=thin_params,
-                    shapes=("plane", "cylinder", "sphere"),
-                    radius_range=(params.radius_range_m[0], params.thin_max_radius_m),
-                    tau_min=params.thin_tau_min, seed=seed, segment=-(gid + 2), found=found)
+        _algorithm1(
+            pts,
+            nrm,
+            eps,
+            cos_min,
+            members,
+            params=thin_params,
+            shapes=("plane", "cylinder", "sphere"),
+            radius_range=(params.radius_range_m[0], params.thin_max_radius_m),
+            tau_min=params.thin_tau_min,
+            seed=seed,
+            segment=-(gid + 2),
+            found=found,
+        )
     # keep only plausible thin curved primitives; planes here are scraps of bigger surfaces
     new = _merge_similar(found[start:], pts, nrm_fine, eps, thin_params, max_angle_deg=20.0)
     del found[start:]

@@ -22,7 +22,9 @@ class _Primitive(BaseModel):
 
     id: int = Field(ge=0, description="index of the primitive in its scene")
     n_points: int = Field(ge=0, description="input points assigned to the primitive")
-    rms: float = Field(ge=0, description="fit residual: RMS point-to-surface distance of the inliers, m")
+    rms: float = Field(
+        ge=0, description="fit residual: RMS point-to-surface distance of the inliers, m"
+    )
     seed: int = Field(description="RANSAC seed used for this fit")
     segment: int = Field(default=-1, description="segment the primitive came from, -1 if none")
     camera_distance: float = Field(

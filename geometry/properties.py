@@ -43,7 +43,7 @@ def plane_region(points: np.ndarray, normal: np.ndarray) -> tuple[float, tuple, 
 
 
 def floor_height(found, raw: np.ndarray, up: np.ndarray) -> float:
-    """Height (along ``up``) of the floor: the lowest large plane facing up, else a low percentile."""
+    """Height along ``up`` of the floor: the lowest large plane facing up, else a low percentile."""
     best = None
     for f in found:
         if f.shape != "plane" or len(f.raw) < 200:
@@ -67,8 +67,13 @@ def build_primitive(pid, shape, params, points, *, up, cams, floor, seed, segmen
     mod = ransac.SHAPES[shape]
     dist, _ = mod.residuals(mod.expand(params), points, np.zeros_like(points))
     rms = float(np.sqrt(np.mean(dist[0] ** 2)))
-    common = {"id": pid, "n_points": len(points), "rms": rms, "seed": int(seed),
-              "segment": int(segment)}
+    common = {
+        "id": pid,
+        "n_points": len(points),
+        "rms": rms,
+        "seed": int(seed),
+        "segment": int(segment),
+    }
     if shape == "plane":
         normal = np.asarray(params["normal"], dtype=np.float64)
         centroid = points.mean(axis=0)
@@ -78,9 +83,17 @@ def build_primitive(pid, shape, params, points, *, up, cams, floor, seed, segmen
             normal = -normal
         offset = float(-normal @ centroid)
         area, extent, axes = plane_region(points, normal)
-        return Plane(**common, normal=_vec(normal), offset=offset, centroid=_vec(centroid),
-                     area=area, extent=extent, axes=axes, height=float(centroid @ up - floor),
-                     camera_distance=float(np.min(np.linalg.norm(cams - centroid, axis=1))))
+        return Plane(
+            **common,
+            normal=_vec(normal),
+            offset=offset,
+            centroid=_vec(centroid),
+            area=area,
+            extent=extent,
+            axes=axes,
+            height=float(centroid @ up - floor),
+            camera_distance=float(np.min(np.linalg.norm(cams - centroid, axis=1))),
+        )
     if shape == "cylinder":
         axis = np.asarray(params["axis"], dtype=np.float64)
         if axis @ up < 0 or (abs(axis @ up) < 1e-9 and axis[np.argmax(np.abs(axis))] < 0):
@@ -88,11 +101,20 @@ def build_primitive(pid, shape, params, points, *, up, cams, floor, seed, segmen
         along = (points - params["point"]) @ axis
         lo, hi = np.percentile(along, [0.5, 99.5])
         center = params["point"] + 0.5 * (lo + hi) * axis
-        return Cylinder(**common, axis=_vec(axis), center=_vec(center),
-                        radius=float(params["radius"]), length=float(hi - lo),
-                        height=float(center @ up - floor),
-                        camera_distance=float(np.min(np.linalg.norm(cams - center, axis=1))))
+        return Cylinder(
+            **common,
+            axis=_vec(axis),
+            center=_vec(center),
+            radius=float(params["radius"]),
+            length=float(hi - lo),
+            height=float(center @ up - floor),
+            camera_distance=float(np.min(np.linalg.norm(cams - center, axis=1))),
+        )
     center = np.asarray(params["center"], dtype=np.float64)
-    return Sphere(**common, center=_vec(center), radius=float(params["radius"]),
-                  height=float(center @ up - floor),
-                  camera_distance=float(np.min(np.linalg.norm(cams - center, axis=1))))
+    return Sphere(
+        **common,
+        center=_vec(center),
+        radius=float(params["radius"]),
+        height=float(center @ up - floor),
+        camera_distance=float(np.min(np.linalg.norm(cams - center, axis=1))),
+    )

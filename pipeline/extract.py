@@ -180,12 +180,15 @@ def _load(path: Path, *, up, scale, progress) -> Scene:
     if frames is None or frames.poses is not None or len(frames) < 2:
         return load_scene(path, up=up, scale=scale)
     if scale is not None:
-        raise SceneReadError(path, "scale applies to cloud files; depth frames carry their own "
-                             "depth scale")
+        raise SceneReadError(
+            path, "scale applies to cloud files; depth frames carry their own depth scale"
+        )
     from afford.geometry.register import fuse_registered, register_frames
 
     n = len(frames)
-    result = register_frames(frames, progress=lambda i, total: progress("register", i / (total or n)))
+    result = register_frames(
+        frames, progress=lambda i, total: progress("register", i / (total or n))
+    )
     if not np.isfinite(result.poses).all(axis=(1, 2)).any():
         raise SceneReadError(path, "no frame could be tracked; see `afford register` for details")
     scene = fuse_registered(frames, result.poses)

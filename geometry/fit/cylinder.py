@@ -53,27 +53,31 @@ def from_samples(
     return {"axis": axis, "point": point, "radius": radius}, ok
 
 
-def residuals(params: dict, points: np.ndarray, normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def residuals(
+    params: dict, points: np.ndarray, normals: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """Distances (K, M) to the cylinder surfaces and |cos| of normal vs radial direction.
 
     Expanded into matrix products (|v|² − (v·a)² with v = p − c, and the radial·normal term
     likewise), so K hypotheses over M points cost a few BLAS calls and no (K, M, 3) array.
     """
     axis, point, radius = params["axis"], params["point"], params["radius"]
-    pa = axis @ points.T                                    # (K, M) p·a
-    ca = np.einsum("kj,kj->k", point, axis)[:, None]        # (K, 1) c·a
-    along = pa - ca                                         # v·a
+    pa = axis @ points.T  # (K, M) p·a
+    ca = np.einsum("kj,kj->k", point, axis)[:, None]  # (K, 1) c·a
+    along = pa - ca  # v·a
     sq = (points * points).sum(axis=1)[None, :] - 2.0 * (point @ points.T)
-    sq += (point * point).sum(axis=1)[:, None]              # |v|²
+    sq += (point * point).sum(axis=1)[:, None]  # |v|²
     rho = np.sqrt(np.maximum(sq - along**2, 0.0))
     dist = np.abs(rho - radius[:, None])
-    vn = (normals * points).sum(axis=1)[None, :] - point @ normals.T   # v·n
-    an = axis @ normals.T                                   # a·n
+    vn = (normals * points).sum(axis=1)[None, :] - point @ normals.T  # v·n
+    an = axis @ normals.T  # a·n
     cos = np.abs(vn - along * an) / np.maximum(rho, 1e-12)
     return dist, cos
 
 
-def refine(points: np.ndarray, normals: np.ndarray, params: dict, *, max_points: int = 1500) -> dict:
+def refine(
+    points: np.ndarray, normals: np.ndarray, params: dict, *, max_points: int = 1500
+) -> dict:
     """Geometric least-squares refit (axis, axis point, radius) on the inliers (unbatched).
 
     Parameters: the axis tilts from the hypothesis axis a0 along a fixed basis (u0, v0) of the
@@ -115,7 +119,11 @@ def take(params: dict, k: int) -> dict:
 
 def squeeze(params: dict) -> dict:
     """A batch of one as a single hypothesis."""
-    return {"axis": params["axis"][0], "point": params["point"][0], "radius": float(params["radius"][0])}
+    return {
+        "axis": params["axis"][0],
+        "point": params["point"][0],
+        "radius": float(params["radius"][0]),
+    }
 
 
 def expand(params: dict) -> dict:

@@ -24,7 +24,9 @@ def from_samples(p: np.ndarray, n: np.ndarray, cos_tol: float) -> tuple[dict, np
     return {"normal": normal, "offset": offset}, ok
 
 
-def residuals(params: dict, points: np.ndarray, normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def residuals(
+    params: dict, points: np.ndarray, normals: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """Distances (K, M) and |cos| between point normals and the model normal (K, M)."""
     normal = params["normal"]
     dist = np.abs(points @ normal.T + params["offset"]).T

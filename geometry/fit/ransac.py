@@ -63,7 +63,7 @@ def _sample(mod, pts, nrm, tree, sub, knn, k, rng, cos_tol, radius_range):
     picks = rng.integers(1, kk, size=(k, mod.N_SAMPLES - 1)) if kk > 1 else np.zeros((k, 1), int)
     others = np.take_along_axis(neighbours, picks, axis=1)
     if mod is not plane:
-        # A quarter of the pairs take their partner anywhere in the subset: two normals a few cm apart
+        # A quarter of the pairs take their partner anywhere in the subset: two normals cm apart
         # on a 2 m tunnel wall are parallel within the noise, so large radii need far pairs.
         far = rng.random(k) < 0.25
         others[far, 0] = sub[rng.integers(len(sub), size=int(far.sum()))]
@@ -194,9 +194,24 @@ def fit_shape(
     nrm = nrm / np.maximum(np.linalg.norm(nrm, axis=1, keepdims=True), 1e-12)
     eps = np.full(len(pts), float(threshold_m))
     cos_min = np.full(len(pts), float(np.cos(np.deg2rad(normal_tol_deg))))
-    sub = rng.choice(len(pts), max_points, replace=False) if len(pts) > max_points else np.arange(len(pts))
-    fit = best_fit(shape, local, nrm, eps, cos_min, sub=sub, tree=cKDTree(local), knn=knn,
-                   rng=rng, radius_range=radius_range_m, max_batches=20)
+    sub = (
+        rng.choice(len(pts), max_points, replace=False)
+        if len(pts) > max_points
+        else np.arange(len(pts))
+    )
+    fit = best_fit(
+        shape,
+        local,
+        nrm,
+        eps,
+        cos_min,
+        sub=sub,
+        tree=cKDTree(local),
+        knn=knn,
+        rng=rng,
+        radius_range=radius_range_m,
+        max_batches=20,
+    )
     if fit is None or fit.count < need:
         return FitFailure(f"no {shape} hypothesis found consensus among {len(pts)} points")
     params = dict(fit.params)

@@ -40,7 +40,9 @@ def from_samples(
     return {"center": centre, "radius": radius}, ok
 
 
-def residuals(params: dict, points: np.ndarray, normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def residuals(
+    params: dict, points: np.ndarray, normals: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """Distances (K, M) to the spheres and |cos| of normal vs radial direction (as matrix
     products: |p − c|² = |p|² − 2 p·c + |c|², (p − c)·n = p·n − c·n)."""
     centre = params["center"]
@@ -53,7 +55,9 @@ def residuals(params: dict, points: np.ndarray, normals: np.ndarray) -> tuple[np
     return dist, cos
 
 
-def refine(points: np.ndarray, normals: np.ndarray, params: dict, *, max_points: int = 1500) -> dict:
+def refine(
+    points: np.ndarray, normals: np.ndarray, params: dict, *, max_points: int = 1500
+) -> dict:
     """Geometric least-squares refit of centre and radius (unbatched)."""
     if len(points) > max_points:
         idx = np.random.default_rng(0).choice(len(points), max_points, replace=False)

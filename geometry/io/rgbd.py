@@ -24,6 +24,7 @@ import numpy as np
 import numpy.typing as npt
 
 from ..scene import Scene
+from ..voxel import voxel_downsample
 from ._errors import SceneReadError
 
 __all__ = [
@@ -486,16 +487,11 @@ def voxel_filter(
     pts = points[ok]
     if pts.shape[0] == 0:
         return pts.reshape(0, 3), None if colors is None else colors[:0]
-    keys = np.floor((pts - pts.min(axis=0)) / voxel_m).astype(np.int64)
-    _, inverse, counts = np.unique(keys, axis=0, return_inverse=True, return_counts=True)
-    inverse = inverse.reshape(-1)
-    n = counts.shape[0]
-    out = np.zeros((n, 3))
-    for j in range(3):
-        out[:, j] = np.bincount(inverse, weights=pts[:, j], minlength=n) / counts
+    out, inverse, counts = voxel_downsample(pts, voxel_m)
     out_c = None
     if colors is not None:
         c = colors[ok].astype(np.float64)
+        n = len(counts)
         out_c = np.zeros((n, 3), dtype=np.uint8)
         for j in range(3):
             out_c[:, j] = np.rint(np.bincount(inverse, weights=c[:, j], minlength=n) / counts)

@@ -13,7 +13,7 @@
 Importing this package imports open3d.
 """
 
-from ._cloud import RegisterInputError, SimpleIntrinsics
+from ._cloud import RegisterInputError
 from .frames import fuse_registered, register_frames, subsample_frames
 from .fusion import fuse_tsdf, fuse_voxels, write_ply
 from .global_ import GlobalRegistration, global_register
@@ -39,7 +39,6 @@ __all__ = [
     "OdometryResult",
     "RegisterInputError",
     "RpeResult",
-    "SimpleIntrinsics",
     "TrajectoryFormatError",
     "absolute_trajectory_error",
     "align_rigid",

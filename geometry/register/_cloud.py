@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
@@ -87,20 +86,3 @@ def motion(T: npt.NDArray[np.float64]) -> tuple[float, float]:
     """(translation m, rotation deg) of a rigid 4x4 transform."""
     c = (np.trace(T[:3, :3]) - 1.0) / 2.0
     return float(np.linalg.norm(T[:3, 3])), float(np.degrees(np.arccos(np.clip(c, -1.0, 1.0))))
-
-
-@dataclass(frozen=True, slots=True)
-class SimpleIntrinsics:
-    """Minimal pinhole model for callers without ``afford.geometry.io.rgbd`` (pixels)."""
-
-    fx: float
-    fy: float
-    cx: float
-    cy: float
-    width: int
-    height: int
-
-    @property
-    def matrix(self) -> npt.NDArray[np.float64]:
-        """3x3 camera matrix K."""
-        return np.array([[self.fx, 0, self.cx], [0, self.fy, self.cy], [0, 0, 1.0]])

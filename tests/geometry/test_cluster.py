@@ -2,13 +2,12 @@
 
 import numpy as np
 import pytest
-
 from afford.geometry.cluster import euclidean_clusters, grid_components, relabel_by_size
 
 
 def _blobs(rng):
     a = rng.uniform(0, 0.5, (500, 3))
-    b = rng.uniform(0, 0.5, (300, 3)) + [2.0, 0, 0]
+    b = rng.uniform(0, 0.5, (300, 3)) + np.array([2.0, 0, 0])
     lone = np.array([[10.0, 10, 10]])
     return np.r_[a, b, lone]
 

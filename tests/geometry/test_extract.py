@@ -2,7 +2,6 @@
 
 import numpy as np
 import pytest
-
 from afford.geometry.evaluate import primitive_recovery
 from afford.geometry.extract import ExtractParams, extract_primitives
 from afford.geometry.scene import Scene
@@ -17,8 +16,13 @@ def obstacle():
 
 
 def _recovery(synth, ex):
-    return primitive_recovery(ex.labels, [p.type for p in ex.primitives], synth.labels,
-                              [p.type for p in synth.primitives], gt_min_points=200)
+    return primitive_recovery(
+        ex.labels,
+        [p.type for p in ex.primitives],
+        synth.labels,
+        [p.type for p in synth.primitives],
+        gt_min_points=200,
+    )
 
 
 def test_labels_cover_every_input_point(obstacle):
@@ -37,7 +41,7 @@ def test_obstacle_recovery_and_parameters(obstacle):
     rec = _recovery(synth, ex)
     # Measured 0.60-0.72 F1 with the defaults over seeds (target 0.95 not reached; README).
     assert rec.f1 >= 0.5
-    by_name = dict(zip(synth.parts, synth.primitives))
+    by_name = dict(zip(synth.parts, synth.primitives, strict=True))
     matched = {g: p for p, g, _ in rec.matches}
     for name in ("floor", "wall", "chair_seat", "box_top", "ball"):
         g = synth.parts.index(name)
@@ -59,8 +63,8 @@ def test_recovery_over_all_generated_scenes():
     for name in synthetic.SCENES:
         synth = synthetic.make_scene(name, n_views=3, seed=0)
         f1.append(_recovery(synth, extract_primitives(synth.scene, seed=0)).f1)
-    assert np.mean(f1) >= 0.55, dict(zip(synthetic.SCENES, f1))
-    assert min(f1) >= 0.2, dict(zip(synthetic.SCENES, f1))
+    assert np.mean(f1) >= 0.55, dict(zip(synthetic.SCENES, f1, strict=True))
+    assert min(f1) >= 0.2, dict(zip(synthetic.SCENES, f1, strict=True))
 
 
 def test_floor_faces_up_and_is_at_height_zero(obstacle):
@@ -97,8 +101,9 @@ def test_bad_params_are_rejected():
 # ---- recorded scenes (skipped when ../shared/scenes is absent) ----
 
 
-@pytest.mark.parametrize(("scene_id", "nominal_radius_m"),
-                         [("sewer_pipe_180mm", 0.09), ("sewer_pipe_340mm_1453", 0.17)])
+@pytest.mark.parametrize(
+    ("scene_id", "nominal_radius_m"), [("sewer_pipe_180mm", 0.09), ("sewer_pipe_340mm_1453", 0.17)]
+)
 def test_sewer_pipe_radius(scene_path, scene_id, nominal_radius_m):
     from afford.geometry.io import load_scene
 

@@ -2,7 +2,6 @@
 
 import numpy as np
 import pytest
-
 from afford.geometry.fit.ransac import fit_shape
 
 
@@ -98,6 +97,11 @@ def test_failures_are_falsy_and_say_why():
     bad = fit_shape("cone", np.zeros((30, 3)), np.ones((30, 3)), threshold_m=0.01)
     assert not bad and "unknown shape" in bad.reason
     rng = np.random.default_rng(0)
-    noise = fit_shape("sphere", rng.uniform(-1, 1, (500, 3)), rng.normal(size=(500, 3)),
-                      threshold_m=0.001, radius_range_m=(0.01, 0.05))
+    noise = fit_shape(
+        "sphere",
+        rng.uniform(-1, 1, (500, 3)),
+        rng.normal(size=(500, 3)),
+        threshold_m=0.001,
+        radius_range_m=(0.01, 0.05),
+    )
     assert not noise

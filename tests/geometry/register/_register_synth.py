@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
-from afford.geometry.register import SimpleIntrinsics
+from afford.geometry.io import Intrinsics
 
 # axis-aligned boxes (lo, hi) in world metres; the camera looks from inside the big one
 ROOM = (np.array([-2.5, -1.2, -1.0]), np.array([2.5, 1.3, 3.6]))
@@ -14,7 +14,7 @@ BOXES = [
     (np.array([-0.3, 0.2, 1.2]), np.array([0.1, 0.5, 1.6])),  # small box
 ]
 
-CAMERA = SimpleIntrinsics(fx=290.0, fy=290.0, cx=159.5, cy=119.5, width=320, height=240)
+CAMERA = Intrinsics(fx=290.0, fy=290.0, cx=159.5, cy=119.5, width=320, height=240)
 
 
 def _slab(o, d, lo, hi, inside: bool):
