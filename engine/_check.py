@@ -255,7 +255,8 @@ def _display(path: Path) -> str:
         rel = os.path.relpath(path)
     except ValueError:
         return str(path)
-    return rel if not rel.startswith(".." + os.sep + "..") else str(path)
+    # relative inside the working folder (as users type it), absolute outside it
+    return rel if not rel.startswith(".." + os.sep) else str(path)
 
 
 def _read(path: Path, display: str, at: A.Span | None, lines, diags) -> str | None:
