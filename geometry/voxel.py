@@ -27,15 +27,28 @@ def voxel_downsample(
     keys = np.floor((points - points.min(axis=0)) / voxel_m).astype(np.int64)
     dims = keys.max(axis=0) + 1
     flat = (keys[:, 0] * dims[1] + keys[:, 1]) * dims[2] + keys[:, 2]
-    # sort-based unique: numpy's np.unique(return_inverse=True) is several times slower here
-    order = np.argsort(flat, kind="stable")
-    sorted_keys = flat[order]
-    first = np.r_[True, sorted_keys[1:] != sorted_keys[:-1]]
-    group = np.cumsum(first) - 1
-    inverse = np.zeros(len(flat), dtype=np.intp)
-    inverse[order] = group
-    counts = np.bincount(group).astype(np.int64)
+    _, inverse, counts = group_keys(flat)
     sums = np.zeros((len(counts), 3))
     for axis in range(3):
         sums[:, axis] = np.bincount(inverse, weights=points[:, axis], minlength=len(counts))
     return sums / counts[:, None], inverse, counts
+
+
+def group_keys(
+    keys: npt.NDArray[np.int64],
+) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.intp], npt.NDArray[np.int64]]:
+    """Sorted distinct ``keys``, the group index of each key and the group sizes.
+
+    Same as ``numpy.unique(keys, return_inverse=True, return_counts=True)``, written out with
+    one argsort: numpy 2.x's hash-based ``unique`` is orders of magnitude slower on large
+    int64 codes.
+    """
+    order = np.argsort(keys)  # the grouping does not depend on the order of equal keys
+    sk = keys[order]
+    head = np.ones(len(sk), dtype=bool)
+    head[1:] = sk[1:] != sk[:-1]
+    inverse = np.zeros(len(keys), dtype=np.intp)
+    inverse[order] = np.cumsum(head) - 1
+    starts = np.flatnonzero(head)
+    counts = np.diff(np.append(starts, len(sk))).astype(np.int64)
+    return sk[head], inverse, counts

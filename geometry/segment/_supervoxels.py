@@ -19,13 +19,13 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from .._types import Points
+from ..voxel import group_keys
 from ._voxels import (
     SegmentInputError,
     VoxelGrid,
     check_cloud,
     check_per_point,
     check_positive,
-    group_keys,
     in_row_chunks,
     orient_towards,
     smallest_eigenvectors_sym,

@@ -17,6 +17,7 @@ from scipy.sparse import coo_matrix
 from scipy.spatial import cKDTree
 
 from .._types import Mask, Points
+from ..voxel import group_keys
 
 
 class SegmentInputError(ValueError):
@@ -92,26 +93,6 @@ def check_positive(value: float, *, name: str) -> float:
     if not np.isfinite(v) or v <= 0:
         raise SegmentInputError(f"{name}: must be a finite number > 0, got {value!r}")
     return v
-
-
-def group_keys(
-    keys: npt.NDArray[np.int64],
-) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.intp], npt.NDArray[np.int64]]:
-    """Sorted distinct ``keys``, the group index of each key and the group sizes.
-
-    Same as ``numpy.unique(keys, return_inverse=True, return_counts=True)``, written out with
-    one argsort: numpy 2.x's hash-based ``unique`` is orders of magnitude slower on large
-    int64 codes.
-    """
-    order = np.argsort(keys)  # the grouping does not depend on the order of equal keys
-    sk = keys[order]
-    head = np.ones(len(sk), dtype=bool)
-    head[1:] = sk[1:] != sk[:-1]
-    inverse = np.zeros(len(keys), dtype=np.intp)
-    inverse[order] = np.cumsum(head) - 1
-    starts = np.flatnonzero(head)
-    counts = np.diff(np.append(starts, len(sk))).astype(np.int64)
-    return sk[head], inverse, counts
 
 
 def unique_pairs(pairs: npt.NDArray[np.intp], n: int) -> npt.NDArray[np.intp]:
