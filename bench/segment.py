@@ -11,6 +11,9 @@ Configurations: LCCP with the library defaults (tuned on mOSD table-tops: 4 mm v
 seeds), LCCP at room scale (1 cm voxels, 10 cm seeds), and Euclidean clustering (2 cm on 5 mm
 voxels). Target (issue 3): <= 5 s on this 2-core machine. Timings on a shared machine are noisy.
 
+Each child first segments 20 k points once (warm-up: imports, thread pools), reported as
+``warmup_s`` and not counted in ``wall_s``.
+
 Run: ``.venv/bin/python bench/segment.py [--repeat 1]``.
 """
 
@@ -44,15 +47,23 @@ def child(name: str, data: Path, repeat: int) -> None:
     arrays = np.load(data)
     points, cams = arrays["points"], arrays["camera_origins"]
     cfg = CONFIGS[name]
+
+    def run(pts):
+        if cfg["method"] == "lccp":
+            return lccp(pts, camera_origins=cams, **cfg["kwargs"])
+        return euclidean_segments(pts, **cfg["kwargs"])
+
+    # Warm-up on 20 k points: first-call costs (lazy imports, thread pools) are not
+    # segmentation work; they are reported apart as warmup_s.
+    t0 = time.perf_counter()
+    run(points[np.isfinite(points).all(axis=1)][:20000])
+    warmup_s = time.perf_counter() - t0
     rss_before = _peak_rss_mb()
     walls, cpus = [], []
     for _ in range(repeat):
         c0 = time.process_time()
         t0 = time.perf_counter()
-        if cfg["method"] == "lccp":
-            labels = lccp(points, camera_origins=cams, **cfg["kwargs"])
-        else:
-            labels = euclidean_segments(points, **cfg["kwargs"])
+        labels = run(points)
         walls.append(time.perf_counter() - t0)
         cpus.append(time.process_time() - c0)
     print(
@@ -67,6 +78,7 @@ def child(name: str, data: Path, repeat: int) -> None:
                 "n_segments": int(labels.max() + 1),
                 "wall_s": round(min(walls), 3),
                 "wall_s_all": [round(w, 3) for w in walls],
+                "warmup_s": round(warmup_s, 3),
                 "cpu_s": round(min(cpus), 3),
                 "n_segments_ge_100_points": int((np.bincount(labels[labels >= 0]) >= 100).sum()),
                 "peak_rss_mb": round(_peak_rss_mb(), 1),
