@@ -9,20 +9,14 @@ a part without a primitive misses all its expected affordances.
 
 from __future__ import annotations
 
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
-
 from afford.engine import evaluate, load_rules
 from afford.geometry.extract import extract_primitives
-
-sys.path.insert(0, str(Path(__file__).parent / "engine"))
-from test_table1_scenes import AFFORDANCES, ATTACHED, expected_for, pr_table  # noqa: E402
+from engine_helpers import RULES
+from test_table1_scenes import AFFORDANCES, ATTACHED, expected_for, pr_table
 
 synthetic = pytest.importorskip("afford.geometry.synthetic")
-RULES = Path(__file__).resolve().parents[1] / "rules" / "table1.aff"
 
 
 def _score(ruleset, names):
@@ -65,7 +59,7 @@ def _score(ruleset, names):
 
 
 def test_table1_on_extracted_primitives():
-    counts = _score(load_rules(RULES), synthetic.SCENES)
+    counts = _score(load_rules(RULES / "table1.aff"), synthetic.SCENES)
     rows, table = pr_table(counts)
     print("\nrules/table1.aff on extracted primitives (3 views, seed 0)\n" + table)
     # Measured: Support 0.80 / 1.00, Lean 0.43 / 1.00, Grasp 0.64 / 0.56, Hold 0.50 / 0.33,
