@@ -90,7 +90,7 @@ class ExtractParams:
     min_arc_deg: float = 75.0
     min_plane_width_m: float = 0.08
     strip_width_m: float = 0.3
-    flat_fraction: float = 0.5
+    flat_fraction: float = 0.65
     knn: int = 24
     max_primitives: int = 300
     thin_pass: bool = True
@@ -198,7 +198,7 @@ def _curved_strip(sel, p, n_of, e, c, *, params: ExtractParams, radius_range, rn
     Returns ``(params, inliers)`` with inliers indexing ``p`` (the strip's connected piece of
     the cylinder's inliers), or None. The strip alone looks flat by construction, so the
     cylinder is judged on all its inliers: it must reach round the axis (arc test), hold more
-    points than the strip, and not be explained by one plane at half the threshold.
+    points than the strip, and not be explained by one plane at a third of the threshold.
     """
     sub = sel if len(sel) <= 4000 else rng.choice(sel, 4000, replace=False)
     nrm = n_of["cylinder"]
@@ -224,7 +224,7 @@ def _curved_strip(sel, p, n_of, e, c, *, params: ExtractParams, radius_range, rn
     in_strip = np.isin(idx, sel)
     piece = np.bincount(pieces[in_strip & (pieces >= 0)]).argmax()
     idx = idx[pieces == piece]
-    if len(idx) < 1.2 * len(sel):
+    if len(idx) < 1.05 * len(sel):
         return None
     full = np.zeros(len(p), dtype=bool)
     full[idx] = True
@@ -279,10 +279,11 @@ def _flat_explains(fit, p, n_of, e, c, fraction: float, *, params, rng) -> ransa
     )
     if flat is None:
         return None
-    # Compare both models on the curved fit's inliers at half the threshold, where a plane
-    # through a pipe loses the points its curvature takes away and a plane on a box face loses
-    # nothing (at full far-range thresholds both explain almost everything).
-    half = 0.5 * e[sel]
+    # Compare both models on the curved fit's inliers at a third of the threshold (about one
+    # noise σ), where a plane through a pipe loses the points its curvature takes away and a
+    # plane on a box face loses no more than the cylinder does (at full far-range thresholds
+    # both explain almost everything).
+    half = 0.35 * e[sel]
     _, flat_tight = ransac.score_single("plane", flat.params, p[sel], n, half, c[sel])
     _, curved_tight = ransac.score_single(fit.shape, fit.params, p[sel], n, half, c[sel])
     if flat_tight < fraction * curved_tight:
