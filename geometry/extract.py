@@ -64,6 +64,8 @@ class ExtractParams:
         scores this fraction of it.
     min_plane_width_m : planar clusters narrower than this (m) are left to the thin pass.
     strip_width_m : planar clusters narrower than this (m) are re-tested as cylinders.
+    merge_gap_m : pieces of one curved surface (same model) closer than this (m) are merged,
+        bridging the occlusion shadows of thin objects in front of them.
     min_arc_deg : a curved model must be seen over at least this arc round its axis (cylinder)
         or centre (sphere), deg, or it is a plane within the noise.
     knn : neighbourhood size of localised sampling.
@@ -90,6 +92,7 @@ class ExtractParams:
     min_arc_deg: float = 75.0
     min_plane_width_m: float = 0.08
     strip_width_m: float = 0.3
+    merge_gap_m: float = 0.25
     flat_fraction: float = 0.65
     knn: int = 24
     max_primitives: int = 300
@@ -691,10 +694,12 @@ def _merge_similar(
     """Merge fits of one surface that RANSAC returned in pieces (far walls in slabs, a pipe or
     a tunnel in arcs, a leg in stubs).
 
-    Two fits merge when they have one shape and similar parameters, touch (closer than the
-    clustering tolerance), and one refitted model explains their union about as well as each
-    explains its own points (inlier fraction within the distance thresholds, at least 90 % of
-    theirs). Merging repeats until no pair qualifies.
+    Two fits merge when they have one shape and similar parameters, touch (planes: closer than
+    the clustering tolerance; cylinders and spheres: closer than ``merge_gap_m``, since a
+    tunnel wall split by the shadow of a pipe in front of it is one surface, while stair treads
+    17 cm apart are not one plane), and one refitted model explains their union about as well
+    as each explains its own points (inlier fraction within the distance thresholds, at least
+    90 % of theirs). Merging repeats until no pair qualifies.
     """
     groups = list(found)
     rng = np.random.default_rng(0)
@@ -717,7 +722,8 @@ def _merge_similar(
                     continue
                 sa, sb = sample(a.voxels), sample(b.voxels)
                 gap = cKDTree(pts[sa]).query(pts[sb[:: max(1, len(sb) // 1000)]], k=1)[0].min()
-                if gap > params.cluster_tolerance_m:
+                reach = params.merge_gap_m if a.shape != "plane" else params.cluster_tolerance_m
+                if gap > max(reach, params.cluster_tolerance_m):
                     continue
                 union = np.concatenate([a.voxels, b.voxels])
                 mod = ransac.SHAPES[a.shape]
