@@ -80,6 +80,7 @@ def refine(
 ) -> dict:
     """Geometric least-squares refit (axis, axis point, radius) on the inliers (unbatched).
 
+    The loss is soft L1 at the scale of the starting residuals (robust to clutter).
     Parameters: the axis tilts from the hypothesis axis a0 along a fixed basis (u0, v0) of the
     plane orthogonal to it, and the axis point moves in that plane, so each residual evaluation
     is a handful of vector operations.
@@ -101,7 +102,10 @@ def refine(
         rho2 = np.einsum("ij,ij->i", vec, vec) - along * along
         return np.sqrt(np.maximum(rho2, 0.0)) - x[4]
 
-    sol = least_squares(fun, x0, method="lm", max_nfev=200)
+    # Robust (soft L1) loss scaled to the residuals' own spread: clutter at a pipe's mouth or
+    # a patch of an adjacent surface must not inflate the radius.
+    scale = max(1.4826 * float(np.median(np.abs(fun(x0)))), 1e-4)
+    sol = least_squares(fun, x0, method="trf", loss="soft_l1", f_scale=scale, max_nfev=100)
     x = sol.x
     axis = a0 + x[0] * u0 + x[1] * v0
     axis /= np.linalg.norm(axis)
