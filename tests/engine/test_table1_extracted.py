@@ -62,12 +62,12 @@ def test_table1_on_extracted_primitives():
     counts = _score(load_rules(RULES / "table1.aff"), synthetic.SCENES)
     rows, table = pr_table(counts)
     print("\nrules/table1.aff on extracted primitives (3 views, seed 0)\n" + table)
-    # Measured: Support 0.80 / 1.00, Lean 0.43 / 1.00, Grasp 0.64 / 0.56, Hold 0.50 / 0.33,
-    # Push 0.75 / 1.00, Lift 0.91 / 0.91 (precision / recall). The 0.9 for every
+    # Measured: Support 0.92 / 1.00, Lean 0.50 / 1.00, Grasp 0.72 / 0.81, Hold 0.67 / 0.67,
+    # Push 0.86 / 1.00, Lift 0.85 / 1.00 (precision / recall). The 0.9 for every
     # affordance is not reached: wall fragments and the doors merged with the kitchen carcass
     # add Lean; missed posts and rails cost Grasp and Hold.
     for a in ("Support", "Lift"):
         p, r = rows[a]
         assert p >= 0.75 and r >= 0.85, f"{a}: precision {p:.2f}, recall {r:.2f}\n{table}"
     mean_f = np.mean([2 * p * r / (p + r) if p + r else 0.0 for p, r in rows.values()])
-    assert mean_f >= 0.6, table
+    assert mean_f >= 0.7, table  # measured 0.82
