@@ -75,8 +75,10 @@ def build_columns(
         vert = np.cross(h, normal)
         along_h = np.abs(np.einsum("nkj,nj->nk", axes, h))
         along_v = np.abs(np.einsum("nkj,nj->nk", axes, vert))
+        # `vert` is the in-plane direction of steepest ascent; it rises by sin(tilt) = |n × up|
+        # per metre, so a face's vertical extent is its extent along `vert` times that
         cols["horizontal_extent"] = np.where(flat, ext[:, 0], np.sum(ext * along_h, axis=1))
-        cols["vertical_extent"] = np.where(flat, 0.0, np.sum(ext * along_v, axis=1))
+        cols["vertical_extent"] = np.sum(ext * along_v, axis=1) * hn
     else:
         r = f("radius")
         cols.update(radius=r, diameter=2 * r)

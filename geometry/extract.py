@@ -168,7 +168,15 @@ def _normal_radius(z, params: ExtractParams):
     return levels[np.minimum(np.searchsorted(levels, r), len(levels) - 1)].clip(min=r.min())
 
 
+#: Range (m) assumed for every point when the sensor positions are unknown.
+UNKNOWN_RANGE_M = 1.5
+
+
 def _ranges(points, cams):
+    """Distance of each point to the nearest sensor, m; ``cams=None`` (unknown) gives
+    UNKNOWN_RANGE_M everywhere, so thresholds stay at a mid-range noise level."""
+    if cams is None:
+        return np.full(len(points), UNKNOWN_RANGE_M)
     if len(cams) == 1:
         return np.linalg.norm(points - cams[0], axis=1)
     return cKDTree(cams).query(points)[0]
@@ -529,7 +537,8 @@ def extract_primitives(
     t0 = time.perf_counter()
     valid_idx = np.flatnonzero(scene.valid)
     raw = scene.points[valid_idx]
-    cams = np.asarray(scene.camera_origins, dtype=np.float64).reshape(-1, 3)
+    cams = scene.viewpoints()  # where normals point; the sensors, or a virtual observer
+    range_cams = cams if scene.camera_origins_known else None
     up = np.asarray(scene.up, dtype=np.float64)
     labels = np.full(scene.n_points, -1, dtype=np.int32)
     if len(raw) < params.tau_min:
@@ -537,7 +546,7 @@ def extract_primitives(
 
     notify("voxel", 0.0)
     vox, inverse, _ = voxel_downsample(raw, params.voxel_m)
-    z_vox = _ranges(vox, cams)
+    z_vox = _ranges(vox, range_cams)
     timings["voxel"] = time.perf_counter() - t0
 
     t = time.perf_counter()
@@ -613,7 +622,7 @@ def extract_primitives(
 
     t = time.perf_counter()
     notify("assign", 0.0)
-    z_raw = _ranges(raw, cams)
+    z_raw = _ranges(raw, range_cams)
     eps_raw, _ = _thresholds(z_raw, params, floor_m=0.5 * params.voxel_m)
     raw_label = _assign_raw(raw, eps_raw, vox, inverse, found, params.voxel_m)
     timings["assign"] = time.perf_counter() - t
@@ -621,7 +630,7 @@ def extract_primitives(
     if params.thin_pass:
         t = time.perf_counter()
         notify("thin", 0.0)
-        _thin_pass(raw, raw_label, z_raw, cams, params, seed, found)
+        _thin_pass(raw, raw_label, z_raw, cams, range_cams, params, seed, found)
         timings["thin"] = time.perf_counter() - t
 
     t = time.perf_counter()
@@ -649,6 +658,7 @@ def extract_primitives(
                 seed=f.seed,
                 segment=f.segment,
                 eps=eps_raw[f.raw],
+                cams_known=scene.camera_origins_known,
             )
         )
     labels[valid_idx] = raw_label
@@ -785,13 +795,15 @@ def _assign_raw(raw, eps_raw, vox, inverse, found: list[_Found], voxel_m: float)
     return out
 
 
-def _thin_pass(raw, raw_label, z_raw, cams, params: ExtractParams, seed: int, found: list[_Found]):
+def _thin_pass(
+    raw, raw_label, z_raw, cams, range_cams, params: ExtractParams, seed: int, found: list[_Found]
+):
     """Fine pass for thin cylinders and small spheres on the raw points left unassigned."""
     left = np.flatnonzero(raw_label < 0)
     if len(left) < params.thin_tau_min:
         return
     fine, _, _ = voxel_downsample(raw[left], params.thin_voxel_m)
-    z = _ranges(fine, cams)
+    z = _ranges(fine, range_cams)
     keep = z < 3.0  # beyond, depth steps (2.9 cm) exceed a thin cylinder's diameter
     groups = euclidean_clusters(fine[keep], tolerance_m=0.02, min_points=params.thin_tau_min)
     if groups.max(initial=-1) < 0:

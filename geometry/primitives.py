@@ -28,7 +28,9 @@ class _Primitive(BaseModel):
     seed: int = Field(description="RANSAC seed used for this fit")
     segment: int = Field(default=-1, description="segment the primitive came from, -1 if none")
     camera_distance: float = Field(
-        default=0.0, description="distance of the centroid / centre from the nearest camera, m"
+        default=0.0,
+        description="distance of the centroid / centre from the nearest camera, m "
+        "(NaN, null in JSON, when the sensor positions are unknown)",
     )
     height: float = Field(
         default=0.0, description="height of the centroid above the lowest support plane (floor), m"

@@ -62,7 +62,14 @@ def floor_height(found, raw: np.ndarray, up: np.ndarray) -> float:
     return float(np.percentile(raw @ up, 1.0))
 
 
-def build_primitive(pid, shape, params, points, *, up, cams, floor, seed, segment, eps):
+def _camera_distance(cams: np.ndarray, point: np.ndarray, known: bool) -> float:
+    """Distance to the nearest sensor, m; NaN when the sensor positions are unknown."""
+    return float(np.min(np.linalg.norm(cams - point, axis=1))) if known else float("nan")
+
+
+def build_primitive(
+    pid, shape, params, points, *, up, cams, floor, seed, segment, eps, cams_known=True
+):
     """The typed primitive for fitted ``params`` and its inlier ``points`` (raw, metres)."""
     mod = ransac.SHAPES[shape]
     dist, _ = mod.residuals(mod.expand(params), points, np.zeros_like(points))
@@ -92,7 +99,7 @@ def build_primitive(pid, shape, params, points, *, up, cams, floor, seed, segmen
             extent=extent,
             axes=axes,
             height=float(centroid @ up - floor),
-            camera_distance=float(np.min(np.linalg.norm(cams - centroid, axis=1))),
+            camera_distance=_camera_distance(cams, centroid, cams_known),
         )
     if shape == "cylinder":
         axis = np.asarray(params["axis"], dtype=np.float64)
@@ -108,7 +115,7 @@ def build_primitive(pid, shape, params, points, *, up, cams, floor, seed, segmen
             radius=float(params["radius"]),
             length=float(hi - lo),
             height=float(center @ up - floor),
-            camera_distance=float(np.min(np.linalg.norm(cams - center, axis=1))),
+            camera_distance=_camera_distance(cams, center, cams_known),
         )
     center = np.asarray(params["center"], dtype=np.float64)
     return Sphere(
@@ -116,5 +123,5 @@ def build_primitive(pid, shape, params, points, *, up, cams, floor, seed, segmen
         center=_vec(center),
         radius=float(params["radius"]),
         height=float(center @ up - floor),
-        camera_distance=float(np.min(np.linalg.norm(cams - center, axis=1))),
+        camera_distance=_camera_distance(cams, center, cams_known),
     )

@@ -32,7 +32,8 @@ class Scene:
         Extra per-point fields of the input (for example a PCD ``label`` field).
     camera_origins : (F, 3) float64
         Sensor positions in the world frame (one per fused frame; the origin for a single cloud in
-        a sensor frame). Normals are oriented towards them.
+        a sensor frame). ``source["camera_origins_known"]`` is False when they are a placeholder
+        (a world-frame cloud without sensor information); see :meth:`viewpoints`.
     source : dict
         What was read: ``path``, ``format``, ``n_points``, and loader details (encoding, frames).
     """
@@ -55,6 +56,20 @@ class Scene:
     def n_valid(self) -> int:
         """Number of usable points."""
         return int(self.valid.sum())
+
+    @property
+    def camera_origins_known(self) -> bool:
+        """Whether ``camera_origins`` are real sensor positions (False: a placeholder)."""
+        return bool(self.source.get("camera_origins_known", True))
+
+    def viewpoints(self) -> Points:
+        """Positions to orient normals towards: the sensors when known, else one virtual
+        observer 1.5 m above the median valid point (inside a room, on the free side of its
+        floor, walls and table tops)."""
+        if self.camera_origins_known:
+            return np.asarray(self.camera_origins, dtype=np.float64).reshape(-1, 3)
+        centre = np.median(self.points[self.valid], axis=0)
+        return (centre + 1.5 * np.asarray(self.up, dtype=np.float64)).reshape(1, 3)
 
     def valid_points(self) -> tuple[Points, npt.NDArray[np.intp]]:
         """The usable points and their indices into ``points``."""

@@ -305,7 +305,7 @@ def run_extract(
 
         report("segment", 0.0)
         t0 = time.perf_counter()
-        segments = lccp(loaded.points, camera_origins=loaded.camera_origins)
+        segments = lccp(loaded.points, camera_origins=loaded.viewpoints())
         timings["segment"] = time.perf_counter() - t0
         report("segment", 1.0)
 

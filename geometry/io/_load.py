@@ -83,7 +83,7 @@ def _check_points(path: Path, points: np.ndarray, valid: np.ndarray, *, scale_gi
     med = np.median(p, axis=0)
     spread = float(np.median(np.linalg.norm(p - med, axis=1)))
     mag = float(np.median(np.linalg.norm(p, axis=1)))
-    if spread > _MM_SPREAD or (not scale_given and mag > _MM_ABS):
+    if not scale_given and (spread > _MM_SPREAD or mag > _MM_ABS):  # an explicit scale wins
         what = f"median distance from the median point {spread:.1f}"
         if spread <= _MM_SPREAD:
             what = f"median distance from the origin {mag:.1f}"
@@ -421,6 +421,7 @@ def load_scene(
             man, _ = entry
             frame = man["frame"]
             source["manifest"] = str(man["path"])
+            cloud_cameras = _manifest_camera_origins(path.parent, man)
             manifest_up = _manifest_up(man["doc"].get("up_direction"), path.stem, fused=False)
 
     if rgbd is not None:
@@ -470,9 +471,14 @@ def load_scene(
         up_vec, up_source, up_info = resolve_up_info(
             points, valid, up=up, frame=frame, manifest_up=manifest_up
         )
-    if (up_result is None and cloud_cameras is None and frame
-            and not frame.startswith(("camera", "sensor", "fragment"))):
-        notes.append(f"frame {frame} has no sensor at its origin: camera_origins is a placeholder")
+    sensor_frame = bool(frame) and frame.startswith(("camera", "sensor", "fragment"))
+    cameras_known = up_result is not None or cloud_cameras is not None or sensor_frame
+    if not cameras_known:
+        notes.append(
+            f"frame {frame or 'unknown'}: no sensor position known; camera_origins is a "
+            "placeholder (camera_origins_known false)"
+        )
+    source["camera_origins_known"] = cameras_known
     source["frame"] = frame
     source["n_points"] = int(points.shape[0])
     source["n_valid"] = int(valid.sum())

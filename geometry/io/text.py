@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -72,8 +73,12 @@ def read_xyz(path: str | Path) -> CloudData:
     except OSError as exc:
         raise SceneReadError(path, f"cannot read: {exc.strerror or exc}") from None
     delimiter = "," if "," in head else None
+    if not head.strip():
+        raise SceneReadError(path, "empty cloud: 0 points")
     try:
-        arr = np.loadtxt(path, delimiter=delimiter, comments="#", ndmin=2, dtype=np.float64)
+        with warnings.catch_warnings():  # numpy warns on data-less files: we raise instead
+            warnings.simplefilter("ignore", UserWarning)
+            arr = np.loadtxt(path, delimiter=delimiter, comments="#", ndmin=2, dtype=np.float64)
     except ValueError:
         line, why = _first_bad_line(path, delimiter)
         raise SceneReadError(path, f"not a numeric table: {why}", line=line) from None
@@ -104,13 +109,15 @@ def read_npy(path: str | Path) -> CloudData:
         names = arr.dtype.names
         if not {"x", "y", "z"} <= set(names):
             raise SceneReadError(path, f"structured array has no x, y, z fields: {names}")
-        xyz = np.stack([arr["x"], arr["y"], arr["z"]], axis=1).astype(np.float64).reshape(-1, 3)
+        xyz = np.stack([arr["x"], arr["y"], arr["z"]], axis=-1).astype(np.float64).reshape(-1, 3)
         bad = ~np.isfinite(xyz).all(axis=1)
         xyz[bad] = np.nan
         colors = None
         for trio in (("red", "green", "blue"), ("r", "g", "b")):
             if set(trio) <= set(names):
-                colors = colors_from_columns(np.stack([arr[c] for c in trio], axis=1))
+                colors = colors_from_columns(
+                    np.stack([arr[c] for c in trio], axis=-1).reshape(-1, 3)
+                )
                 break
         used = {"x", "y", "z", "red", "green", "blue", "r", "g", "b"}
         fields = {

@@ -135,3 +135,24 @@ def test_table_scene_mug_is_a_cylinder(scene_path):
     mug = max(mugs, key=lambda p: p.n_points)
     assert 0.035 < mug.radius < 0.05  # manifest: r ~ 4 cm
     assert abs(np.dot(mug.axis, scene.up)) > np.cos(np.radians(15))  # standing on the table
+
+
+def test_world_frame_cloud_without_sensor_faces_the_free_side(tmp_path):
+    """A z-up cloud with no sensor information: normals point to the free side anyway."""
+    from afford.geometry.io import load_scene
+
+    rng = np.random.default_rng(0)
+    floor = np.c_[rng.uniform(-2, 2, (20000, 2)), rng.normal(0, 0.002, 20000)]
+    table = np.c_[rng.uniform(0, 1, (5000, 2)), 0.75 + rng.normal(0, 0.002, 5000)]
+    wall = np.c_[rng.uniform(-2, 2, 10000), 2 + rng.normal(0, 0.002, 10000),
+                 rng.uniform(0, 2.5, 10000)]
+    np.save(tmp_path / "room.npy", np.r_[floor, table, wall])
+    scene = load_scene(tmp_path / "room.npy", up=(0, 0, 1))
+    assert not scene.camera_origins_known
+    ex = extract_primitives(scene)
+    planes = sorted((p for p in ex.primitives if p.type == "plane"), key=lambda p: -p.n_points)
+    floor_p, wall_p, table_p = planes[:3]
+    assert floor_p.normal[2] > 0.99 and table_p.normal[2] > 0.99  # both face up
+    assert wall_p.normal[1] < -0.99  # faces into the room
+    assert abs(table_p.height - 0.75) < 0.01
+    assert np.isnan(table_p.camera_distance)
