@@ -79,7 +79,7 @@ def _cmd_fmt(args: argparse.Namespace) -> int:
         else:
             sys.stdout.write(out)
     if failed:
-        return 1
+        return 2  # unreadable or unparsable input
     return 1 if args.check and changed else 0
 
 
@@ -97,7 +97,9 @@ def _primitives_from_json(path: str) -> tuple[list[Any], tuple[float, float, flo
     for k, item in enumerate(data.get("primitives", [])):
         try:
             cls = kinds[item["type"]]
-            prims.append(cls(id=item["id"], n_points=item["n_points"], **item["params"]))
+            # the writer stores non-finite numbers as null (strict JSON): read them back as NaN
+            params = {k: float("nan") if v is None else v for k, v in item["params"].items()}
+            prims.append(cls(id=item["id"], n_points=item["n_points"], **params))
         except KeyError as exc:
             raise ValueError(f"{path}: primitives[{k}]: missing or unknown field {exc}") from None
         except (TypeError, ValueError) as exc:
@@ -114,7 +116,7 @@ def _cmd_explain(args: argparse.Namespace) -> int:
         ruleset = load_rules(args.file)
     except RuleError as exc:
         _eout(exc.render())
-        return 1
+        return 2
     try:
         if args.scene.endswith(".json"):
             prims, up = _primitives_from_json(args.scene)
@@ -126,8 +128,8 @@ def _cmd_explain(args: argparse.Namespace) -> int:
                     f"cannot extract primitives from {args.scene}: afford.extract is not "
                     f"available ({exc}); pass an extract JSON (*.json) instead"
                 )
-                return 1
-            result = run_extract(args.scene)
+                return 2
+            result = run_extract(args.scene, seed=args.seed, up=args.up, scale=args.scale)
             up_attr = getattr(result, "up", None)
             if up_attr is None:  # ExtractResult keeps it on its scene
                 up_attr = result.scene.up
@@ -135,7 +137,7 @@ def _cmd_explain(args: argparse.Namespace) -> int:
         explanations = explain(ruleset, prims, args.primitive, up=up)
     except (ValueError, OSError, EngineInputError) as exc:
         _err(str(exc))
-        return 1
+        return 2
     if args.json:
         _out(json.dumps([e.to_json() for e in explanations], indent=2))
     else:
@@ -154,14 +156,14 @@ def _cmd_ontology_export(args: argparse.Namespace) -> int:
         ruleset = load_rules(path)
     except RuleError as exc:
         _eout(exc.render())
-        return 1
+        return 2
     ttl = ruleset.ontology.to_turtle()
     if args.output:
         try:
             Path(args.output).write_text(ttl, encoding="utf-8")
         except OSError as exc:
             _err(f"cannot write {args.output}: {exc}")
-            return 1
+            return 2
     else:
         sys.stdout.write(ttl)
     return 0
@@ -218,6 +220,17 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="extract JSON (*.json) or a scene to run extraction on",
     )
     p.add_argument("--primitive", required=True, type=int, metavar="ID", help="primitive id")
+    p.add_argument(
+        "--seed", type=int, default=0, metavar="N",
+        help="with a cloud SCENE: the extraction seed (use the one of your `afford extract` run)",
+    )
+    p.add_argument(
+        "--up", default=None, metavar="X,Y,Z|auto", help="with a cloud SCENE: up direction"
+    )
+    p.add_argument(
+        "--scale", type=float, default=None, metavar="S",
+        help="with a cloud SCENE: file units to metres (0.001 for millimetres)",
+    )
     p.add_argument("--json", action="store_true", help="print JSON instead of text")
     p.set_defaults(func=_cmd_explain)
 

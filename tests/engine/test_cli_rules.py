@@ -52,9 +52,9 @@ def test_fmt_modes(tmp_path, capsys):
     assert run(["rules", "fmt", "--check", str(f)], capsys)[0] == 0
     f.write_text("const = \n")
     rc, _, err = run(["rules", "fmt", str(f)], capsys)
-    assert rc == 1 and "error[syntax-error]" in err
+    assert rc == 2 and "error[syntax-error]" in err
     rc, _, err = run(["rules", "fmt", str(tmp_path / "none.aff")], capsys)
-    assert rc == 1 and "cannot read" in err
+    assert rc == 2 and "cannot read" in err
 
 
 def test_fmt_check_passes_on_shipped_rules(capsys):
@@ -115,20 +115,20 @@ def test_explain_errors(tmp_path, capsys):
         ["rules", "explain", str(RULES / "table1.aff"), "--scene", str(scene), "--primitive", "7"],
         capsys,
     )
-    assert rc == 1 and "no primitive with id 7" in err
+    assert rc == 2 and "no primitive with id 7" in err
     bad = tmp_path / "bad.json"
     bad.write_text('{"schema": "afford.extract/1", "primitives": [{"id": 0, "type": "cone"}]}')
     rc, _, err = run(
         ["rules", "explain", str(RULES / "table1.aff"), "--scene", str(bad), "--primitive", "0"],
         capsys,
     )
-    assert rc == 1 and "primitives[0]" in err and "Traceback" not in err
+    assert rc == 2 and "primitives[0]" in err and "Traceback" not in err
     bad.write_text("{}")
     rc, _, err = run(
         ["rules", "explain", str(RULES / "table1.aff"), "--scene", str(bad), "--primitive", "0"],
         capsys,
     )
-    assert rc == 1 and "not an afford.extract JSON" in err
+    assert rc == 2 and "not an afford.extract JSON" in err
 
 
 def test_explain_scene_without_extract_module(tmp_path, capsys, monkeypatch):
@@ -147,7 +147,7 @@ def test_explain_scene_without_extract_module(tmp_path, capsys, monkeypatch):
         ],
         capsys,
     )
-    assert rc == 1 and "afford.extract is not available" in err
+    assert rc == 2 and "afford.extract is not available" in err
 
 
 def test_ontology_export(tmp_path, capsys):
