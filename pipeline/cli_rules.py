@@ -13,7 +13,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-DEFAULT_RULES = Path(__file__).resolve().parents[1] / "rules" / "table1.aff"
+DEFAULT_RULES = "table1.aff"  # built-in, see afford.resources.builtin_rules
 
 
 def _out(msg: str) -> None:
@@ -151,7 +151,12 @@ def _cmd_explain(args: argparse.Namespace) -> int:
 def _cmd_ontology_export(args: argparse.Namespace) -> int:
     from afford.engine import RuleError, load_rules
 
-    path = args.rules or str(DEFAULT_RULES)
+    if args.rules:
+        path = args.rules
+    else:
+        from afford.resources import builtin_rules
+
+        path = str(builtin_rules(DEFAULT_RULES))
     try:
         ruleset = load_rules(path)
     except RuleError as exc:
@@ -247,6 +252,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     p.add_argument("-o", "--output", metavar="OUT.ttl", help="output file (default: stdout)")
     p.add_argument(
-        "--rules", metavar="FILE", help=f"rule file defining the classes (default: {DEFAULT_RULES})"
+        "--rules",
+        metavar="FILE",
+        help=f"rule file defining the classes (default: built-in {DEFAULT_RULES})",
     )
     p.set_defaults(func=_cmd_ontology_export)

@@ -44,10 +44,12 @@ class DemoResult:
 
 
 def default_rules_path() -> Path | None:
-    """``rules/table1.aff`` of the source tree when it and :mod:`afford.engine` are available."""
-    here = Path(__file__).resolve().parent.parent
-    path = here / "rules" / "table1.aff"
-    if not path.is_file():
+    """The built-in ``table1.aff`` when it and :mod:`afford.engine` are available."""
+    from afford.resources import builtin_rules
+
+    try:
+        path = builtin_rules("table1.aff")
+    except FileNotFoundError:
         return None
     try:
         from afford import engine
