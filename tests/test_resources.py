@@ -1,7 +1,6 @@
 """Built-in rule files are found through the package (source tree and wheel alike)."""
 
 import pytest
-
 from afford.engine import load_rules
 from afford.resources import builtin_rules
 
