@@ -16,5 +16,5 @@ def test_builtin_rule_files_load(name):
 
 
 def test_missing_builtin_names_the_file():
-    with pytest.raises(FileNotFoundError, match="nope.aff"):
+    with pytest.raises(FileNotFoundError, match=r"nope\.aff"):
         builtin_rules("nope.aff")
