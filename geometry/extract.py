@@ -636,9 +636,10 @@ def extract_primitives(
     t = time.perf_counter()
     notify("properties", 0.0)
     primitives = []
-    for i, f in enumerate(found):
-        members = np.flatnonzero(raw_label == i)
-        f.raw = members
+    for f in found:
+        f.raw = np.zeros(0, dtype=np.intp)
+    for i, members in _members(raw_label, len(found)):
+        found[i].raw = members
     keep = [i for i, f in enumerate(found) if len(f.raw) >= 3]
     kept = [found[i] for i in keep]
     remap = np.full(len(found) + 1, -1, dtype=np.int32)  # the last entry maps label -1
@@ -763,6 +764,16 @@ def _distance_to(found: _Found, points: np.ndarray) -> np.ndarray:
     return dist[0]
 
 
+def _members(labels: np.ndarray, n: int):
+    """``(label, indices)`` for each label 0..n-1 that occurs: one sort, not n scans."""
+    order = np.argsort(labels, kind="stable")
+    sorted_labels = labels[order]
+    starts = np.searchsorted(sorted_labels, np.arange(n))
+    ends = np.searchsorted(sorted_labels, np.arange(n), side="right")
+    for i in np.flatnonzero(ends > starts):
+        yield int(i), order[starts[i] : ends[i]]
+
+
 def _assign_raw(raw, eps_raw, vox, inverse, found: list[_Found], voxel_m: float) -> np.ndarray:
     """Label every raw point with the primitive its voxel (or a neighbouring voxel) belongs to."""
     vox_label = np.full(len(vox), -1, dtype=np.int32)
@@ -770,9 +781,8 @@ def _assign_raw(raw, eps_raw, vox, inverse, found: list[_Found], voxel_m: float)
         vox_label[f.voxels] = i
     cand = vox_label[inverse]
     out = np.full(len(raw), -1, dtype=np.int32)
-    for i, f in enumerate(found):
-        sel = np.flatnonzero(cand == i)
-        ok = _distance_to(f, raw[sel]) <= eps_raw[sel]
+    for i, sel in _members(cand, len(found)):
+        ok = _distance_to(found[i], raw[sel]) <= eps_raw[sel]
         out[sel[ok]] = i
     # points whose own voxel is unlabelled or rejected: try the nearest labelled voxels
     rest = np.flatnonzero(out < 0)
