@@ -14,6 +14,7 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from ._types import Points
+from .voxel import group_keys, voxel_keys
 
 
 def euclidean_clusters(
@@ -80,10 +81,8 @@ def grid_components(points: Points, *, cell_m: float, min_points: int = 1) -> np
     n = len(points)
     if n == 0:
         return np.zeros(0, dtype=np.int32)
-    keys = np.floor((points - points.min(axis=0)) / cell_m).astype(np.int64) + 1
-    dims = keys.max(axis=0) + 2
-    flat = (keys[:, 0] * dims[1] + keys[:, 1]) * dims[2] + keys[:, 2]
-    cells, inverse = np.unique(flat, return_inverse=True)
+    flat, dims = voxel_keys(points, cell_m, pad=1)
+    cells, inverse, _ = group_keys(flat)
     coords = np.stack(
         [cells // (dims[1] * dims[2]), (cells // dims[2]) % dims[1], cells % dims[2]], 1
     )

@@ -14,6 +14,7 @@ import numpy as np
 import numpy.typing as npt
 
 from ._types import Vec3, unit
+from .voxel import group_keys, voxel_keys
 
 __all__ = ["estimate_up", "frame_prior", "pose_up", "resolve_up", "resolve_up_info"]
 
@@ -48,10 +49,10 @@ def pose_up(camera_poses: npt.ArrayLike) -> Vec3:
 
 def _voxel_down(points: np.ndarray, voxel_m: float) -> np.ndarray:
     """One point (the first) per occupied voxel."""
-    keys = np.floor((points - points.min(axis=0)) / voxel_m).astype(np.int64)
-    span = keys.max(axis=0) + 1
-    flat = (keys[:, 0] * span[1] + keys[:, 1]) * span[2] + keys[:, 2]
-    _, first = np.unique(flat, return_index=True)
+    flat, _ = voxel_keys(points, voxel_m)
+    _, inverse, _ = group_keys(flat)
+    first = np.full(int(inverse.max()) + 1, len(points), dtype=np.intp)
+    np.minimum.at(first, inverse, np.arange(len(points)))
     return points[np.sort(first)]
 
 

@@ -8,6 +8,25 @@ import numpy.typing as npt
 from ._types import Points
 
 
+def voxel_keys(
+    points: Points, voxel_m: float, *, pad: int = 0
+) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64]]:
+    """One int64 key per point naming its voxel, and the grid dimensions.
+
+    The grid starts at the cloud's minimum corner, shifted by ``pad`` cells so that neighbour
+    offsets of up to ``pad`` stay inside it. Raises ValueError for a non-positive size or a
+    grid too fine to number in 63 bits.
+    """
+    if not voxel_m > 0:
+        raise ValueError(f"voxel_m must be > 0, got {voxel_m}")
+    ijk = np.floor((points - points.min(axis=0)) / voxel_m).astype(np.int64) + pad
+    dims = ijk.max(axis=0) + 1 + pad
+    if float(dims[0]) * float(dims[1]) * float(dims[2]) > 2.0**62:
+        span = (points.max(axis=0) - points.min(axis=0)).round(3).tolist()
+        raise ValueError(f"voxel size {voxel_m} m is too small for a cloud spanning {span} m")
+    return (ijk[:, 0] * dims[1] + ijk[:, 1]) * dims[2] + ijk[:, 2], dims
+
+
 def voxel_downsample(
     points: Points, voxel_m: float
 ) -> tuple[Points, npt.NDArray[np.intp], npt.NDArray[np.int64]]:
@@ -22,11 +41,7 @@ def voxel_downsample(
     counts : (V,) int64
         Points per voxel.
     """
-    if voxel_m <= 0:
-        raise ValueError(f"voxel_m must be > 0, got {voxel_m}")
-    keys = np.floor((points - points.min(axis=0)) / voxel_m).astype(np.int64)
-    dims = keys.max(axis=0) + 1
-    flat = (keys[:, 0] * dims[1] + keys[:, 1]) * dims[2] + keys[:, 2]
+    flat, _ = voxel_keys(points, voxel_m)
     _, inverse, counts = group_keys(flat)
     sums = np.zeros((len(counts), 3))
     for axis in range(3):
