@@ -14,7 +14,6 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
-import math
 import os
 import sys
 from collections import Counter
@@ -39,51 +38,13 @@ class _HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
         return super()._get_help_string(action) or ""
 
 
-class CliError(ValueError):
-    """A usage problem found by the CLI itself (an output folder that does not exist, ...)."""
-
-
-# -- argument types ---------------------------------------------------------------------------
-def _up(text: str) -> str | tuple[float, float, float]:
-    if text.strip().lower() == "auto":
-        return "auto"
-    parts = text.replace(" ", "").split(",")
-    try:
-        vec = tuple(float(p) for p in parts)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected X,Y,Z or auto, got {text!r}") from None
-    if len(vec) != 3 or not all(math.isfinite(v) for v in vec) or math.hypot(*vec) == 0.0:
-        raise argparse.ArgumentTypeError(
-            f"expected three finite numbers X,Y,Z (not all 0), got {text!r}"
-        )
-    return vec  # type: ignore[return-value]
-
-
-def _positive_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not (math.isfinite(value) and value > 0):
-        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
-    return value
-
-
-def _count(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"expected a number >= 0, got {text!r}")
-    return value
-
-
-def _positive_int(text: str) -> int:
-    value = _count(text)
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a number >= 1, got {text!r}")
-    return value
+# argument types and output checks live in afford._args (shared with `afford register`)
+from afford._args import CliError  # noqa: E402
+from afford._args import check_output as _check_output  # noqa: E402
+from afford._args import count as _count  # noqa: E402
+from afford._args import positive_float as _positive_float  # noqa: E402
+from afford._args import positive_int as _positive_int  # noqa: E402
+from afford._args import up as _up  # noqa: E402
 
 
 # -- parser -----------------------------------------------------------------------------------
@@ -238,19 +199,6 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 # -- helpers ----------------------------------------------------------------------------------
-def _check_output(option: str, path: str | None) -> Path | None:
-    """Fail before the run if an output cannot be written (missing folder, a directory)."""
-    if path is None or path == "-":
-        return None
-    out = Path(path)
-    parent = out.parent if str(out.parent) else Path(".")
-    if not parent.is_dir():
-        raise CliError(f"{option} {path}: folder {parent} does not exist")
-    if out.is_dir():
-        raise CliError(f"{option} {path}: is a folder, expected a file name")
-    return out
-
-
 def _save_npy(path: Path, array: Any) -> None:
     import numpy as np
 

@@ -22,6 +22,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from afford._args import check_output, positive_float, positive_int
 
 PROG = "afford register"
 
@@ -54,15 +55,15 @@ def register(subparsers: Any) -> None:
     )  # fmt: skip
     p.add_argument(
         "--every",
-        type=_positive_int,
+        type=positive_int,
         default=1,
         metavar="N",
         help="use every N-th frame (default 1: all)",
     )
-    p.add_argument("--max-frames", type=_positive_int, default=None, metavar="N",
+    p.add_argument("--max-frames", type=positive_int, default=None, metavar="N",
                    help="use at most N frames (after --every)")  # fmt: skip
     p.add_argument(
-        "--voxel", type=_positive_float, default=None, metavar="M",
+        "--voxel", type=positive_float, default=None, metavar="M",
         help="frames: fusion voxel in metres (default 0.01); clouds: feature voxel (default 0.05)",
     )  # fmt: skip
     p.add_argument(
@@ -81,26 +82,6 @@ def register(subparsers: Any) -> None:
     p.set_defaults(func=run_register)
 
 
-def _positive_int(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"expected a number >= 1, got {text!r}")
-    return v
-
-
-def _positive_float(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not (np.isfinite(v) and v > 0):
-        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
-    return v
-
-
 def _say(msg: str, stream=None, *, end: str = "\n") -> None:
     """Write one message (stdout by default) and flush; the CLI never uses print()."""
     stream = sys.stdout if stream is None else stream
@@ -112,16 +93,6 @@ def _err(msg: str) -> ValueError:
     from afford.geometry.register import RegisterInputError
 
     return RegisterInputError(msg)
-
-
-def _check_out(option: str, path: str | None) -> None:
-    if path is None or path == "-":
-        return
-    out = Path(path)
-    if out.is_dir():
-        raise _err(f"{option} {path}: is a folder, expected a file name")
-    if not out.resolve().parent.is_dir():
-        raise _err(f"{option} {path}: folder {out.resolve().parent} does not exist")
 
 
 def run_register(args: argparse.Namespace) -> int:
@@ -181,9 +152,9 @@ def _run_frames(folder: Path, args: argparse.Namespace) -> int:
         raise _err("register FRAMES_DIR needs -o OUT.ply for the fused cloud")
     if not str(args.output).lower().endswith(".ply"):
         raise _err(f"-o {args.output}: the fused cloud is written as PLY; name it *.ply")
-    _check_out("-o", args.output)
-    _check_out("--trajectory", args.trajectory)
-    _check_out("--json", args.json)
+    check_output("-o", args.output)
+    check_output("--trajectory", args.trajectory)
+    check_output("--json", args.json)
 
     frames = subsample_frames(find_frames(folder), every=args.every, max_frames=args.max_frames)
     paths = list(frames.depth_paths)
@@ -279,8 +250,8 @@ def _load_points(path: Path) -> np.ndarray:
 def _run_pair(a: Path, b: Path, args: argparse.Namespace) -> int:
     from afford.geometry.register import global_register
 
-    _check_out("-o", args.output)
-    _check_out("--json", args.json)
+    check_output("-o", args.output)
+    check_output("--json", args.json)
     src = _load_points(a)
     ref = _load_points(b)
     if not args.quiet:
