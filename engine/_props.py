@@ -40,7 +40,11 @@ PROPS: dict[str, Prop] = {
         Prop("robot_distance", "qty", LENGTH, ALL, "distance from robot_position (NaN if unknown)"),
         Prop("rms", "qty", LENGTH, ALL, "fit residual"),
         Prop("n_points", "qty", DIMENSIONLESS, ALL, "inlier count"),
-        Prop("free_standing", "bool", DIMENSIONLESS, ALL, "not attached (from `extra`, else true)"),
+        Prop(
+            "free_standing", "bool", DIMENSIONLESS, ALL,
+            "not attached (from `extra`; else assumed true: geometry does not compute "
+            "attachment yet, validation by pushing decides)",
+        ),
         Prop("attached", "bool", DIMENSIONLESS, ALL, "not free_standing"),
     ]
 }

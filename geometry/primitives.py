@@ -26,7 +26,12 @@ class _Primitive(BaseModel):
         ge=0, description="fit residual: RMS point-to-surface distance of the inliers, m"
     )
     seed: int = Field(description="RANSAC seed used for this fit")
-    segment: int = Field(default=-1, description="segment the primitive came from, -1 if none")
+    segment: int = Field(
+        default=-1,
+        description="segment the primitive came from (the id in --segments); -1: none or the "
+        "pool of segments too small to fit alone; -2, -3, ...: a group of left-over points of "
+        "the fine pass for thin cylinders",
+    )
     camera_distance: float = Field(
         default=0.0,
         description="distance of the centroid / centre from the nearest camera, m "

@@ -53,7 +53,7 @@ def floor_height(found, raw: np.ndarray, up: np.ndarray) -> float:
             continue
         h = float(np.median(raw[f.raw] @ up))
         if best is None or h < best:
-            # a floor must be large: at least 0.5 m² of seen extent
+            # a floor must be large: more than 0.7 m across (one horizontal direction)
             pts = raw[f.raw]
             if np.ptp(pts @ np.cross(up, [1.0, 0, 0] if abs(up[0]) < 0.9 else [0, 1.0, 0])) > 0.7:
                 best = h
