@@ -93,6 +93,7 @@ class ExtractResult:
         source.pop("n_points", None)
         source.pop("n_valid", None)
         inp.update(source)
+        inp["camera_origins_known"] = scene.camera_origins_known
         inp["extract_params"] = dataclasses.asdict(self.extraction.params)
         if self.rules_path is not None:
             inp.setdefault("rules", self.rules_path)
