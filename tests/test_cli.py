@@ -112,6 +112,19 @@ def test_json_to_stdout_is_pure_json_and_labels_cover_every_row(cloud_path, tmp_
     assert labels.dtype == np.int32 and labels.shape == (len(pts),) == (doc["input"]["n_points"],)
     assert (labels[np.isnan(pts).any(axis=1)] == -1).all()
     assert {p["type"] for p in doc["primitives"]} >= {"plane", "cylinder"}
+    # labels follow the (shuffled) file order: floor rows carry the floor plane's id, pipe rows
+    # the cylinder's
+    ok = np.isfinite(pts).all(axis=1)
+    on_floor = ok & (np.abs(pts[:, 2] + 1.2) < 0.01)
+    on_pipe = ok & (np.abs(np.hypot(pts[:, 1] - 2.0, pts[:, 2] + 0.85) - 0.1) < 0.01)
+    floor_id = max(
+        (p for p in doc["primitives"] if p["type"] == "plane"), key=lambda p: p["n_points"]
+    )["id"]
+    pipe_id = max(
+        (p for p in doc["primitives"] if p["type"] == "cylinder"), key=lambda p: p["n_points"]
+    )["id"]
+    assert np.mean(labels[on_floor] == floor_id) > 0.95
+    assert np.mean(labels[on_pipe] == pipe_id) > 0.9
     assert "Traceback" not in proc.stderr
 
 
