@@ -646,6 +646,13 @@ def extract_primitives(
     remap[keep] = np.arange(len(keep), dtype=np.int32)
     raw_label = remap[raw_label]
     h0 = floor_height(kept, raw, up)
+    for f in kept:  # final geometric refit of curved shapes on the raw points they label
+        if f.shape != "plane" and len(f.raw) >= 50:
+            mod = ransac.SHAPES[f.shape]
+            refit = mod.refine(raw[f.raw], np.zeros((len(f.raw), 3)), f.params)
+            lo, hi = _radii(f.shape, params.radius_range_m, params)
+            if lo <= refit["radius"] <= hi:
+                f.params = refit
     for new_id, f in enumerate(kept):
         primitives.append(
             build_primitive(
