@@ -39,8 +39,8 @@ def test_labels_cover_every_input_point(obstacle):
 def test_obstacle_recovery_and_parameters(obstacle):
     synth, ex = obstacle
     rec = _recovery(synth, ex)
-    # Measured 0.60-0.72 F1 with the defaults over seeds (target 0.95 not reached; README).
-    assert rec.f1 >= 0.5
+    # Measured 0.57-0.77 F1 with the defaults over seeds 0-3 (target 0.95 not reached; README).
+    assert rec.f1 >= 0.6  # seed 0: 0.77
     by_name = dict(zip(synth.parts, synth.primitives, strict=True))
     matched = {g: p for p, g, _ in rec.matches}
     for name in ("floor", "wall", "chair_seat", "box_top", "ball"):
@@ -56,15 +56,15 @@ def test_obstacle_recovery_and_parameters(obstacle):
 def test_recovery_over_all_generated_scenes():
     """Mean primitive-recovery F1 over the four built-in scenes (seed 0, 3 views).
 
-    Measured 0.67 (obstacle 0.68, tunnel 0.26, staircase 0.97, kitchen 0.75); the issue's
+    Measured 0.75 (obstacle 0.77, tunnel 0.56, staircase 0.93, kitchen 0.75); the issue's
     target is 0.95. The bound sits below the measurement to absorb RANSAC variation.
     """
     f1 = []
     for name in synthetic.SCENES:
         synth = synthetic.make_scene(name, n_views=3, seed=0)
         f1.append(_recovery(synth, extract_primitives(synth.scene, seed=0)).f1)
-    assert np.mean(f1) >= 0.55, dict(zip(synthetic.SCENES, f1, strict=True))
-    assert min(f1) >= 0.2, dict(zip(synthetic.SCENES, f1, strict=True))
+    assert np.mean(f1) >= 0.65, dict(zip(synthetic.SCENES, f1, strict=True))
+    assert min(f1) >= 0.45, dict(zip(synthetic.SCENES, f1, strict=True))
 
 
 def test_floor_faces_up_and_is_at_height_zero(obstacle):
