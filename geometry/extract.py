@@ -414,7 +414,6 @@ def _algorithm1(
     seed: int,
     segment: int,
     found: list[_Found],
-    raw_of=None,
     on_step=None,
 ):
     """Run Algorithm 1 on the points ``members`` (indices into pts) of one segment.
@@ -766,9 +765,7 @@ def _merge_similar(
 
 
 def _distance_to(found: _Found, points: np.ndarray) -> np.ndarray:
-    mod = ransac.SHAPES[found.shape]
-    dist, _ = mod.residuals(mod.expand(found.params), points, np.zeros_like(points))
-    return dist[0]
+    return ransac.distance(found.shape, found.params, points)
 
 
 def _members(labels: np.ndarray, n: int):

@@ -71,9 +71,7 @@ def build_primitive(
     pid, shape, params, points, *, up, cams, floor, seed, segment, eps, cams_known=True
 ):
     """The typed primitive for fitted ``params`` and its inlier ``points`` (raw, metres)."""
-    mod = ransac.SHAPES[shape]
-    dist, _ = mod.residuals(mod.expand(params), points, np.zeros_like(points))
-    rms = float(np.sqrt(np.mean(dist[0] ** 2)))
+    rms = float(np.sqrt(np.mean(ransac.distance(shape, params, points) ** 2)))
     common = {
         "id": pid,
         "n_points": len(points),

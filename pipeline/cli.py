@@ -22,6 +22,14 @@ from pathlib import Path
 from typing import Any
 
 from afford import __version__
+
+# argument types and output checks live in afford._args (shared with `afford register`)
+from afford._args import CliError
+from afford._args import check_output as _check_output
+from afford._args import count as _count
+from afford._args import positive_float as _positive_float
+from afford._args import positive_int as _positive_int
+from afford._args import up as _up
 from afford.progress import Progress
 
 PROG = "afford"
@@ -36,15 +44,6 @@ class _HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
         if action.default is None or action.default is False or action.default is argparse.SUPPRESS:
             return action.help or ""
         return super()._get_help_string(action) or ""
-
-
-# argument types and output checks live in afford._args (shared with `afford register`)
-from afford._args import CliError  # noqa: E402
-from afford._args import check_output as _check_output  # noqa: E402
-from afford._args import count as _count  # noqa: E402
-from afford._args import positive_float as _positive_float  # noqa: E402
-from afford._args import positive_int as _positive_int  # noqa: E402
-from afford._args import up as _up  # noqa: E402
 
 
 # -- parser -----------------------------------------------------------------------------------

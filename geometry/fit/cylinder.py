@@ -114,26 +114,3 @@ def refine(
         return params
     point = centre + x[2] * u0 + x[3] * v0
     return {"axis": axis, "point": point, "radius": radius}
-
-
-def take(params: dict, k: int) -> dict:
-    """Hypothesis ``k`` of a batch, as a batch of one."""
-    return {key: value[k : k + 1] for key, value in params.items()}
-
-
-def squeeze(params: dict) -> dict:
-    """A batch of one as a single hypothesis."""
-    return {
-        "axis": params["axis"][0],
-        "point": params["point"][0],
-        "radius": float(params["radius"][0]),
-    }
-
-
-def expand(params: dict) -> dict:
-    """A single hypothesis as a batch of one."""
-    return {
-        "axis": params["axis"][None],
-        "point": params["point"][None],
-        "radius": np.array([params["radius"]]),
-    }

@@ -40,18 +40,3 @@ def refine(points: np.ndarray, normals: np.ndarray, params: dict) -> dict:
     _, _, vt = np.linalg.svd(points - centre, full_matrices=False)
     normal = vt[2] if vt[2] @ params["normal"] >= 0 else -vt[2]
     return {"normal": normal, "offset": float(-normal @ centre)}
-
-
-def take(params: dict, k: int) -> dict:
-    """Hypothesis ``k`` of a batch, as a batch of one."""
-    return {key: value[k : k + 1] for key, value in params.items()}
-
-
-def squeeze(params: dict) -> dict:
-    """A batch of one as a single hypothesis."""
-    return {"normal": params["normal"][0], "offset": float(params["offset"][0])}
-
-
-def expand(params: dict) -> dict:
-    """A single hypothesis as a batch of one."""
-    return {"normal": params["normal"][None], "offset": np.array([params["offset"]])}

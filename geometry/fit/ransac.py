@@ -30,6 +30,23 @@ class ShapeFit:
     count: int
 
 
+def one(batch: dict, k: int) -> dict:
+    """Hypothesis ``k`` of a batch (arrays with a leading K axis) as a single hypothesis:
+    vectors stay arrays, scalars become floats."""
+    return {key: value[k] if value.ndim > 1 else float(value[k]) for key, value in batch.items()}
+
+
+def batch_of(params: dict) -> dict:
+    """A single hypothesis as a batch of one (the inverse of :func:`one`)."""
+    return {key: np.asarray(value, dtype=np.float64)[None, ...] for key, value in params.items()}
+
+
+def distance(shape: str, params: dict, points: np.ndarray) -> np.ndarray:
+    """(M,) point-to-surface distances of one hypothesis, m."""
+    dist, _ = SHAPES[shape].residuals(batch_of(params), points, np.zeros_like(points))
+    return dist[0]
+
+
 def inlier_mask(shape: str, params: dict, points, normals, eps, cos_min) -> np.ndarray:
     """Boolean (M,) inliers of a single hypothesis."""
     return score_single(shape, params, points, normals, eps, cos_min)[0]
@@ -50,7 +67,7 @@ def msac(dist: np.ndarray, cos: np.ndarray, eps: np.ndarray, cos_min: np.ndarray
 def score_single(shape: str, params: dict, points, normals, eps, cos_min):
     """Inlier mask (M,) and MSAC score of one hypothesis."""
     mod = SHAPES[shape]
-    dist, cos = mod.residuals(mod.expand(params), points, normals)
+    dist, cos = mod.residuals(batch_of(params), points, normals)
     inl, score = msac(dist[0], cos[0], eps, cos_min)
     return inl, float(score)
 
@@ -113,7 +130,7 @@ def best_fit(
             scores = msac(dist, cos, se, sc)[1]
             top = np.argsort(-scores)[:3]
             best_scores = np.r_[best_scores, scores[top]]
-            best_params += [mod.take(hyp, int(t)) for t in top]
+            best_params += [one(hyp, int(t)) for t in top]
         if len(best_scores):
             w = best_scores.max() / len(sub)  # MSAC score ≈ 0.6 × inlier count; conservative
             p_good = max(w * 0.5, 1e-6)
@@ -124,7 +141,7 @@ def best_fit(
     order = np.argsort(-best_scores)[:3]
     fits = []
     for k in order:
-        params = mod.squeeze(best_params[int(k)])
+        params = best_params[int(k)]
         mask, score = score_single(shape, params, points, normals, eps, cos_min)
         fits.append((score, params, mask))
     score, params, mask = max(fits, key=lambda f: f[0])

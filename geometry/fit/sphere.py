@@ -71,18 +71,3 @@ def refine(
     if not np.isfinite(sol.x).all() or sol.x[3] <= 0:
         return params
     return {"center": sol.x[:3], "radius": float(sol.x[3])}
-
-
-def take(params: dict, k: int) -> dict:
-    """Hypothesis ``k`` of a batch, as a batch of one."""
-    return {key: value[k : k + 1] for key, value in params.items()}
-
-
-def squeeze(params: dict) -> dict:
-    """A batch of one as a single hypothesis."""
-    return {"center": params["center"][0], "radius": float(params["radius"][0])}
-
-
-def expand(params: dict) -> dict:
-    """A single hypothesis as a batch of one."""
-    return {"center": params["center"][None], "radius": np.array([params["radius"]])}
