@@ -2,28 +2,17 @@
 
 from __future__ import annotations
 
-from typing import Protocol
-
 import numpy as np
 import numpy.typing as npt
 import open3d as o3d
+
+from ..io.rgbd import Intrinsics as CameraModel  # the one pinhole model of the package
 
 __all__ = ["CameraModel", "RegisterInputError", "depth_points", "to_o3d"]
 
 
 class RegisterInputError(ValueError):
     """Bad input to registration (frame size, intrinsics, cloud file); one line naming what."""
-
-
-class CameraModel(Protocol):
-    """Pinhole intrinsics as ``afford.geometry.io.rgbd.Intrinsics`` has them (pixels)."""
-
-    fx: float
-    fy: float
-    cx: float
-    cy: float
-    width: int
-    height: int
 
 
 def check_depth(depth: npt.ArrayLike, camera: CameraModel, *, name: str) -> npt.NDArray[np.float32]:
