@@ -616,7 +616,7 @@ def extract_primitives(
             found=found,
             on_step=on_step,
         )
-    found = _merge_similar(found, vox, nrm_wide, eps, params)
+    found = _merge_similar(found, vox, eps, params)
     timings["ransac"] = time.perf_counter() - t
 
     t = time.perf_counter()
@@ -633,12 +633,14 @@ def extract_primitives(
         timings["thin"] = time.perf_counter() - t
 
     t = time.perf_counter()
+    notify("consolidate", 0.0)
+    found, raw_label = _consolidate(found, raw, raw_label, eps_raw, params)
+    timings["consolidate"] = time.perf_counter() - t
+
+    t = time.perf_counter()
     notify("properties", 0.0)
     primitives = []
-    for f in found:
-        f.raw = np.zeros(0, dtype=np.intp)
-    for i, members in _members(raw_label, len(found)):
-        found[i].raw = members
+    _set_raw(found, raw_label)
     keep = [i for i, f in enumerate(found) if len(f.raw) >= 3]
     kept = [found[i] for i in keep]
     remap = np.full(len(found) + 1, -1, dtype=np.int32)  # the last entry maps label -1
@@ -706,7 +708,13 @@ def _similar(a: _Found, b: _Found, tol_m: float, max_angle_deg: float = 10.0) ->
 
 
 def _merge_similar(
-    found: list[_Found], pts, nrm, eps, params: ExtractParams, *, max_angle_deg: float = 10.0
+    found: list[_Found],
+    pts,
+    eps,
+    params: ExtractParams,
+    *,
+    max_angle_deg: float = 10.0,
+    on: str = "voxels",
 ) -> list[_Found]:
     """Merge fits of one surface that RANSAC returned in pieces (far walls in slabs, a pipe or
     a tunnel in arcs, a leg in stubs).
@@ -716,7 +724,8 @@ def _merge_similar(
     tunnel wall split by the shadow of a pipe in front of it is one surface, while stair treads
     17 cm apart are not one plane), and one refitted model explains their union about as well
     as each explains its own points (inlier fraction within the distance thresholds, at least
-    90 % of theirs). Merging repeats until no pair qualifies.
+    90 % of theirs). Merging repeats until no pair qualifies. ``on`` names the point sets
+    compared, ``"voxels"`` (indices into the coarse voxel cloud) or ``"raw"``.
     """
     groups = list(found)
     rng = np.random.default_rng(0)
@@ -727,32 +736,35 @@ def _merge_similar(
     def inlier_fraction(f: _Found, idx: np.ndarray) -> float:
         return float(np.mean(_distance_to(f, pts[idx]) <= eps[idx]))
 
-    own = [inlier_fraction(f, sample(f.voxels)) for f in groups]
+    own = [inlier_fraction(f, sample(getattr(f, on))) for f in groups]
     changed = True
     while changed:
         changed = False
         for i in range(len(groups)):
             for j in range(i + 1, len(groups)):
                 a, b = groups[i], groups[j]
-                tol = float(np.median(eps[np.r_[a.voxels[:200], b.voxels[:200]]]))
+                if a.shape != b.shape:
+                    continue
+                ia, ib = getattr(a, on), getattr(b, on)
+                tol = float(np.median(eps[np.r_[ia[:200], ib[:200]]]))
                 if not _similar(a, b, 2.0 * tol, max_angle_deg):
                     continue
-                sa, sb = sample(a.voxels), sample(b.voxels)
+                sa, sb = sample(ia), sample(ib)
                 gap = cKDTree(pts[sa]).query(pts[sb[:: max(1, len(sb) // 1000)]], k=1)[0].min()
                 reach = params.merge_gap_m if a.shape != "plane" else params.cluster_tolerance_m
                 if gap > max(reach, params.cluster_tolerance_m):
                     continue
-                union = np.concatenate([a.voxels, b.voxels])
+                union = np.concatenate([ia, ib])
                 mod = ransac.SHAPES[a.shape]
-                big = a if len(a.voxels) >= len(b.voxels) else b
+                big = a if len(ia) >= len(ib) else b
                 su = sample(union)
-                refit = mod.refine(pts[su], nrm[su], big.params)
+                refit = mod.refine(pts[su], np.zeros((len(su), 3)), big.params)
                 lo, hi = _radii(a.shape, params.radius_range_m, params)
                 if a.shape != "plane" and not lo <= refit["radius"] <= hi:
                     continue
-                merged = _Found(a.shape, refit, a.raw, union, big.segment, big.seed)
+                merged = replace(big, params=refit, **{on: union})
                 frac = inlier_fraction(merged, su)
-                expect = (own[i] * len(a.voxels) + own[j] * len(b.voxels)) / len(union)
+                expect = (own[i] * len(ia) + own[j] * len(ib)) / len(union)
                 if frac < 0.9 * expect:
                     continue
                 groups[i], own[i] = merged, frac
@@ -762,6 +774,164 @@ def _merge_similar(
             if changed:
                 break
     return groups
+
+
+def _set_raw(found: list[_Found], raw_label: np.ndarray) -> None:
+    """Give each fit the raw points ``raw_label`` assigns to it."""
+    for f in found:
+        f.raw = np.zeros(0, dtype=np.intp)
+    for i, members in _members(raw_label, len(found)):
+        found[i].raw = members
+
+
+def _consolidate(found: list[_Found], raw, raw_label, eps_raw, params: ExtractParams):
+    """Join the pieces of one surface that the coarse and the fine pass returned apart.
+
+    Fits of one shape with similar parameters merge (`_merge_similar` on the raw points: a rail
+    or a leg found in two stubs, one by each pass), then small fits are absorbed by bigger ones
+    that explain them (`_absorb`). Returns the fits and the raw labels.
+    """
+    raw_label = _absorb(found, raw, raw_label, eps_raw, params)
+    _set_raw(found, raw_label)
+    for f in found:
+        if f.shape == "plane":
+            _stick_not_strip(f, raw, eps_raw, params)
+    found = _merge_similar([f for f in found if len(f.raw)], raw, eps_raw, params, on="raw")
+    raw_label = _labels_of(found, len(raw))
+    _grow_along_axis(found, raw, raw_label, eps_raw, params.cluster_tolerance_m)
+    found = _merge_similar(found, raw, eps_raw, params, on="raw")
+    raw_label = _labels_of(found, len(raw))
+    return found, _absorb(found, raw, raw_label, eps_raw, params)
+
+
+def _labels_of(found: list[_Found], n: int) -> np.ndarray:
+    labels = np.full(n, -1, dtype=np.int32)
+    for i, f in enumerate(found):
+        labels[f.raw] = i
+    return labels
+
+
+def _stick_not_strip(f: _Found, raw, eps_raw, params: ExtractParams) -> None:
+    """Turn a long, narrow, thick plane fit into the thin cylinder it is.
+
+    Beyond about 2 m a post or rail of 2 cm radius is a band of points whose depth noise
+    (1-2 cm) is as large as the radius: the coarse pass takes it for a plane strip and the thin
+    pass never sees it (the points are taken). Its cross-section, seen along the band's long
+    axis, is a compact blob: at most ``2 * thin_max_radius_m`` across (5-95 % spread) and at
+    least a third as thick as it is wide (a strip of a real plane is thin across). Such a fit
+    becomes a cylinder along the long axis, its radius started at half the mean spread and
+    refitted by geometric least squares on the points (kept only when it stays in the thin
+    range); its points are those the cylinder explains. Run after `_absorb`, so strips of a
+    bigger surface (the rim of a wall) are already part of it.
+    """
+    q = raw[f.raw]
+    if len(q) < 50:
+        return
+    centre = q.mean(axis=0)
+    _, sv, vt = np.linalg.svd(q[:: max(1, len(q) // 5000)] - centre, full_matrices=False)
+    if sv[0] < 4.0 * sv[1]:  # not elongated
+        return
+    along = (q - centre) @ vt[0]
+    lo_t, hi_t = np.percentile(along, [10.0, 90.0])
+    body = (along > lo_t) & (along < hi_t)  # the ends meet floors and rails: leave them out
+    uv = (q[body] - centre) @ vt[1:].T
+    lo_w, hi_w = np.percentile(uv, [5.0, 95.0], axis=0)
+    width = hi_w - lo_w  # across the band, then through it (sv order: width[0] >= width[1])
+    lo, hi = params.radius_range_m[0], params.thin_max_radius_m
+    if width.max() > 2.0 * hi or width.min() < width.max() / 3.0:
+        return
+    mid = np.median(uv, axis=0)
+    start = {
+        "axis": vt[0],
+        "point": centre + mid[0] * vt[1] + mid[1] * vt[2],
+        "radius": float(np.clip(width.mean() / 4.0, lo, hi)),
+    }
+    fit = ransac.SHAPES["cylinder"].refine(q, np.zeros_like(q), start)
+    if not lo <= fit["radius"] <= hi:
+        fit = start
+    f.shape, f.params = "cylinder", fit
+    f.raw = f.raw[_distance_to(f, q) <= eps_raw[f.raw]]
+
+
+def _grow_along_axis(found: list[_Found], raw, raw_label, eps_raw, gap_m: float) -> None:
+    """Extend each cylinder along its axis over unassigned points on its surface.
+
+    A rail seen at a growing range thins out into clusters too small for either pass, so it
+    comes back as stubs with unassigned stretches between them. Points within the distance
+    threshold of a cylinder's surface join it when a chain of such points, no two further apart
+    along the axis than ``gap_m``, links them to the part already found (``raw_label`` is
+    updated in place).
+    """
+    for i, f in enumerate(found):
+        if f.shape != "cylinder" or len(f.raw) == 0:
+            continue
+        free = np.flatnonzero(raw_label < 0)
+        if len(free) == 0:
+            return
+        near = free[_distance_to(f, raw[free]) <= eps_raw[free]]
+        if len(near) == 0:
+            continue
+        axis, point = f.params["axis"], f.params["point"]
+        t_own = (raw[f.raw] - point) @ axis
+        t = (raw[near] - point) @ axis
+        order = np.argsort(t)
+        t, near = t[order], near[order]
+        run = np.r_[0, np.cumsum(np.diff(t) > gap_m)]
+        first, last = np.searchsorted(run, np.arange(run[-1] + 1)), np.searchsorted(
+            run, np.arange(run[-1] + 1), side="right"
+        ) - 1
+        touches = (t[first] <= t_own.max() + gap_m) & (t[last] >= t_own.min() - gap_m)
+        take = near[touches[run]]
+        raw_label[take] = i
+        f.raw = np.concatenate([f.raw, take])
+
+
+def _absorb(
+    found: list[_Found], raw, raw_label, eps_raw, params: ExtractParams, *, explained: float = 0.8
+) -> np.ndarray:
+    """Give the points of a small fit to a bigger neighbouring one that explains them.
+
+    A surface cut by an occlusion shadow, or whose rim points had normals bent by the edge of
+    their neighbourhood, comes back as a second, small fit whose own parameters are poorly
+    determined (a 7 cm strip along the top of a wall is fitted with a horizontal normal), so
+    comparing parameters cannot join it; the bigger fit's model can. A fit is absorbed when a
+    fit with at least twice its points, of any shape, has ``explained`` of its points within the
+    distance threshold and touches it (closer than the clustering tolerance). Its points that
+    the bigger model explains join it; the rest become unassigned. Returns the new labels.
+    """
+    _set_raw(found, raw_label)
+    rng = np.random.default_rng(0)
+    sizes = np.array([len(f.raw) for f in found])
+    trees: dict[int, cKDTree] = {}
+    out = raw_label.copy()
+    for i in np.argsort(sizes, kind="stable"):
+        own = found[i].raw
+        if len(own) == 0:
+            continue
+        probe = own if len(own) <= 2000 else rng.choice(own, 2000, replace=False)
+        for j in np.argsort(-sizes, kind="stable"):
+            if sizes[j] < 2 * len(own) or j == i:
+                continue
+            near = _distance_to(found[j], raw[probe]) <= eps_raw[probe]
+            if near.mean() < explained:
+                continue
+            if j not in trees:
+                theirs = found[j].raw
+                step = max(1, len(theirs) // 50000)
+                trees[j] = cKDTree(raw[theirs[::step]])
+            gap = trees[j].query(raw[probe[near]], k=1, distance_upper_bound=1.0)[0].min()
+            if gap > params.cluster_tolerance_m:
+                continue
+            ok = _distance_to(found[j], raw[own]) <= eps_raw[own]
+            out[own[ok]] = j
+            out[own[~ok]] = -1
+            found[j].raw = np.concatenate([found[j].raw, own[ok]])
+            found[i].raw = np.zeros(0, dtype=np.intp)
+            sizes[j] += int(ok.sum())
+            sizes[i] = 0
+            trees.pop(j, None)
+            break
+    return out
 
 
 def _distance_to(found: _Found, points: np.ndarray) -> np.ndarray:
@@ -848,7 +1018,7 @@ def _thin_pass(
             found=found,
         )
     # keep only plausible thin curved primitives; planes here are scraps of bigger surfaces
-    new = _merge_similar(found[start:], pts, nrm_fine, eps, thin_params, max_angle_deg=20.0)
+    new = _merge_similar(found[start:], pts, eps, thin_params, max_angle_deg=20.0)
     del found[start:]
     found.extend(f for f in new if f.shape != "plane" and _plausible_thin(f, pts[f.voxels]))
     # Raw points left over join the nearest thin primitive whose surface they lie on, within
