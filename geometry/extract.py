@@ -36,6 +36,7 @@ from .normals import estimate_normals
 from .primitives import Cylinder, Plane, Sphere
 from .properties import build_primitive, floor_height
 from .scene import Scene
+from .steps import split_steps
 from .voxel import voxel_downsample
 
 Progress = Callable[[str, float], None]
@@ -73,6 +74,10 @@ class ExtractParams:
     thin_pass : run the fine pass for thin cylinders on left-over raw points.
     thin_voxel_m, thin_max_radius_m, thin_tau_min : the fine pass's voxel, largest radius and
         smallest primitive (fine voxel points).
+    step_m : smallest step edge (m) that splits one plane fit into layers (a door proud of its
+        carcass), see :func:`afford.geometry.steps.split_steps`.
+    max_incidence_deg : plane fits seen at a median incidence beyond this (deg) are veils of
+        flying pixels, not surfaces, and are dropped (only when the sensor positions are known).
     """
 
     voxel_m: float = 0.015
@@ -100,6 +105,8 @@ class ExtractParams:
     thin_voxel_m: float = 0.005
     thin_max_radius_m: float = 0.06
     thin_tau_min: int = 80
+    step_m: float = 0.01
+    max_incidence_deg: float = 85.0
 
     def __post_init__(self) -> None:
         if self.sensor not in NOISE_MODELS:
@@ -148,6 +155,7 @@ class _Found:
     voxels: np.ndarray | None  # indices into the voxel cloud (coarse pass)
     segment: int
     seed: int
+    step: int = -1  # layers split off one plane at a step edge share this id and stay apart
 
 
 def _thresholds(z, params: ExtractParams, *, floor_m: float = 0.0):
@@ -634,7 +642,7 @@ def extract_primitives(
 
     t = time.perf_counter()
     notify("consolidate", 0.0)
-    found, raw_label = _consolidate(found, raw, raw_label, eps_raw, params)
+    found, raw_label = _consolidate(found, raw, raw_label, eps_raw, range_cams, params)
     timings["consolidate"] = time.perf_counter() - t
 
     t = time.perf_counter()
@@ -743,7 +751,7 @@ def _merge_similar(
         for i in range(len(groups)):
             for j in range(i + 1, len(groups)):
                 a, b = groups[i], groups[j]
-                if a.shape != b.shape:
+                if a.shape != b.shape or (a.step >= 0 and a.step == b.step):
                     continue
                 ia, ib = getattr(a, on), getattr(b, on)
                 tol = float(np.median(eps[np.r_[ia[:200], ib[:200]]]))
@@ -784,14 +792,18 @@ def _set_raw(found: list[_Found], raw_label: np.ndarray) -> None:
         found[i].raw = members
 
 
-def _consolidate(found: list[_Found], raw, raw_label, eps_raw, params: ExtractParams):
+def _consolidate(found: list[_Found], raw, raw_label, eps_raw, cams, params: ExtractParams):
     """Join the pieces of one surface that the coarse and the fine pass returned apart.
 
     Fits of one shape with similar parameters merge (`_merge_similar` on the raw points: a rail
     or a leg found in two stubs, one by each pass), then small fits are absorbed by bigger ones
     that explain them (`_absorb`). Returns the fits and the raw labels.
     """
-    raw_label = _absorb(found, raw, raw_label, eps_raw, params)
+    _set_raw(found, raw_label)
+    if cams is not None:
+        found = [f for f in found if not _veil(f, raw, cams, params.max_incidence_deg)]
+    found = [layer for f in found for layer in _layers(f, raw, params)]
+    raw_label = _absorb(found, raw, _labels_of(found, len(raw)), eps_raw, params)
     _set_raw(found, raw_label)
     for f in found:
         if f.shape == "plane":
@@ -802,6 +814,43 @@ def _consolidate(found: list[_Found], raw, raw_label, eps_raw, params: ExtractPa
     found = _merge_similar(found, raw, eps_raw, params, on="raw")
     raw_label = _labels_of(found, len(raw))
     return found, _absorb(found, raw, raw_label, eps_raw, params)
+
+
+def _veil(f: _Found, raw, cams, max_incidence_deg: float) -> bool:
+    """Is a plane fit a veil of flying pixels rather than a surface?
+
+    Pixels on a depth edge that mix the two sides lie along the camera rays between them, so
+    a plane through them contains those rays: its median incidence (ray vs normal) is near
+    90°. No depth camera returns a real surface beyond about 85°; ``cams`` are the sensor
+    positions (each point is taken as seen from the nearest).
+    """
+    if f.shape != "plane" or len(f.raw) == 0:
+        return False
+    q = raw[f.raw[:: max(1, len(f.raw) // 5000)]]
+    ray = q - cams[cKDTree(cams).query(q)[1]]
+    ray /= np.maximum(np.linalg.norm(ray, axis=1, keepdims=True), 1e-12)
+    cos = np.abs(ray @ f.params["normal"])
+    return bool(np.median(cos) < np.cos(np.deg2rad(max_incidence_deg)))
+
+
+def _layers(f: _Found, raw, params: ExtractParams) -> list[_Found]:
+    """A plane fit split at its step edges (`split_steps`: a door proud of its carcass), each
+    layer refitted; any other fit as it is."""
+    if f.shape != "plane" or len(f.raw) < 4 * params.tau_min:
+        return [f]
+    layer = split_steps(
+        raw[f.raw], f.params["normal"], f.params["offset"], step_m=params.step_m,
+        min_points=params.tau_min,
+    )  # fmt: skip
+    if layer.max() == 0:
+        return [f]
+    plane = ransac.SHAPES["plane"]
+    out = []
+    for k in range(int(layer.max()) + 1):
+        idx = f.raw[layer == k]
+        fit = plane.refine(raw[idx], np.zeros((len(idx), 3)), f.params)
+        out.append(replace(f, params=fit, raw=idx, step=id(f)))
+    return out
 
 
 def _labels_of(found: list[_Found], n: int) -> np.ndarray:
@@ -877,9 +926,9 @@ def _grow_along_axis(found: list[_Found], raw, raw_label, eps_raw, gap_m: float)
         order = np.argsort(t)
         t, near = t[order], near[order]
         run = np.r_[0, np.cumsum(np.diff(t) > gap_m)]
-        first, last = np.searchsorted(run, np.arange(run[-1] + 1)), np.searchsorted(
-            run, np.arange(run[-1] + 1), side="right"
-        ) - 1
+        runs = np.arange(run[-1] + 1)
+        first = np.searchsorted(run, runs)
+        last = np.searchsorted(run, runs, side="right") - 1
         touches = (t[first] <= t_own.max() + gap_m) & (t[last] >= t_own.min() - gap_m)
         take = near[touches[run]]
         raw_label[take] = i
@@ -910,11 +959,20 @@ def _absorb(
             continue
         probe = own if len(own) <= 2000 else rng.choice(own, 2000, replace=False)
         for j in np.argsort(-sizes, kind="stable"):
-            if sizes[j] < 2 * len(own) or j == i:
+            if (
+                sizes[j] < len(own)
+                or j == i
+                or (found[i].step >= 0 and found[i].step == found[j].step)
+            ):
                 continue
             near = _distance_to(found[j], raw[probe]) <= eps_raw[probe]
             if near.mean() < explained:
                 continue
+            if sizes[j] < 2 * len(own):  # about as big: absorb only what explains less
+                theirs = found[j].raw
+                back = theirs if len(theirs) <= 2000 else rng.choice(theirs, 2000, replace=False)
+                if np.mean(_distance_to(found[i], raw[back]) <= eps_raw[back]) >= 0.5:
+                    continue
             if j not in trees:
                 theirs = found[j].raw
                 step = max(1, len(theirs) // 50000)

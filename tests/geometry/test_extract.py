@@ -39,8 +39,8 @@ def test_labels_cover_every_input_point(obstacle):
 def test_obstacle_recovery_and_parameters(obstacle):
     synth, ex = obstacle
     rec = _recovery(synth, ex)
-    # Measured 0.57-0.77 F1 with the defaults over seeds 0-3 (target 0.95 not reached; README).
-    assert rec.f1 >= 0.6  # seed 0: 0.77
+    # Measured 0.94-1.00 F1 with the defaults over seeds 0-3 (bench/recovery.py).
+    assert rec.f1 >= 0.95  # seed 0: 1.00
     by_name = dict(zip(synth.parts, synth.primitives, strict=True))
     matched = {g: p for p, g, _ in rec.matches}
     for name in ("floor", "wall", "chair_seat", "box_top", "ball"):
@@ -54,17 +54,19 @@ def test_obstacle_recovery_and_parameters(obstacle):
 
 
 def test_recovery_over_all_generated_scenes():
-    """Mean primitive-recovery F1 over the four built-in scenes (seed 0, 3 views).
+    """Mean primitive-recovery F1 over the four built-in scenes and the tuning seeds 0-1.
 
-    Measured 0.75 (obstacle 0.77, tunnel 0.56, staircase 0.93, kitchen 0.75); the issue's
-    target is 0.95. The bound sits below the measurement to absorb RANSAC variation.
+    The issue's target is 0.95. Measured 0.954 on seeds 0-1 (obstacle 1.00 / 1.00, tunnel
+    1.00 / 0.94, staircase 1.00 / 0.93, kitchen 0.88 / 0.88) and 0.956 on the held-out
+    seeds 2-3 (``python bench/recovery.py --seeds 2,3``). Extraction is deterministic per seed.
     """
-    f1 = []
+    f1 = {}
     for name in synthetic.SCENES:
-        synth = synthetic.make_scene(name, n_views=3, seed=0)
-        f1.append(_recovery(synth, extract_primitives(synth.scene, seed=0)).f1)
-    assert np.mean(f1) >= 0.65, dict(zip(synthetic.SCENES, f1, strict=True))
-    assert min(f1) >= 0.45, dict(zip(synthetic.SCENES, f1, strict=True))
+        for seed in (0, 1):
+            synth = synthetic.make_scene(name, n_views=3, seed=seed)
+            f1[name, seed] = _recovery(synth, extract_primitives(synth.scene, seed=seed)).f1
+    assert np.mean(list(f1.values())) >= 0.95, f1
+    assert min(f1.values()) >= 0.85, f1  # the kitchen carcass front is the weakest part
 
 
 def test_floor_faces_up_and_is_at_height_zero(obstacle):
