@@ -30,6 +30,8 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from .cluster import euclidean_clusters, grid_components
+from .fit import cylinder as cylinder_fit
+from .fit import plane as plane_fit
 from .fit import ransac
 from .noise import NOISE_MODELS
 from .normals import estimate_normals
@@ -544,6 +546,8 @@ def extract_primitives(
     t0 = time.perf_counter()
     valid_idx = np.flatnonzero(scene.valid)
     raw = scene.points[valid_idx]
+    origins = scene.point_origins()  # each point's sensor, when the scene records it
+    origins = None if origins is None else origins[valid_idx]
     cams = scene.viewpoints()  # where normals point; the sensors, or a virtual observer
     range_cams = cams if scene.camera_origins_known else None
     up = np.asarray(scene.up, dtype=np.float64)
@@ -655,10 +659,23 @@ def extract_primitives(
     remap[keep] = np.arange(len(keep), dtype=np.int32)
     raw_label = remap[raw_label]
     h0 = floor_height(kept, raw, up)
-    for f in kept:  # final geometric refit of curved shapes on the raw points they label
-        if f.shape != "plane" and len(f.raw) >= 50:
+    for f in kept:  # final geometric refit on the raw points each fit labels
+        if f.shape == "plane" and len(f.raw) >= 50:
+            f.params = plane_fit.refine_robust(raw[f.raw], f.params)
+        elif len(f.raw) >= 50:
             mod = ransac.SHAPES[f.shape]
             refit = mod.refine(raw[f.raw], np.zeros((len(f.raw), 3)), f.params)
+            if f.shape == "cylinder" and origins is not None:
+                o = origins[f.raw]
+                if np.isfinite(o).all():
+                    sigma = NOISE_MODELS[params.sensor].sigma(
+                        np.linalg.norm(raw[f.raw] - o, axis=1)
+                    )
+                    along = cylinder_fit.refine_along_rays(raw[f.raw], o, sigma, refit)
+                    # the geometric fit reads thin radii up to ~30 % small; a ray fit far
+                    # from it is the noise speaking (a 2 cm post at 3 m), not a correction
+                    if abs(along["radius"] - refit["radius"]) <= 0.5 * refit["radius"]:
+                        refit = along
             lo, hi = _radii(f.shape, params.radius_range_m, params)
             if lo <= refit["radius"] <= hi:
                 f.params = refit

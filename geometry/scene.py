@@ -29,7 +29,9 @@ class Scene:
     colors : (N, 3) uint8 or None
         RGB per point where the input has colour.
     fields : dict of (N,) arrays
-        Extra per-point fields of the input (for example a PCD ``label`` field).
+        Extra per-point fields of the input (for example a PCD ``label`` field). ``"view"``, if
+        present, is the index into ``camera_origins`` of the frame each point was measured in
+        (fused RGB-D frames and the generated scenes carry it); see :meth:`point_origins`.
     camera_origins : (F, 3) float64
         Sensor positions in the world frame (one per fused frame; the origin for a single cloud in
         a sensor frame). ``source["camera_origins_known"]`` is False when they are a placeholder
@@ -70,6 +72,24 @@ class Scene:
             return np.asarray(self.camera_origins, dtype=np.float64).reshape(-1, 3)
         centre = np.median(self.points[self.valid], axis=0)
         return (centre + 1.5 * np.asarray(self.up, dtype=np.float64)).reshape(1, 3)
+
+    def point_origins(self) -> Points | None:
+        """The sensor position each point was measured from, (N, 3), or None when unknown.
+
+        Known when the sensor positions are and ``fields["view"]`` names each point's frame;
+        NaN rows for points whose view index is out of range (negative: none recorded).
+        """
+        view = self.fields.get("view")
+        if not self.camera_origins_known or view is None or len(view) != self.n_points:
+            return None
+        cams = np.asarray(self.camera_origins, dtype=np.float64).reshape(-1, 3)
+        view = np.asarray(view)
+        if not np.issubdtype(view.dtype, np.integer):
+            return None
+        ok = (view >= 0) & (view < len(cams))
+        out = np.full((self.n_points, 3), np.nan)
+        out[ok] = cams[view[ok]]
+        return out
 
     def valid_points(self) -> tuple[Points, npt.NDArray[np.intp]]:
         """The usable points and their indices into ``points``."""

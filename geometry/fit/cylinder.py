@@ -114,3 +114,81 @@ def refine(
         return params
     point = centre + x[2] * u0 + x[3] * v0
     return {"axis": axis, "point": point, "radius": radius}
+
+
+def refine_along_rays(
+    points: np.ndarray,
+    origins: np.ndarray,
+    sigma_m: np.ndarray,
+    params: dict,
+    *,
+    max_points: int = 1500,
+) -> dict:
+    """Maximum-likelihood refit of a cylinder under depth noise along the sensor rays.
+
+    A depth camera measures each point's range along a known ray; the error is in that range
+    (σ growing with depth), not in the point's distance to the surface. Near the silhouette of
+    a thin cylinder the ray grazes the surface, so range noise smears points tangentially and a
+    geometric fit reads the smear as curvature: on 2 cm rails seen at 1-2 m the geometric fit
+    returns radii 25-30 % small. Here each residual is the measured range minus the range at
+    which the point's ray meets the cylinder, over ``sigma_m``; a ray that misses the cylinder
+    adds its miss distance instead, so the residuals stay continuous at the silhouette.
+
+    Parameters
+    ----------
+    points : (N, 3) array
+        The cylinder's points, m.
+    origins : (N, 3) array
+        The sensor position each point was measured from, m.
+    sigma_m : (N,) array
+        Range noise σ of each point, m.
+    params : dict
+        Starting cylinder (``axis``, ``point``, ``radius``), e.g. from `refine`.
+    """
+    if len(points) > max_points:
+        idx = np.random.default_rng(0).choice(len(points), max_points, replace=False)
+        points, origins, sigma_m = points[idx], origins[idx], sigma_m[idx]
+    a0 = np.asarray(params["axis"], dtype=np.float64)
+    centre = params["point"] + ((points - params["point"]) @ a0).mean() * a0
+    u0, v0 = _orthonormal(a0)
+    ray = points - origins
+    measured = np.linalg.norm(ray, axis=1)
+    ray /= np.maximum(measured, 1e-12)[:, None]
+    rel = origins - centre
+    inv_sigma = 1.0 / np.maximum(sigma_m, 1e-4)
+    x0 = np.array([0.0, 0.0, 0.0, 0.0, params["radius"]])
+
+    def fun(x: np.ndarray) -> np.ndarray:
+        axis = a0 + x[0] * u0 + x[1] * v0
+        axis = axis / np.sqrt(axis @ axis)
+        w = rel - (x[2] * u0 + x[3] * v0)  # sensor relative to the axis point
+        dp = ray - np.outer(ray @ axis, axis)  # components across the axis
+        wp = w - np.outer(w @ axis, axis)
+        a = np.maximum(np.einsum("ij,ij->i", dp, dp), 1e-12)
+        b = np.einsum("ij,ij->i", dp, wp)
+        t_close = -b / a  # range of the ray's closest approach to the axis
+        miss2 = np.einsum("ij,ij->i", wp, wp) - b * b / a  # squared closest distance
+        disc = x[4] ** 2 - miss2
+        hit = disc >= 0.0
+        half = np.sqrt(np.maximum(disc, 0.0) / a)
+        t_hit = t_close - half  # the first crossing in front of the sensor: the near wall of
+        t_hit = np.where(t_hit > 0.0, t_hit, t_close + half)  # a pipe, the far one of a tunnel
+        along = np.where(hit, measured - t_hit, measured - t_close) * inv_sigma
+        off = np.where(hit, 0.0, np.sqrt(np.maximum(miss2, 0.0)) - x[4]) * 3.0 * inv_sigma
+        return np.concatenate([along, off])
+
+    sol = least_squares(fun, x0, method="trf", loss="cauchy", f_scale=2.0, max_nfev=100)
+    # a second solve without the points the first leaves beyond 3 σ (a post's top, a patch of
+    # the surface behind): the Cauchy loss bounds their pull but does not remove it
+    res = np.abs(sol.fun).reshape(2, -1).max(axis=0)
+    keep = res <= 3.0
+    if 20 <= keep.sum() < len(keep):
+        ray, measured, rel, inv_sigma = ray[keep], measured[keep], rel[keep], inv_sigma[keep]
+        sol = least_squares(fun, sol.x, method="trf", loss="cauchy", f_scale=2.0, max_nfev=100)
+    x = sol.x
+    axis = a0 + x[0] * u0 + x[1] * v0
+    axis /= np.linalg.norm(axis)
+    radius = float(x[4])
+    if not np.isfinite(radius) or radius <= 0 or not np.isfinite(axis).all():
+        return params
+    return {"axis": axis, "point": centre + x[2] * u0 + x[3] * v0, "radius": radius}

@@ -40,3 +40,23 @@ def refine(points: np.ndarray, normals: np.ndarray, params: dict) -> dict:
     _, _, vt = np.linalg.svd(points - centre, full_matrices=False)
     normal = vt[2] if vt[2] @ params["normal"] >= 0 else -vt[2]
     return {"normal": normal, "offset": float(-normal @ centre)}
+
+
+def refine_robust(points: np.ndarray, params: dict, *, iterations: int = 5) -> dict:
+    """Plane through ``points`` by iteratively reweighted total least squares.
+
+    Cauchy weights at twice the residuals' robust scale (1.4826 MAD), so points of a
+    neighbouring surface or flying pixels at the plane's rim (a stair riser's nosing) do not
+    tilt it the way they tilt a plain TLS fit.
+    """
+    q = points[:: max(1, len(points) // 50000)]
+    fit = refine(q, q, params)
+    normal, centre = fit["normal"], q.mean(axis=0)
+    for _ in range(iterations):
+        r = (q - centre) @ normal
+        scale = 1.4826 * np.median(np.abs(r)) + 1e-9
+        w = 1.0 / (1.0 + (r / (2.0 * scale)) ** 2)
+        centre = (w[:, None] * q).sum(axis=0) / w.sum()
+        _, _, vt = np.linalg.svd((q - centre) * np.sqrt(w)[:, None], full_matrices=False)
+        normal = vt[2] if vt[2] @ params["normal"] >= 0 else -vt[2]
+    return {"normal": normal, "offset": float(-normal @ centre)}

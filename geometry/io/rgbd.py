@@ -628,12 +628,16 @@ def fuse_frames(
         camera_poses=None if identity_pose else poses,
     )  # fmt: skip
     source["up"] = info
+    fields = {}
+    if voxel_m is None:  # points still in frame then pixel order: each one's frame is known
+        fields["view"] = np.repeat(np.arange(n, dtype=np.int32), hw)
     return Scene(
         points=points,
         valid=valid,
         up=up_vec,
         up_source=up_source,
         colors=colors,
+        fields=fields,
         camera_origins=poses[:, :3, 3].copy(),
         source=source,
     )

@@ -119,6 +119,10 @@ def test_find_and_fuse_frames_with_poses(tmp_path):
     np.testing.assert_allclose(scene.points[hw + 4 * 32 + 9], T[:3, :3] @ cam + T[:3, 3])
     assert scene.colors is not None and (scene.colors[hw : 2 * hw] == 10).all()
     assert scene.up_source == "camera_poses"
+    # every point knows the frame it was measured in, hence its sensor position
+    origins = scene.point_origins()
+    np.testing.assert_allclose(origins[hw + 4 * 32 + 9], [0.1, 0, 0])
+    np.testing.assert_allclose(origins[2 * hw], [0.2, 0, 0])
     # caller-supplied poses (the registration stage) override the files
     moved = fuse_frames(frames, np.stack([_pose(0, (0, 0, 5))] * 3))
     np.testing.assert_allclose(moved.camera_origins[:, 2], 5)
@@ -129,6 +133,7 @@ def test_fuse_with_voxel_filter(tmp_path):
     s = fuse_frames(frames, voxel_m=0.05)
     assert s.valid.all() and s.n_points < 3 * (24 * 32 - 2)
     assert any("voxel-filtered" in n for n in s.source["notes"])
+    assert s.point_origins() is None  # voxels mix frames: no per-point sensor
 
 
 def test_frames_without_poses(tmp_path):
