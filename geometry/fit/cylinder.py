@@ -75,6 +75,17 @@ def residuals(
     return dist, cos
 
 
+def _solution(x, a0, u0, v0, centre, params: dict) -> dict:
+    """The cylinder of a refit's solution vector (axis tilt along u0, v0; axis point shift
+    in their plane; radius), or the starting ``params`` if it is degenerate."""
+    axis = a0 + x[0] * u0 + x[1] * v0
+    axis /= np.linalg.norm(axis)
+    radius = float(x[4])
+    if not np.isfinite(radius) or radius <= 0 or not np.isfinite(axis).all():
+        return params
+    return {"axis": axis, "point": centre + x[2] * u0 + x[3] * v0, "radius": radius}
+
+
 def refine(
     points: np.ndarray, normals: np.ndarray, params: dict, *, max_points: int = 1500
 ) -> dict:
@@ -106,14 +117,7 @@ def refine(
     # a patch of an adjacent surface must not inflate the radius.
     scale = max(1.4826 * float(np.median(np.abs(fun(x0)))), 1e-4)
     sol = least_squares(fun, x0, method="trf", loss="soft_l1", f_scale=scale, max_nfev=100)
-    x = sol.x
-    axis = a0 + x[0] * u0 + x[1] * v0
-    axis /= np.linalg.norm(axis)
-    radius = float(x[4])
-    if not np.isfinite(radius) or radius <= 0 or not np.isfinite(axis).all():
-        return params
-    point = centre + x[2] * u0 + x[3] * v0
-    return {"axis": axis, "point": point, "radius": radius}
+    return _solution(sol.x, a0, u0, v0, centre, params)
 
 
 def refine_along_rays(
@@ -185,10 +189,4 @@ def refine_along_rays(
     if 20 <= keep.sum() < len(keep):
         ray, measured, rel, inv_sigma = ray[keep], measured[keep], rel[keep], inv_sigma[keep]
         sol = least_squares(fun, sol.x, method="trf", loss="cauchy", f_scale=2.0, max_nfev=100)
-    x = sol.x
-    axis = a0 + x[0] * u0 + x[1] * v0
-    axis /= np.linalg.norm(axis)
-    radius = float(x[4])
-    if not np.isfinite(radius) or radius <= 0 or not np.isfinite(axis).all():
-        return params
-    return {"axis": axis, "point": centre + x[2] * u0 + x[3] * v0, "radius": radius}
+    return _solution(sol.x, a0, u0, v0, centre, params)
