@@ -97,12 +97,15 @@ def build_columns(
             cols["horizontal_extent"] = 2 * r
     cols["top_height"] = cols["height"] + cols["vertical_extent"] / 2
     cols["bottom_height"] = cols["height"] - cols["vertical_extent"] / 2
+    for name in ("top_height", "bottom_height"):  # measured on the points, where geometry did
+        given = np.array([getattr(p, name, None) for p in prims], dtype=float)  # None -> NaN
+        cols[name] = np.where(np.isfinite(given), given, cols[name])
     if robot_position is None:
         cols["robot_distance"] = np.full(n, np.nan)
     else:
         rp = np.asarray(robot_position, float).reshape(3)
         cols["robot_distance"] = np.linalg.norm(centre - rp, axis=1)
-    cols["free_standing"] = np.ones(n, bool)
+    cols["free_standing"] = np.array([getattr(p, "free_standing", True) for p in prims], bool)
     for name, values in (extra or {}).items():
         cols[name] = values
     if "free_standing" in (extra or {}) and "attached" not in (extra or {}):

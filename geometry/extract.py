@@ -29,6 +29,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from scipy.spatial import cKDTree
 
+from .attachment import attachment
 from .cluster import euclidean_clusters, grid_components
 from .fit import cylinder as cylinder_fit
 from .fit import plane as plane_fit
@@ -78,6 +79,8 @@ class ExtractParams:
         smallest primitive (fine voxel points).
     step_m : smallest step edge (m) that splits one plane fit into layers (a door proud of its
         carcass), see :func:`afford.geometry.steps.split_steps`.
+    attachment : decide each primitive's ``free_standing`` from its contacts
+        (:mod:`afford.geometry.attachment`); off, every primitive is free-standing.
     max_incidence_deg : plane fits seen at a median incidence beyond this (deg) are veils of
         flying pixels, not surfaces, and are dropped (only when the sensor positions are known).
     """
@@ -109,6 +112,7 @@ class ExtractParams:
     thin_tau_min: int = 80
     step_m: float = 0.01
     max_incidence_deg: float = 85.0
+    attachment: bool = True
 
     def __post_init__(self) -> None:
         if self.sensor not in NOISE_MODELS:
@@ -697,6 +701,17 @@ def extract_primitives(
         )
     labels[valid_idx] = raw_label
     timings["properties"] = time.perf_counter() - t
+    if params.attachment and primitives:
+        t = time.perf_counter()
+        notify("attachment", 0.0)
+        att = attachment(
+            primitives, raw, raw_label, up, floor_height_m=h0, camera_origins=range_cams
+        )
+        primitives = [
+            p.model_copy(update={"free_standing": bool(free), "attachment": why})
+            for p, free, why in zip(primitives, att.free, att.reason, strict=True)
+        ]
+        timings["attachment"] = time.perf_counter() - t
     timings["extract_total"] = time.perf_counter() - t0
     if seg_of_points is None:
         seg_out = np.full(scene.n_points, -1, dtype=np.int32)
@@ -786,7 +801,7 @@ def _merge_similar(
                 refit = mod.refine(pts[su], np.zeros((len(su), 3)), big.params)
                 lo, hi = _radii(a.shape, params.radius_range_m, params)
                 if a.shape != "plane" and not lo <= refit["radius"] <= hi:
-                    continue
+                    refit = big.params  # a thin refit can leave the range: keep the model
                 merged = replace(big, params=refit, **{on: union})
                 frac = inlier_fraction(merged, su)
                 expect = (own[i] * len(ia) + own[j] * len(ib)) / len(union)
@@ -919,14 +934,18 @@ def _stick_not_strip(f: _Found, raw, eps_raw, params: ExtractParams) -> None:
     f.raw = f.raw[_distance_to(f, q) <= eps_raw[f.raw]]
 
 
-def _grow_along_axis(found: list[_Found], raw, raw_label, eps_raw, gap_m: float) -> None:
+def _grow_along_axis(
+    found: list[_Found], raw, raw_label, eps_raw, gap_m: float, *, min_density: float = 0.2
+) -> None:
     """Extend each cylinder along its axis over unassigned points on its surface.
 
     A rail seen at a growing range thins out into clusters too small for either pass, so it
     comes back as stubs with unassigned stretches between them. Points within the distance
     threshold of a cylinder's surface join it when a chain of such points, no two further apart
-    along the axis than ``gap_m``, links them to the part already found (``raw_label`` is
-    updated in place).
+    along the axis than ``gap_m`` (and than three radii, at least 2 cm: flying pixels at a
+    door edge line up with a handle), links them to the part already found, and the chain has
+    at least ``min_density`` times the points per metre of the part (``raw_label`` is updated
+    in place).
     """
     for i, f in enumerate(found):
         if f.shape != "cylinder" or len(f.raw) == 0:
@@ -938,15 +957,20 @@ def _grow_along_axis(found: list[_Found], raw, raw_label, eps_raw, gap_m: float)
         if len(near) == 0:
             continue
         axis, point = f.params["axis"], f.params["point"]
+        gap = min(gap_m, max(3.0 * f.params["radius"], 0.02))  # a 1 cm handle: 3 cm
         t_own = (raw[f.raw] - point) @ axis
         t = (raw[near] - point) @ axis
         order = np.argsort(t)
         t, near = t[order], near[order]
-        run = np.r_[0, np.cumsum(np.diff(t) > gap_m)]
+        run = np.r_[0, np.cumsum(np.diff(t) > gap)]
         runs = np.arange(run[-1] + 1)
         first = np.searchsorted(run, runs)
         last = np.searchsorted(run, runs, side="right") - 1
-        touches = (t[first] <= t_own.max() + gap_m) & (t[last] >= t_own.min() - gap_m)
+        touches = (t[first] <= t_own.max() + gap) & (t[last] >= t_own.min() - gap)
+        # a run must be about as dense as the cylinder: a few strays on the surface behind a
+        # chair leg line up with it too
+        per_m = (last - first + 1) / np.maximum(t[last] - t[first], gap)
+        touches &= per_m >= min_density * len(t_own) / max(float(np.ptp(t_own)), gap)
         take = near[touches[run]]
         raw_label[take] = i
         f.raw = np.concatenate([f.raw, take])

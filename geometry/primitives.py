@@ -40,6 +40,14 @@ class _Primitive(BaseModel):
     height: float = Field(
         default=0.0, description="height of the centroid above the lowest support plane (floor), m"
     )
+    free_standing: bool = Field(
+        default=True,
+        description="whether the primitive can be pushed or lifted as a whole, judged from its "
+        "contacts (afford.geometry.attachment); True when not judged",
+    )
+    attachment: str = Field(
+        default="", description="why free_standing holds or not (the deciding contact)"
+    )
 
     def to_json(self) -> dict[str, object]:
         """``{"id", "type", "n_points", "params"}`` as in the ``afford.extract/1`` JSON."""
@@ -56,9 +64,18 @@ class Plane(_Primitive):
     centroid: Vector = Field(description="mean of the inliers, m")
     area: float = Field(ge=0, description="area of the inlier region (occupied cells), m²")
     extent: tuple[float, float] = Field(
-        description="in-plane lengths along the principal axes (major, minor), m"
+        description="in-plane lengths (major, minor) of the tightest bounding rectangle, m"
     )
     axes: tuple[Vector, Vector] = Field(description="in-plane unit axes of extent (major, minor)")
+    top_height: float | None = Field(
+        default=None,
+        description="height of the highest inliers above the floor (99.5th percentile), m; "
+        "None: derive it from height and extent",
+    )
+    bottom_height: float | None = Field(
+        default=None,
+        description="height of the lowest inliers above the floor (0.5th percentile), m",
+    )
 
 
 class Cylinder(_Primitive):

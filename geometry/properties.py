@@ -27,7 +27,8 @@ def plane_region(points: np.ndarray, normal: np.ndarray) -> tuple[float, tuple, 
     q = points - centre
     q = q - np.outer(q @ normal, normal)
     _, _, vt = np.linalg.svd(q[:: max(1, len(q) // 20000)], full_matrices=False)
-    a1, a2 = vt[0], np.cross(normal, vt[0])
+    a1 = _rectangle_axis(q[:: max(1, len(q) // 4000)], vt[0], np.cross(normal, vt[0]))
+    a2 = np.cross(normal, a1)
     uv = np.stack([q @ a1, q @ a2], axis=1)
     lo, hi = np.percentile(uv, [0.5, 99.5], axis=0)
     extent = (float(hi[0] - lo[0]), float(hi[1] - lo[1]))
@@ -40,6 +41,28 @@ def plane_region(points: np.ndarray, normal: np.ndarray) -> tuple[float, tuple, 
     if extent[1] > extent[0]:
         extent, (a1, a2) = (extent[1], extent[0]), (a2, a1)
     return area, extent, (_vec(a1), _vec(a2))
+
+
+def _rectangle_axis(q: np.ndarray, e1: np.ndarray, e2: np.ndarray) -> np.ndarray:
+    """In-plane direction of the smallest (0.5-99.5 % point spread) bounding rectangle.
+
+    The principal axis of a square door or table top is arbitrary (the spread is the same in
+    every direction), and extents measured along a diagonal overstate its size by up to 41 %;
+    the tightest rectangle finds its sides. Searched in 2° steps, then 0.25° round the best.
+    """
+    u, v = q @ e1, q @ e2
+
+    def best(angles: np.ndarray) -> float:
+        c, s = np.cos(angles)[:, None], np.sin(angles)[:, None]
+        a = c * u + s * v
+        b = -s * u + c * v
+        span_a = np.diff(np.percentile(a, [0.5, 99.5], axis=1), axis=0)[0]
+        span_b = np.diff(np.percentile(b, [0.5, 99.5], axis=1), axis=0)[0]
+        return float(angles[np.argmin(span_a * span_b)])
+
+    theta = best(np.deg2rad(np.arange(0.0, 90.0, 2.0)))
+    theta = best(theta + np.deg2rad(np.arange(-2.0, 2.01, 0.25)))
+    return np.cos(theta) * e1 + np.sin(theta) * e2
 
 
 def floor_height(found, raw: np.ndarray, up: np.ndarray) -> float:
@@ -88,6 +111,7 @@ def build_primitive(
             normal = -normal
         offset = float(-normal @ centroid)
         area, extent, axes = plane_region(points, normal)
+        low, high = np.percentile(points[:: max(1, len(points) // 50000)] @ up - floor, [0.5, 99.5])
         return Plane(
             **common,
             normal=_vec(normal),
@@ -96,6 +120,8 @@ def build_primitive(
             area=area,
             extent=extent,
             axes=axes,
+            top_height=float(high),
+            bottom_height=float(low),
             height=float(centroid @ up - floor),
             camera_distance=_camera_distance(cams, centroid, cams_known),
         )

@@ -119,12 +119,26 @@ def split_steps(
     cell_layer = np.where(comp >= 0, rank[np.maximum(comp, 0)], -1)
     ci, cj = keys // width, keys % width
     cell_layer = _cut_necks(cell_layer, ci, cj, count, max(min_points, min_fraction * len(p)))
+    out = cell_layer[cell_of].astype(np.int32)
     inside = cell_layer >= 0
     if not inside.all():
+        # A point of an edge cell joins, among the layers of the nearest layer cells, the one
+        # whose offset is nearest its own: an edge cell holds points of both sides.
+        n_layers = int(cell_layer.max()) + 1
+        level = np.bincount(cell_layer[inside], weights=(mean * count)[inside], minlength=n_layers)
+        level /= np.bincount(cell_layer[inside], weights=count[inside], minlength=n_layers)
         centres = np.stack([ci, cj], axis=1).astype(np.float64)
-        _, nearest = cKDTree(centres[inside]).query(centres[~inside])
-        cell_layer[~inside] = cell_layer[inside][nearest]
-    return cell_layer[cell_of].astype(np.int32)
+        k = min(8, int(inside.sum()))
+        _, near = cKDTree(centres[inside]).query(centres[~inside], k=k)
+        near = near.reshape(int((~inside).sum()), k)
+        options = cell_layer[inside][near]  # (edge cells, k) candidate layers
+        row = np.full(len(keys), -1)
+        row[~inside] = np.arange(int((~inside).sum()))
+        pts = np.flatnonzero(~inside[cell_of])
+        cand = options[row[cell_of[pts]]]  # (points, k)
+        pick = np.argmin(np.abs(level[cand] - d[pts, None]), axis=1)
+        out[pts] = cand[np.arange(len(pts)), pick]
+    return out
 
 
 def _cut_necks(cell_layer, ci, cj, count, min_points: float) -> np.ndarray:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from pathlib import Path
 
 import pytest
@@ -26,5 +27,22 @@ def scene_path(scenes_dir: Path):
         if not path.is_dir():
             pytest.skip(f"scene {scene_id} not found in {scenes_dir}")
         return path
+
+    return get
+
+
+@pytest.fixture(scope="session")
+def generated():
+    """``generated(name, seed)`` -> ``(SyntheticScene, Extraction)`` of a built-in scene seen
+    by 3 views, extracted with the same seed; cached for the session (several test files score
+    the same extractions)."""
+
+    synthetic = pytest.importorskip("afford.geometry.synthetic")
+    from afford.geometry.extract import extract_primitives
+
+    @functools.cache
+    def get(name: str, seed: int):
+        synth = synthetic.make_scene(name, n_views=3, seed=seed)
+        return synth, extract_primitives(synth.scene, seed=seed)
 
     return get

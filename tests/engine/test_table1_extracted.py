@@ -1,8 +1,8 @@
 """rules/table1.aff on *extracted* primitives of the generated scenes (geometry -> engine).
 
 Each extracted primitive is assigned to the ground-truth part most of its points lie on (one
-primitive per part: the largest; the rest count as false positives). Attachment is taken from
-the matched part's name, standing in for a perception stage that knows contacts. Per
+primitive per part: the largest; the rest count as false positives). Attachment
+(``free_standing``) is what the extraction decided from contacts. Per
 affordance, a part scores a true positive when the expected affordance fired on its primitive;
 a part without a primitive misses all its expected affordances.
 """
@@ -12,18 +12,16 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from afford.engine import evaluate, load_rules
-from afford.geometry.extract import extract_primitives
 from engine_helpers import RULES
-from test_table1_scenes import AFFORDANCES, ATTACHED, expected_for, pr_table
+from test_table1_scenes import AFFORDANCES, expected_for, pr_table
 
 synthetic = pytest.importorskip("afford.geometry.synthetic")
 
 
-def _score(ruleset, names):
+def _score(ruleset, names, seeds, extracted):
     counts = {a: [0, 0, 0] for a in AFFORDANCES}
-    for name in names:
-        s = synthetic.make_scene(name, n_views=3, seed=0)
-        ex = extract_primitives(s.scene, seed=0)
+    for name, seed in ((n, sd) for n in names for sd in seeds):
+        s, ex = extracted(name, seed)
         part_of, best = {}, {}
         for p in ex.primitives:
             gt = s.labels[ex.labels == p.id]
@@ -34,12 +32,9 @@ def _score(ruleset, names):
             part_of[p.id] = part
             if part not in best or p.n_points > best[part].n_points:
                 best[part] = p
-        free = [
-            not ATTACHED.search(s.parts[part_of[p.id]]) if p.id in part_of else True
-            for p in ex.primitives
-        ]
         fired: dict[int, set[str]] = {}
-        for h in evaluate(ruleset, ex.primitives, up=s.scene.up, extra={"free_standing": free}):
+        # free_standing is the extraction's own (afford.geometry.attachment), not the truth
+        for h in evaluate(ruleset, ex.primitives, up=s.scene.up):
             fired.setdefault(h.primitive, set()).add(h.affordance)
         winners = {p.id for p in best.values()}
         for part, name_ in enumerate(s.parts):
@@ -58,16 +53,13 @@ def _score(ruleset, names):
     return counts
 
 
-def test_table1_on_extracted_primitives():
-    counts = _score(load_rules(RULES / "table1.aff"), synthetic.SCENES)
+def test_table1_on_extracted_primitives(generated):
+    counts = _score(load_rules(RULES / "table1.aff"), synthetic.SCENES, (0, 1), generated)
     rows, table = pr_table(counts)
-    print("\nrules/table1.aff on extracted primitives (3 views, seed 0)\n" + table)
-    # Measured: Support 0.92 / 1.00, Lean 0.50 / 1.00, Grasp 0.72 / 0.81, Hold 0.67 / 0.67,
-    # Push 0.86 / 1.00, Lift 0.85 / 1.00 (precision / recall). The issue's 0.9 for every
-    # affordance is not reached: wall fragments and the doors merged with the kitchen carcass
-    # add Lean; missed posts and rails cost Grasp and Hold.
-    for a in ("Support", "Lift"):
-        p, r = rows[a]
-        assert p >= 0.75 and r >= 0.85, f"{a}: precision {p:.2f}, recall {r:.2f}\n{table}"
-    mean_f = np.mean([2 * p * r / (p + r) if p + r else 0.0 for p, r in rows.values()])
-    assert mean_f >= 0.7, table  # measured 0.82
+    print("\nrules/table1.aff on extracted primitives (3 views, seeds 0-1)\n" + table)
+    # Measured on seeds 0-1 (precision / recall): Support, Lean, Push, Lift 1.00 / 1.00,
+    # Grasp 0.94 / 1.00, Hold 0.90 / 1.00; held-out seeds 2-3: Grasp 0.97 / 0.97, Hold
+    # 0.94 / 0.94, Lift 0.96 / 1.00, the rest 1.00 / 1.00. The false positives are the
+    # kitchen's 4 cm carcass rail taken for a cylinder (Grasp, Hold).
+    for a, (p, r) in rows.items():
+        assert p >= 0.9 and r >= 0.9, f"{a}: precision {p:.2f}, recall {r:.2f}\n{table}"

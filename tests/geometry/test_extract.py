@@ -10,9 +10,8 @@ synthetic = pytest.importorskip("afford.geometry.synthetic")
 
 
 @pytest.fixture(scope="module")
-def obstacle():
-    synth = synthetic.make_scene("obstacle", n_views=3, seed=0)
-    return synth, extract_primitives(synth.scene, seed=0)
+def obstacle(generated):
+    return generated("obstacle", 0)
 
 
 def _recovery(synth, ex):
@@ -53,18 +52,15 @@ def test_obstacle_recovery_and_parameters(obstacle):
             assert abs(fit.radius - truth.radius) / truth.radius < 0.05
 
 
-def test_recovery_over_all_generated_scenes():
+def test_recovery_over_all_generated_scenes(generated):
     """Mean primitive-recovery F1 over the four built-in scenes and the tuning seeds 0-1.
 
     The issue's target is 0.95. Measured 0.954 on seeds 0-1 (obstacle 1.00 / 1.00, tunnel
     1.00 / 0.94, staircase 1.00 / 0.93, kitchen 0.88 / 0.88) and 0.956 on the held-out
     seeds 2-3 (``python bench/recovery.py --seeds 2,3``). Extraction is deterministic per seed.
     """
-    f1 = {}
-    for name in synthetic.SCENES:
-        for seed in (0, 1):
-            synth = synthetic.make_scene(name, n_views=3, seed=seed)
-            f1[name, seed] = _recovery(synth, extract_primitives(synth.scene, seed=seed)).f1
+    f1 = {(name, seed): _recovery(*generated(name, seed)).f1 for name in synthetic.SCENES
+          for seed in (0, 1)}  # fmt: skip
     assert np.mean(list(f1.values())) >= 0.95, f1
     assert min(f1.values()) >= 0.85, f1  # the kitchen carcass front is the weakest part
 
@@ -146,8 +142,9 @@ def test_world_frame_cloud_without_sensor_faces_the_free_side(tmp_path):
     rng = np.random.default_rng(0)
     floor = np.c_[rng.uniform(-2, 2, (20000, 2)), rng.normal(0, 0.002, 20000)]
     table = np.c_[rng.uniform(0, 1, (5000, 2)), 0.75 + rng.normal(0, 0.002, 5000)]
-    wall = np.c_[rng.uniform(-2, 2, 10000), 2 + rng.normal(0, 0.002, 10000),
-                 rng.uniform(0, 2.5, 10000)]
+    wall = np.c_[
+        rng.uniform(-2, 2, 10000), 2 + rng.normal(0, 0.002, 10000), rng.uniform(0, 2.5, 10000)
+    ]
     np.save(tmp_path / "room.npy", np.r_[floor, table, wall])
     scene = load_scene(tmp_path / "room.npy", up=(0, 0, 1))
     assert not scene.camera_origins_known
