@@ -8,7 +8,9 @@
 
 Run: ``.venv/bin/python bench/rules.py [--repeat 5]``. ``seconds`` is the median and
 ``min_seconds`` the minimum of ``--repeat`` runs, on whatever machine runs it (noisy on a shared
-one: compare minima). ``load`` is cold: the parse cache is cleared before each run.
+one: compare minima). ``load`` is cold: the parse cache is cleared (untimed) before each run;
+``parse_`` is `parse_rules` alone and ``lex_`` its tokenizer; ``reload_unchanged_text`` (parse
+cached) is check + compile.
 """
 
 from __future__ import annotations
@@ -22,7 +24,8 @@ import numpy as np
 from afford.engine import evaluate, evaluate_masks, load_rules_text, parse_rules
 from afford.engine._check import _PARSED
 from afford.engine._eval import build_columns
-from afford.engine._parser import parser
+from afford.engine._fastparse import tokenize
+from afford.engine._parser import no_gc, parser
 from afford.geometry.primitives import Cylinder, Plane, Sphere
 
 PRELUDE = """class Affordance
@@ -98,13 +101,20 @@ def random_primitives(n: int, seed: int = 0):
     return prims
 
 
-def timed(fn, repeat: int) -> tuple[float, float]:
-    """(min, median) wall-clock seconds of ``repeat`` calls."""
+def timed(fn, repeat: int, setup=None) -> tuple[float, float]:
+    """(min, median) wall-clock seconds of ``repeat`` calls of ``fn``.
+
+    ``setup`` runs untimed before each call; the result is dropped after the clock stops, so
+    freeing the previous run's objects is not counted either.
+    """
     times = []
     for _ in range(repeat):
+        if setup is not None:
+            setup()
         t0 = time.perf_counter()
-        fn()
+        result = fn()
         times.append(time.perf_counter() - t0)
+        del result
     return min(times), statistics.median(times)
 
 
@@ -121,12 +131,14 @@ def main() -> None:
     load_rules_text(rule_file(5, seed=1), "warmup.aff")  # builds the LALR parser once
     n_tokens = sum(1 for _ in parser().lex(text500))
 
-    def cold():
-        _PARSED.clear()
-        load_rules_text(text500, "bench500.aff")
-
-    t = timed(cold, args.repeat)
+    t = timed(lambda: load_rules_text(text500, "bench500.aff"), args.repeat, setup=_PARSED.clear)
     t_parse = timed(lambda: parse_rules(text500, "bench500.aff"), args.repeat)
+
+    def lex():
+        with no_gc():  # as `parse_rules` runs it
+            return tokenize(text500)
+
+    t_lex = timed(lex, args.repeat)
     print(
         json.dumps(
             {
@@ -136,6 +148,7 @@ def main() -> None:
                 "tokens": n_tokens,
                 **figures(t),
                 **figures(t_parse, "parse_"),
+                **figures(t_lex, "lex_"),
                 "target_seconds": 0.100,
             }
         )

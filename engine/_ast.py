@@ -6,12 +6,18 @@ thing compare equal wherever they came from; ``fmt`` relies on this to prove it 
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from collections.abc import Callable
+from dataclasses import dataclass, field, fields
+from typing import Any, NamedTuple
 
 
-@dataclass(frozen=True, slots=True)
-class Span:
-    """Where a node sits in its file: 1-based lines and columns, end exclusive."""
+class Span(NamedTuple):
+    """Where a node sits in its file: 1-based lines and columns, end exclusive.
+
+    A named tuple, not a dataclass like the nodes: the parser makes one per node (~30 000 for a
+    500-affordance file), and ``tuple.__new__(Span, (...))`` builds one in a third of a slotted
+    dataclass's time.
+    """
 
     file: str
     line: int
@@ -21,26 +27,6 @@ class Span:
 
 
 _NOSPAN = Span("<none>", 0, 0, 0, 0)
-
-_new = object.__new__
-_set_file, _set_line, _set_col, _set_end_line, _set_end_col = (
-    Span.__dict__[name].__set__ for name in ("file", "line", "col", "end_line", "end_col")
-)
-
-
-def new_span(file: str, line: int, col: int, end_line: int, end_col: int) -> Span:
-    """``Span(file, line, col, end_line, end_col)``, built through the slots directly.
-
-    The parser makes one span per node (~40 000 for a 500-affordance file); the frozen
-    dataclass ``__init__`` (``object.__setattr__`` per field) costs nearly twice as much.
-    """
-    span = _new(Span)
-    _set_file(span, file)
-    _set_line(span, line)
-    _set_col(span, col)
-    _set_end_line(span, end_line)
-    _set_end_col(span, end_col)
-    return span
 
 
 # ---- expressions ---------------------------------------------------------------------------
@@ -248,3 +234,20 @@ Stmt = Include | Const | Override | Robot | ClassDecl | Affordance | Confidence
 class RuleFile:
     path: str
     statements: tuple[Stmt, ...]
+
+
+def maker(cls: type) -> Callable[..., Any]:
+    """A positional constructor of the frozen, slotted node class ``cls`` (every field, in order).
+
+    It gives the same object as ``cls(...)`` but sets the slots through their descriptors; the
+    frozen dataclass ``__init__`` (``object.__setattr__`` per field) costs ~1.7 times as much, and
+    the parser builds ~30 000 nodes for a 500-affordance file.
+    """
+    names = [f.name for f in fields(cls)]
+    env: dict[str, Any] = {"_new": object.__new__, "_cls": cls}
+    env.update({f"_set_{n}": cls.__dict__[n].__set__ for n in names})
+    body = "".join(f"    _set_{n}(o, {n})\n" for n in names)
+    exec(f"def make({', '.join(names)}):\n    o = _new(_cls)\n{body}    return o\n", env)
+    make = env["make"]
+    make.__qualname__ = make.__name__ = f"make_{cls.__name__}"
+    return make

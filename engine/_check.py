@@ -13,7 +13,7 @@ import os
 import threading
 from collections import OrderedDict
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from functools import cached_property
 from pathlib import Path
 from typing import Any
@@ -153,6 +153,23 @@ class RuleSet:
             if a.name == name:
                 return a
         raise KeyError(name)
+
+
+def _dict_maker(cls: type) -> Callable[..., Any]:
+    """A positional constructor of the frozen (not slotted) dataclass ``cls``: it fills the
+    instance ``__dict__`` in one step instead of one ``object.__setattr__`` per field."""
+    names = [f.name for f in fields(cls)]
+    env: dict[str, Any] = {"_new": object.__new__, "_set": object.__setattr__, "_cls": cls}
+    items = ", ".join(f"{n!r}: {n}" for n in names)
+    code = f"def make({', '.join(names)}):\n    o = _new(_cls)\n"
+    exec(code + f"    _set(o, '__dict__', {{{items}}})\n    return o\n", env)
+    return env["make"]
+
+
+_new_leaf = _dict_maker(Leaf)
+_new_clause = _dict_maker(CompiledClause)
+_new_validation = A.maker(CompiledValidation)
+_new_affordance = A.maker(CompiledAffordance)
 
 
 # ---- typed values --------------------------------------------------------------------------
@@ -308,50 +325,67 @@ def _load(root: Path | str, text: str | None, lines, diags) -> list[_File]:
     """Files in post-order (includes before their includer), root last."""
     files: dict[Path, _File] = {}
     order: list[_File] = []
-
-    def visit(path: Path, display: str, text: str | None, at: A.Span | None, stack: list[Path]):
-        key = path.resolve() if text is None else path
-        if key in stack:
-            chain = " -> ".join(files[k].display for k in stack[stack.index(key) :] if k in files)
-            diags.append(
-                make_diagnostic(
-                    at, "error", "include-cycle", f"include cycle: {chain} -> {display}", lines
-                )
-            )
-            return None
-        if key in files:
-            return files[key]
-        if text is None:
-            text = _read(path, display, at, lines, diags)
-            if text is None:
-                return None
-        lines[display] = text.splitlines()
-        try:
-            ast = _parse_cached(text, display)
-        except RuleError as exc:
-            diags.extend(exc.diagnostics)
-            return None
-        f = _File(display, key, text, ast)
-        files[key] = f
-        for st in ast.statements:
-            if isinstance(st, A.Include):
-                inc = path.parent / st.path
-                sub = visit(
-                    inc,
-                    os.path.normpath(str(Path(display).parent / st.path)),
-                    None,
-                    st.span,
-                    [*stack, key],
-                )
-                if sub is not None:
-                    f.includes.append(sub.key)
-                    f.closure |= {sub.key} | sub.closure
-        order.append(f)
-        return f
-
     root = Path(root)
-    visit(root, str(root) if text is not None else _display(root), text, None, [])
+    display = str(root) if text is not None else _display(root)
+    _visit(files, order, lines, diags, root, display, text, None, [])
     return order
+
+
+def _visit(
+    files: dict[Path, _File],
+    order: list[_File],
+    lines,
+    diags,
+    path: Path,
+    display: str,
+    text: str | None,
+    at: A.Span | None,
+    stack: list[Path],
+) -> _File | None:
+    """`_load` one file and, first, what it includes (a function, not a closure that refers to
+    itself: that cycle would keep every loaded tree alive until the cyclic collector runs)."""
+    key = path.resolve() if text is None else path
+    if key in stack:
+        chain = " -> ".join(files[k].display for k in stack[stack.index(key) :] if k in files)
+        diags.append(
+            make_diagnostic(
+                at, "error", "include-cycle", f"include cycle: {chain} -> {display}", lines
+            )
+        )
+        return None
+    if key in files:
+        return files[key]
+    if text is None:
+        text = _read(path, display, at, lines, diags)
+        if text is None:
+            return None
+    lines[display] = text.splitlines()
+    try:
+        ast = _parse_cached(text, display)
+    except RuleError as exc:
+        diags.extend(exc.diagnostics)
+        return None
+    f = _File(display, key, text, ast)
+    files[key] = f
+    for st in ast.statements:
+        if isinstance(st, A.Include):
+            inc = path.parent / st.path
+            sub = _visit(
+                files,
+                order,
+                lines,
+                diags,
+                inc,
+                os.path.normpath(str(Path(display).parent / st.path)),
+                None,
+                st.span,
+                [*stack, key],
+            )
+            if sub is not None:
+                f.includes.append(sub.key)
+                f.closure |= {sub.key} | sub.closure
+    order.append(f)
+    return f
 
 
 # ---- checking ------------------------------------------------------------------------------
@@ -388,6 +422,11 @@ class _Checker:
         self._name_t: dict[str, T] = {}
         self._number_t: dict[tuple[float, str | None], T] = {}
         self._threshold_t: dict[int, T] = {}
+        self._dims: dict[tuple[str, Dim, Dim], Dim] = {}
+        self._prop_t: dict[tuple[str, str], T] = {}
+        self._validation_cv: dict[int, CompiledValidation] = {}
+        self._default_policy: Policy | None = None
+        self._robot_items: dict[str, A.RobotItem] | None = None
 
     # diagnostics
     def err(self, span: A.Span, code: str, msg: str) -> None:
@@ -547,7 +586,9 @@ class _Checker:
                 "(add `robot NAME { ... }` or include a robot file)",
             )
             return ERR
-        items = {it.name: it for it in self.robot.items}
+        if self._robot_items is None:  # first robot field read: index the block once
+            self._robot_items = {it.name: it for it in self.robot.items}
+        items = self._robot_items
         it = items.get(node.name)
         if it is None:
             self.err(
@@ -624,8 +665,15 @@ class _Checker:
         )
 
     def _name(self, e: A.Name, shape: str | None, ctx: str) -> T:
-        if e.name in self.consts:
+        d = self.consts.get(e.name)
+        if d is not None:
+            if d.value is not None:  # `const_value` of a constant already typed
+                d.used = True
+                return d.value
             return self.const_value(e.name, e.span)
+        t = self._prop_t.get((e.name, shape))  # a property already read in this shape
+        if t is not None:
+            return t
         prop = PROPS.get(e.name)
         if prop is not None:
             if shape is None:
@@ -659,16 +707,18 @@ class _Checker:
                 t = self._name_t[name] = T(
                     prop.kind,
                     prop.dim,
-                    fn=lambda c, tr: c[name],
+                    fn=lambda c, tr, name=name: c[name],
                     directed=prop.directed,
                     uses_props=True,
                 )
+            if prop.kind != "bool":  # a condition is recorded as a leaf wherever it is read
+                self._prop_t[(name, shape)] = t
             return t
         if e.name in DIRECTIONS:
             t = self._name_t.get(e.name)
             if t is None:
                 sign = 1.0 if e.name == "up" else -1.0
-                t = self._name_t[e.name] = T("vec", fn=lambda c, tr: sign * c["up"])
+                t = self._name_t[e.name] = T("vec", fn=lambda c, tr, sign=sign: sign * c["up"])
             return t
         options = [*self.consts, *DIRECTIONS]
         if shape is not None:
@@ -708,7 +758,7 @@ class _Checker:
             return T(
                 "qty",
                 ANGLE,
-                fn=lambda c, tr: _angle(a.run(c, tr), b.run(c, tr), und),
+                fn=lambda c, tr, a=a, b=b, und=und: _angle(a.run(c, tr), b.run(c, tr), und),
                 uses_props=uses,
             )
         if any(a.kind != "qty" for a in args):
@@ -727,7 +777,7 @@ class _Checker:
             a = args[0]
             if a.is_const:
                 return T("qty", dim, abs(a.const))
-            return T("qty", dim, fn=lambda c, tr: np.abs(a.run(c, tr)), uses_props=uses)
+            return T("qty", dim, fn=lambda c, tr, a=a: np.abs(a.run(c, tr)), uses_props=uses)
         red = np.minimum if e.func == "min" else np.maximum
         if all(a.is_const for a in args):
             return T("qty", dim, float((min if e.func == "min" else max)(a.const for a in args)))
@@ -741,11 +791,11 @@ class _Checker:
         return T("qty", dim, fn=fn, uses_props=uses)
 
     def _binop(self, e: A.BinOp, shape: str | None, ctx: str) -> T:
-        a = self.typed(e.left, shape, ctx)
-        b = self.typed(e.right, shape, ctx)
-        if a.kind == "err" or b.kind == "err":
-            return ERR
+        a = _DISPATCH[type(e.left)](self, e.left, shape, ctx)
+        b = _DISPATCH[type(e.right)](self, e.right, shape, ctx)
         if a.kind != "qty" or b.kind != "qty":
+            if a.kind == "err" or b.kind == "err":
+                return ERR
             bad = e.left if a.kind != "qty" else e.right
             self.err(
                 bad.span,
@@ -754,37 +804,40 @@ class _Checker:
                 f"{_kind_name(a if a.kind != 'qty' else b)}",
             )
             return ERR
-        if e.op in "+-":
+        op = e.op
+        if op == "+" or op == "-":
             if a.dim != b.dim:
                 self.err(
                     e.span,
                     "unit-mismatch",
-                    f"cannot {'add' if e.op == '+' else 'subtract'} {dim_name(b.dim)} "
-                    f"{'to' if e.op == '+' else 'from'} {dim_name(a.dim)}: "
+                    f"cannot {'add' if op == '+' else 'subtract'} {dim_name(b.dim)} "
+                    f"{'to' if op == '+' else 'from'} {dim_name(a.dim)}: "
                     f"`{expr_text(e.left)}` is {dim_name(a.dim)} but `{expr_text(e.right)}` "
                     f"is {dim_name(b.dim)}",
                 )
                 return ERR
             dim = a.dim
-        elif e.op == "*":
-            dim = mul(a.dim, b.dim)
-        else:
-            dim = div(a.dim, b.dim)
-        op = e.op
-        if a.is_const and b.is_const:
-            if op == "/" and b.const == 0:
+        else:  # dimensions of products and quotients, worked out once per pair
+            key = (op, a.dim, b.dim)
+            dim = self._dims.get(key)
+            if dim is None:
+                dim = self._dims[key] = (mul if op == "*" else div)(a.dim, b.dim)
+        x, y = a.const, b.const
+        if x is not None and y is not None:
+            if op == "/" and y == 0:
                 self.err(e.span, "invalid-value", f"division by zero in {ctx}")
                 return ERR
-            x, y = a.const, b.const
             v = x + y if op == "+" else x - y if op == "-" else x * y if op == "*" else x / y
-            return T("qty", dim, float(v))
+            return T("qty", dim, float(v), None, True, False)
         f = _ARITH[op]
-        return T("qty", dim, fn=lambda c, tr: f(a.run(c, tr), b.run(c, tr)), uses_props=True)
+        return T(
+            "qty", dim, None, lambda c, tr, f=f, a=a, b=b: f(a.run(c, tr), b.run(c, tr)), True, True
+        )
 
     def _logic(self, e: A.Logic | A.Not, shape: str | None, ctx: str) -> T:
-        if isinstance(e, A.Not):
+        if type(e) is A.Not:
             self.negated = not self.negated
-            t = self.typed(e.operand, shape, ctx)
+            t = _DISPATCH[type(e.operand)](self, e.operand, shape, ctx)
             self.negated = not self.negated
             if t.kind == "err":
                 return ERR
@@ -795,49 +848,64 @@ class _Checker:
                     f"`not` needs a condition; `{expr_text(e.operand)}` is {_kind_name(t)}",
                 )
                 return ERR
-            if t.is_const:
-                return T("bool", const=not t.const)
+            if t.const is not None:
+                return T("bool", DIMENSIONLESS, not t.const, None, True, False)
             return T(
-                "bool", fn=lambda c, tr: ~np.asarray(t.run(c, tr), dtype=bool), uses_props=True
+                "bool",
+                DIMENSIONLESS,
+                None,
+                lambda c, tr, t=t: ~np.asarray(t.run(c, tr), dtype=bool),
+                True,
+                True,
             )
-        a = self.typed(e.left, shape, ctx)
-        b = self.typed(e.right, shape, ctx)
-        for t, side in ((a, e.left), (b, e.right)):
-            if t.kind not in ("bool", "err"):
-                self.err(
-                    side.span,
-                    "type-mismatch",
-                    f"`{e.op}` needs conditions on both sides; `{expr_text(side)}` is "
-                    f"{_kind_name(t)}",
-                )
-                return ERR
-        if a.kind == "err" or b.kind == "err":
-            return ERR
-        f = np.logical_and if e.op == "and" else np.logical_or
-        # both sides always run, so every leaf is traced for explanations
-        return T("bool", fn=lambda c, tr: f(a.run(c, tr), b.run(c, tr)), uses_props=True)
-
-    def _record(self, e, kind: str, dim: Dim, op: str = "") -> int | None:
-        if self.leaves is None:
-            return None
-        idx = len(self.leaves)
-        self.leaves.append(Leaf(idx, e, kind, dim, self.negated, e.span.line, op))
-        return idx
-
-    def _leaf(self, e, shape: str | None, ctx: str) -> T:
-        if isinstance(e, A.Compare):
-            a = self.typed(e.left, shape, ctx)
-            b = self.typed(e.right, shape, ctx)
-            if a.kind == "err" or b.kind == "err":
-                return ERR
+        a = _DISPATCH[type(e.left)](self, e.left, shape, ctx)
+        b = _DISPATCH[type(e.right)](self, e.right, shape, ctx)
+        if a.kind != "bool" or b.kind != "bool":
             for t, side in ((a, e.left), (b, e.right)):
-                if t.kind != "qty":
+                if t.kind not in ("bool", "err"):
                     self.err(
                         side.span,
                         "type-mismatch",
-                        f"`{e.op}` compares quantities; `{expr_text(side)}` is {_kind_name(t)}",
+                        f"`{e.op}` needs conditions on both sides; `{expr_text(side)}` is "
+                        f"{_kind_name(t)}",
                     )
                     return ERR
+            return ERR  # one side is invalid
+        f = np.logical_and if e.op == "and" else np.logical_or
+        # both sides always run, so every leaf is traced for explanations
+        return T(
+            "bool",
+            DIMENSIONLESS,
+            None,
+            lambda c, tr, f=f, a=a, b=b: f(a.run(c, tr), b.run(c, tr)),
+            True,
+            True,
+        )
+
+    def _record(self, e, kind: str, dim: Dim, op: str = "") -> int | None:
+        leaves = self.leaves
+        if leaves is None:
+            return None
+        idx = len(leaves)
+        leaves.append(_new_leaf(idx, e, kind, dim, self.negated, e.span.line, op))
+        return idx
+
+    def _leaf(self, e, shape: str | None, ctx: str) -> T:
+        kind = type(e)
+        if kind is A.Compare:
+            a = _DISPATCH[type(e.left)](self, e.left, shape, ctx)
+            b = _DISPATCH[type(e.right)](self, e.right, shape, ctx)
+            if a.kind != "qty" or b.kind != "qty":
+                if a.kind == "err" or b.kind == "err":
+                    return ERR
+                for t, side in ((a, e.left), (b, e.right)):
+                    if t.kind != "qty":
+                        self.err(
+                            side.span,
+                            "type-mismatch",
+                            f"`{e.op}` compares quantities; `{expr_text(side)}` is {_kind_name(t)}",
+                        )
+                        return ERR
             if a.dim != b.dim:
                 self.err(
                     e.right.span,
@@ -846,43 +914,47 @@ class _Checker:
                     f"is {dim_name(b.dim)}",
                 )
                 return ERR
-            idx = self._record(e, "compare", a.dim, e.op)
-            op = e.op
-            cmp = _CMP[op]
+            leaves = self.leaves  # `_record`, inline
+            idx = None
+            if leaves is not None:
+                idx = len(leaves)
+                leaves.append(_new_leaf(idx, e, "compare", a.dim, self.negated, e.span.line, e.op))
+            cmp = _CMP[e.op]
 
-            def fn(c, tr):
+            def fn(c, tr, a=a, b=b, cmp=cmp, idx=idx):
                 x, y = a.run(c, tr), b.run(c, tr)
                 ok = cmp(x, y)
                 if tr is not None and idx is not None:
                     tr[idx] = (x, y, ok)
                 return ok
 
-            return T("bool", fn=fn, uses_props=True)
-        if isinstance(e, A.InRange):
-            v = self.typed(e.value, shape, ctx)
-            lo = self.typed(e.lo, shape, ctx)
-            hi = self.typed(e.hi, shape, ctx)
-            ts = (v, lo, hi)
-            if any(t.kind == "err" for t in ts):
-                return ERR
-            for t, side in zip(ts, (e.value, e.lo, e.hi), strict=True):
-                if t.kind != "qty":
-                    self.err(
-                        side.span,
-                        "type-mismatch",
-                        f"`in [..]` needs quantities; `{expr_text(side)}` is {_kind_name(t)}",
-                    )
+            return T("bool", DIMENSIONLESS, None, fn, True, True)
+        if kind is A.InRange:
+            v = _DISPATCH[type(e.value)](self, e.value, shape, ctx)
+            lo = _DISPATCH[type(e.lo)](self, e.lo, shape, ctx)
+            hi = _DISPATCH[type(e.hi)](self, e.hi, shape, ctx)
+            if v.kind != "qty" or lo.kind != "qty" or hi.kind != "qty":
+                if v.kind == "err" or lo.kind == "err" or hi.kind == "err":
                     return ERR
-            for t, side in ((lo, e.lo), (hi, e.hi)):
-                if t.dim != v.dim:
-                    self.err(
-                        side.span,
-                        "unit-mismatch",
-                        f"`{expr_text(e.value)}` is {dim_name(v.dim)} but "
-                        f"`{expr_text(side)}` is {dim_name(t.dim)}",
-                    )
-                    return ERR
-            if lo.is_const and hi.is_const and lo.const > hi.const:
+                for t, side in ((v, e.value), (lo, e.lo), (hi, e.hi)):
+                    if t.kind != "qty":
+                        self.err(
+                            side.span,
+                            "type-mismatch",
+                            f"`in [..]` needs quantities; `{expr_text(side)}` is {_kind_name(t)}",
+                        )
+                        return ERR
+            if lo.dim != v.dim or hi.dim != v.dim:
+                for t, side in ((lo, e.lo), (hi, e.hi)):
+                    if t.dim != v.dim:
+                        self.err(
+                            side.span,
+                            "unit-mismatch",
+                            f"`{expr_text(e.value)}` is {dim_name(v.dim)} but "
+                            f"`{expr_text(side)}` is {dim_name(t.dim)}",
+                        )
+                        return ERR
+            if lo.const is not None and hi.const is not None and lo.const > hi.const:
                 self.err(
                     e.span,
                     "empty-range",
@@ -891,28 +963,29 @@ class _Checker:
                 return ERR
             idx = self._record(e, "range", v.dim)
 
-            def fn(c, tr):
+            def fn(c, tr, v=v, lo=lo, hi=hi, idx=idx):
                 x, a_, b_ = v.run(c, tr), lo.run(c, tr), hi.run(c, tr)
                 ok = (x >= a_) & (x <= b_)
                 if tr is not None and idx is not None:
                     tr[idx] = (x, (a_, b_), ok)
                 return ok
 
-            return T("bool", fn=fn, uses_props=True)
+            return T("bool", DIMENSIONLESS, None, fn, True, True)
         # Direction
-        vec = self.typed(e.vector, shape, ctx)
-        d = self.typed(e.direction, shape, ctx)
-        tol = self.typed(e.tol, shape, ctx)
-        if any(t.kind == "err" for t in (vec, d, tol)):
+        vec = _DISPATCH[type(e.vector)](self, e.vector, shape, ctx)
+        d = _DISPATCH[type(e.direction)](self, e.direction, shape, ctx)
+        tol = _DISPATCH[type(e.tol)](self, e.tol, shape, ctx)
+        if vec.kind == "err" or d.kind == "err" or tol.kind == "err":
             return ERR
-        for t, side in ((vec, e.vector), (d, e.direction)):
-            if t.kind != "vec":
-                self.err(
-                    side.span,
-                    "type-mismatch",
-                    f"`{e.rel}` relates two directions; `{expr_text(side)}` is {_kind_name(t)}",
-                )
-                return ERR
+        if vec.kind != "vec" or d.kind != "vec":
+            for t, side in ((vec, e.vector), (d, e.direction)):
+                if t.kind != "vec":
+                    self.err(
+                        side.span,
+                        "type-mismatch",
+                        f"`{e.rel}` relates two directions; `{expr_text(side)}` is {_kind_name(t)}",
+                    )
+                    return ERR
         if tol.kind != "qty" or tol.dim != ANGLE:
             self.err(
                 e.tol.span,
@@ -927,7 +1000,7 @@ class _Checker:
 
         key = ("angle", e.vector, e.direction, und)
 
-        def fn(c, tr):
+        def fn(c, tr, vec=vec, d=d, tol=tol, und=und, perp=perp, idx=idx, key=key):
             ang = _memo(c, key, lambda: _angle(vec.run(c, tr), d.run(c, tr), und))
             dev = np.abs(ang - math.pi / 2) if perp else ang
             t_ = tol.run(c, tr)
@@ -936,7 +1009,7 @@ class _Checker:
                 tr[idx] = (dev, t_, ok, ang)
             return ok
 
-        return T("bool", fn=fn, uses_props=True)
+        return T("bool", DIMENSIONLESS, None, fn, True, True)
 
     # top-level pieces
     def check_ontology(self) -> Ontology:
@@ -1079,6 +1152,19 @@ class _Checker:
     def validation(
         self, v: A.Validate, aff: A.Affordance, shape: str, onto: Ontology, report: bool
     ) -> CompiledValidation | None:
+        """`_validation`; without `along` the result is the same for every shape: built once."""
+        if v.along is None and not report:
+            cv = self._validation_cv.get(id(v))
+            if cv is not None:
+                return cv
+        cv = self._validation(v, aff, shape, onto, report)
+        if v.along is None and cv is not None:
+            self._validation_cv[id(v)] = cv
+        return cv
+
+    def _validation(
+        self, v: A.Validate, aff: A.Affordance, shape: str, onto: Ontology, report: bool
+    ) -> CompiledValidation | None:
         spec = STRATEGIES.get(v.strategy)
         if spec is None:
             if report:
@@ -1182,7 +1268,7 @@ class _Checker:
             along = t.run
         if not ok:
             return None
-        return CompiledValidation(
+        return _new_validation(
             v.strategy,
             " and ".join(v.action),
             None if v.along is None else expr_text(v.along),
@@ -1198,18 +1284,33 @@ class _Checker:
         out = []
         for aff, _f in self.affordances:
             clauses: dict[str, CompiledClause] = {}
-            confs = [it for it in aff.items if isinstance(it, A.Confidence)]
+            confs: list[A.Confidence] = []
+            validates: list[A.Validate] = []
+            clause_items: list[A.Clause] = []
+            for it in aff.items:
+                kind = type(it)
+                if kind is A.Clause:
+                    clause_items.append(it)  # type: ignore[arg-type]
+                elif kind is A.Validate:
+                    validates.append(it)  # type: ignore[arg-type]
+                else:
+                    confs.append(it)  # type: ignore[arg-type]
+            clause_shapes = [it.shape for it in clause_items]
             if len(confs) > 1:
                 self.err(
                     confs[1].span,
                     "duplicate-definition",
                     f"affordance `{aff.name}` has two confidence lines",
                 )
-            policy = self.policy(
-                [*default_conf, *confs[:1]], confs[0].span if confs else aff.name_span
-            )
-            validates = [it for it in aff.items if isinstance(it, A.Validate)]
-            clause_shapes = [it.shape for it in aff.items if isinstance(it, A.Clause)]
+            if confs:
+                policy = self.policy([*default_conf, confs[0]], confs[0].span)
+            elif self._default_policy is not None:  # the file's default, already checked
+                policy = self._default_policy
+            else:
+                n_diags = len(self.diags)
+                policy = self.policy(default_conf, aff.name_span)
+                if len(self.diags) == n_diags:  # a faulty default is reported at each affordance
+                    self._default_policy = policy
             for v in validates:
                 for s in v.shapes or ():
                     if s not in clause_shapes:
@@ -1219,9 +1320,7 @@ class _Checker:
                             f"`validate ... on {s}` but `{aff.name}` has no {s} clause",
                         )
             reported: set[int] = set()
-            for it in aff.items:
-                if not isinstance(it, A.Clause):
-                    continue
+            for it in clause_items:
                 if it.shape in clauses:
                     self.err(
                         it.span,
@@ -1231,7 +1330,9 @@ class _Checker:
                     continue
                 self.leaves = []
                 self.negated = False
-                t = self.typed(it.cond, it.shape, f"the {it.shape} clause of `{aff.name}`")
+                t = _DISPATCH[type(it.cond)](
+                    self, it.cond, it.shape, f"the {it.shape} clause of `{aff.name}`"
+                )
                 leaves = tuple(self.leaves)
                 self.leaves = None
                 if t.kind not in ("bool", "err"):
@@ -1262,7 +1363,7 @@ class _Checker:
                     fn = lambda c, tr, value=value: np.full(c["n"], value)  # noqa: E731
                 else:
                     fn = t.run
-                clauses[it.shape] = CompiledClause(
+                clauses[it.shape] = _new_clause(
                     it.shape,
                     fn,
                     leaves,
@@ -1274,7 +1375,7 @@ class _Checker:
                 if id(v) not in reported:
                     self.validation(v, aff, "plane", onto, report=True)
             out.append(
-                CompiledAffordance(
+                _new_affordance(
                     aff.name, aff.parent, clauses, policy, f"{aff.span.file}:{aff.span.line}"
                 )
             )

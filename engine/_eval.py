@@ -97,9 +97,10 @@ def build_columns(
             cols["horizontal_extent"] = 2 * r
     cols["top_height"] = cols["height"] + cols["vertical_extent"] / 2
     cols["bottom_height"] = cols["height"] - cols["vertical_extent"] / 2
-    for name in ("top_height", "bottom_height"):  # measured on the points, where geometry did
-        given = np.array([getattr(p, name, None) for p in prims], dtype=float)  # None -> NaN
-        cols[name] = np.where(np.isfinite(given), given, cols[name])
+    if shape == "plane":  # planes carry heights measured on their points, where geometry did
+        for name in ("top_height", "bottom_height"):
+            given = np.array([getattr(p, name, None) for p in prims], dtype=float)  # None: NaN
+            cols[name] = np.where(np.isfinite(given), given, cols[name])
     if robot_position is None:
         cols["robot_distance"] = np.full(n, np.nan)
     else:

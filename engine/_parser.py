@@ -1,20 +1,18 @@
-"""Text -> `RuleFile`: the LALR parsers (built once per process) and syntax-error reporting.
+"""Text -> `RuleFile`: the fast parser, the reference LALR parser and syntax-error reporting.
 
-Two lark LALR parsers are built from the one grammar in ``grammar.lark``:
-
-- the *fast* one (`fast_parser`) parses every file first: a custom lark lexer (one combined
-  regex, `_FastLexer`) feeds lark's LALR parser, and a `Transformer` given to `Lark` builds the
-  syntax tree during the parse (no parse tree, no ``propagate_positions``: spans are taken from the
-  tokens, by the same rule lark's ``propagate_positions`` follows);
-- the *reference* one (`parser`: lark's contextual lexer, a parse tree with positions, then
-  `_ToAst`) runs only when the fast one fails, so every syntax error is reported exactly as the
-  contextual lexer and the LALR tables see it.
+- The *fast* path (`afford.engine._fastparse`: one regex lexer and our own shift/reduce loop
+  over lark's LALR tables for ``grammar.lark``, building the syntax tree as it reduces) parses
+  every file first.
+- The *reference* parser (`parser`: lark's contextual lexer, a parse tree with positions, then
+  `_ToAst`) runs only when the fast path gives up, so every syntax error is reported exactly as
+  the contextual lexer and the LALR tables see it.
 
 The fast lexer agrees with the contextual one on every token the parser accepts: it tries the
 terminals in lark's order (names before keywords, a word is a keyword only when it is one whole
 word), reads ``UNIT`` only right after a number and ``STRATEGY`` only right after ``validate``, the
 only parser states that accept them. Where it would differ the parse fails and the reference parser
-decides; ``tests/engine/test_parser.py`` checks both parsers give equal trees and spans.
+decides; ``tests/engine/test_parser.py`` and ``test_parser_differential.py`` check both parsers
+give equal trees and spans.
 """
 
 from __future__ import annotations
@@ -22,19 +20,18 @@ from __future__ import annotations
 import difflib
 import gc
 import re
-import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
 from functools import lru_cache
 from pathlib import Path
 
 from lark import Lark, Token, Transformer, UnexpectedCharacters, UnexpectedInput, v_args
-from lark.lexer import Lexer
 from lark.tree import Meta
 
 from . import _ast as A
-from ._ast import new_span
 from ._diagnostics import Diagnostic, RuleError, make_diagnostic
+from ._fastparse import KEYWORDS, PUNCT, Tables, tables
+from ._fastparse import parse as fast_parse
 from ._units import UNITS
 
 GRAMMAR_PATH = Path(__file__).with_name("grammar.lark")
@@ -300,339 +297,14 @@ class _ToAst(Transformer):
         return A.Bool(False, self._s(meta))
 
 
-class _Fallback(Exception):
-    """The fast lexer cannot read the text: the reference parser reports why."""
+_KEYWORDS = {w: w.upper() for w in KEYWORDS}
+_PUNCT = PUNCT
 
 
-_KEYWORDS = {
-    w: w.upper()
-    for w in (
-        "include const on override robot class is affordance validate along confidence and or "
-        "not in within aligned perpendicular plane cylinder sphere true false"
-    ).split()
-}
-_PUNCT = {
-    "=": "EQUAL",
-    "{": "LBRACE",
-    "}": "RBRACE",
-    ",": "COMMA",
-    ":": "COLON",
-    "[": "LSQB",
-    "]": "RSQB",
-    "+": "PLUS",
-    "-": "MINUS",
-    "*": "STAR",
-    "/": "SLASH",
-    ".": "DOT",
-    "(": "LPAR",
-    ")": "RPAR",
-}
-# Whitespace and comments (%ignore); a comment runs to the end of its line (no backtracking).
-_SKIP = r"(?:[ \t\f\r\n]+|\#[^\n]*(?![^\n]))*"
-# One token after optional skipped text; the alternatives are lark's terminals in lark's order.
-_TOKEN = re.compile(
-    _SKIP
-    + r"""(?:(?P<W>[A-Za-z_][A-Za-z0-9_]*)
-    |(?P<N>(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?)
-    |(?P<S>"[^"\n]*")
-    |(?P<C>>=|<=|>|<)
-    |(?P<P>[={},:\[\]+\-*/.()]))""",
-    re.VERBOSE,
-)
-_UNIT_AFTER = re.compile(_SKIP + r"((?:m\^2|cm\^2|mm\^2|mm|cm|m|deg|rad|N|kg|s)(?![A-Za-z0-9_^]))")
-_STRATEGY_AFTER = re.compile(_SKIP + r"([0-9][0-9A-Za-z]*)")
-_END = re.compile(_SKIP + r"\Z")
-
-
-def _fast_tokens(text: str) -> list[Token]:
-    """Every token of ``text`` with lark's positions; `_Fallback` on anything unexpected."""
-    out: list[Token] = []
-    append = out.append
-    match = _TOKEN.match
-    count = text.count
-    rfind = text.rfind
-    kw = _KEYWORDS.get
-    punct = _PUNCT
-    new = str.__new__
-    pos, line, line_start = 0, 1, 0
-    prev = ""
-    while True:
-        m = None
-        if prev == "NUMBER":
-            m = _UNIT_AFTER.match(text, pos)
-            typ = "UNIT"
-        elif prev == "VALIDATE":
-            m = _STRATEGY_AFTER.match(text, pos)
-            typ = "STRATEGY"
-        if m is None:
-            m = match(text, pos)
-            if m is None or m.lastindex is None:
-                if _END.match(text, pos) is None:
-                    raise _Fallback
-                return out
-            g = m.lastgroup
-            value = m.group(g)
-            if g == "W":
-                typ = kw(value, "NAME")
-            elif g == "N":
-                typ = "NUMBER"
-            elif g == "P":
-                typ = punct[value]
-            elif g == "S":
-                typ = "STRING"
-            else:
-                typ = "CMP"
-            start, end = m.span(g)
-        else:
-            value = m.group(1)
-            start, end = m.span(1)
-        newlines = count("\n", pos, start)
-        if newlines:
-            line += newlines
-            line_start = rfind("\n", pos, start) + 1
-        tok = new(Token, value)
-        tok.type = typ
-        tok.value = value
-        tok.start_pos = start
-        tok.end_pos = end
-        tok.line = tok.end_line = line
-        tok.column = start - line_start + 1
-        tok.end_column = end - line_start + 1
-        append(tok)
-        pos = end
-        prev = typ
-
-
-class _FastLexer(Lexer):
-    """lark custom lexer (interface 0: ``lex(text)``) over `_fast_tokens`."""
-
-    def __init__(self, lexer_conf) -> None:
-        pass
-
-    def lex(self, text: str):  # type: ignore[override]
-        return iter(_fast_tokens(text))
-
-
-class _Build(Transformer):
-    """Callbacks run by lark's LALR parser at each reduction (``Lark(transformer=...)``).
-
-    The parser keeps every token (``keep_all_tokens``), so a node's span runs from its first child
-    to its last, as ``propagate_positions`` computes it; a parenthesised expression keeps its own
-    span but counts as starting at `(` and ending at `)` for its parent (lark's "container").
-    Sub-rules that are not nodes (``labelled``, ``shapes``, ``action``, ``class_body``) return
-    their raw children for the parent to read.
-    """
-
-    def __init__(self) -> None:
-        super().__init__()
-        self.file = "<string>"
-        self.paren: dict[int, tuple[Token, Token]] = {}
-
-    def reset(self, file: str) -> None:
-        self.file = file
-        self.paren = {}
-
-    # positions
-    def _span(self, first, last) -> A.Span:
-        """From the start of ``first`` to the end of ``last`` (tokens or nodes)."""
-        paren = self.paren
-        if type(first) is Token:
-            line, col = first.line, first.column
-        else:
-            p = paren.get(id(first)) if paren else None
-            if p is None:
-                sp = first.span
-                line, col = sp.line, sp.col
-            else:
-                line, col = p[0].line, p[0].column
-        if type(last) is Token:
-            end_line, end_col = last.end_line, last.end_column
-        else:
-            p = paren.get(id(last)) if paren else None
-            if p is None:
-                sp = last.span
-                end_line, end_col = sp.end_line, sp.end_col
-            else:
-                end_line, end_col = p[1].end_line, p[1].end_column
-        return new_span(self.file, line, col, end_line, end_col)
-
-    def _tok(self, t: Token) -> A.Span:
-        return new_span(self.file, t.line, t.column, t.end_line, t.end_column)
-
-    # statements
-    def start(self, c):
-        return tuple(c)
-
-    def include(self, c):
-        return A.Include(c[1][1:-1], self._span(c[0], c[1]))
-
-    def const(self, c):
-        return A.Const(c[1].value, c[3], self._span(c[0], c[3]), self._tok(c[1]))
-
-    def override(self, c):
-        return A.Override(c[1].value, c[3], self._span(c[0], c[3]), self._tok(c[1]))
-
-    def robot(self, c):
-        return A.Robot(c[1].value, tuple(c[3:-1]), self._span(c[0], c[-1]))
-
-    def robot_string(self, c):
-        return A.RobotItem(c[0].value, "string", c[2][1:-1], self._span(c[0], c[2]))
-
-    def robot_list(self, c):
-        pairs = tuple((str(lab[0]), lab[2][1:-1]) for lab in c[2::2])
-        return A.RobotItem(c[0].value, "list", pairs, self._span(c[0], c[-1][-1]))
-
-    def robot_expr(self, c):
-        return A.RobotItem(c[0].value, "expr", c[2], self._span(c[0], c[2]))
-
-    def labelled(self, c):
-        return c
-
-    def class_decl(self, c):
-        name = c[1]
-        parent = c[3] if len(c) > 2 and type(c[2]) is Token else None
-        body = c[-1] if type(c[-1]) is list else None
-        attrs = None if body is None else tuple(body[1:-1])
-        last = c[-1] if body is None else body[-1]
-        return A.ClassDecl(
-            name.value,
-            None if parent is None else parent.value,
-            attrs,
-            self._span(c[0], last),
-            self._tok(name),
-            self._tok(parent) if parent is not None else self._tok(name),
-        )
-
-    def class_body(self, c):
-        return c
-
-    def class_attr(self, c):
-        value = c[2]
-        if value.type == "STRING":
-            return A.ClassAttr(c[0].value, value[1:-1], value.value, self._span(c[0], value))
-        return A.ClassAttr(c[0].value, float(value), value.value, self._span(c[0], value))
-
-    def affordance(self, c):
-        return A.Affordance(
-            c[1].value,
-            c[3].value,
-            tuple(c[5:-1]),
-            self._span(c[0], c[-1]),
-            self._tok(c[1]),
-            self._tok(c[3]),
-        )
-
-    def clause(self, c):
-        return A.Clause(c[0].value, c[2], self._span(c[0], c[2]))
-
-    def shape(self, c):
-        return c[0]
-
-    def dirrel(self, c):
-        return c[0]
-
-    def shapes(self, c):
-        return c
-
-    def action(self, c):
-        return c
-
-    def validate(self, c):
-        strategy = c[1]
-        i = 2
-        shapes = None
-        if c[2].type == "ON":
-            shapes = tuple(t.value for t in c[3][::2])
-            i = 4
-        action = c[i + 1]
-        i += 2
-        along = None
-        if type(c[i]) is Token and c[i].type == "ALONG":
-            along = c[i + 1]
-            i += 2
-        measure, op, threshold = c[i + 1], c[i + 2], c[i + 3]
-        words = (action[0].value,) if len(action) == 1 else (action[0].value, action[2].value)
-        return A.Validate(
-            strategy.value,
-            shapes,
-            words,
-            along,
-            measure.value,
-            op.value,
-            threshold,
-            self._span(c[0], threshold),
-            self._tok(strategy),
-            self._span(action[0], action[-1]),
-            self._tok(measure),
-        )
-
-    def confidence(self, c):
-        return A.Confidence(tuple(c[1::2]), self._span(c[0], c[-1]))
-
-    def conf_item(self, c):
-        return A.ConfItem(c[0].value, float(c[2]), c[2].value, self._span(c[0], c[2]))
-
-    # expressions
-    def or_(self, c):
-        return A.Logic("or", c[0], c[2], self._span(c[0], c[2]))
-
-    def and_(self, c):
-        return A.Logic("and", c[0], c[2], self._span(c[0], c[2]))
-
-    def not_(self, c):
-        return A.Not(c[1], self._span(c[0], c[1]))
-
-    def compare(self, c):
-        return A.Compare(c[1].value, c[0], c[2], self._span(c[0], c[2]))
-
-    def in_range(self, c):
-        return A.InRange(c[0], c[3], c[5], self._span(c[0], c[6]))
-
-    def direction(self, c):
-        return A.Direction(c[1].value, c[0], c[2], c[4], self._span(c[0], c[4]))
-
-    def _bin(op):
-        def method(self, c):
-            return A.BinOp(op, c[0], c[2], self._span(c[0], c[2]))
-
-        return method
-
-    add, sub, mul, div = _bin("+"), _bin("-"), _bin("*"), _bin("/")
-
-    def neg(self, c):
-        return A.Neg(c[1], self._span(c[0], c[1]))
-
-    def quantity(self, c):
-        n = c[0]
-        if len(c) == 1:
-            return A.Number(float(n), n.value, None, self._tok(n))
-        return A.Number(float(n), n.value, c[1].value, self._span(n, c[1]))
-
-    def name(self, c):
-        t = c[0]
-        return A.Name(t.value, new_span(self.file, t.line, t.column, t.end_line, t.end_column))
-
-    def attr(self, c):
-        return A.Attr(c[0].value, c[2].value, self._span(c[0], c[2]))
-
-    def robot_attr(self, c):
-        return A.Attr("robot", c[2].value, self._span(c[0], c[2]))
-
-    def call(self, c):
-        return A.Call(c[0].value, tuple(c[2:-1:2]), self._span(c[0], c[-1]))
-
-    def true(self, c):
-        return A.Bool(True, self._tok(c[0]))
-
-    def false(self, c):
-        return A.Bool(False, self._tok(c[0]))
-
-    def unary(self, c):  # "(" expr ")": the expression itself, with the parentheses as container
-        self.paren[id(c[1])] = (c[0], c[2])
-        return c[1]
-
-
-_FAST_LOCK = threading.Lock()
+#: Opt-in (process-wide GC side effect, ~7 ms on a 500-affordance load): `no_gc` hands what a
+#: large load allocated straight to the oldest GC generation (see there)
+PROMOTE_TO_OLDEST = False
+_PROMOTE_MIN_OBJECTS = 20_000
 
 
 @contextmanager
@@ -640,38 +312,37 @@ def no_gc() -> Iterator[None]:
     """Pause the cyclic garbage collector while a rule file is parsed and compiled.
 
     Parsing allocates ~10^5 small objects that all stay alive (tokens, nodes, closures); the
-    collector would scan them over and over for nothing (a fifth of a cold load's time). The
-    previous state is restored, and nothing collectable is lost: it is collected later.
+    collector would scan them over and over for nothing. The previous state is restored, and
+    nothing collectable is lost: it is collected later.
+
+    With `PROMOTE_TO_OLDEST`, a load that allocated more than `_PROMOTE_MIN_OBJECTS` objects
+    hands them to the oldest generation when it ends (``gc.freeze()`` then ``gc.unfreeze()``: two
+    list splices) instead of leaving them to a young and then a middle collection that would
+    scan them all on their way there (~7 ms for a 500-affordance file). Only the load's own
+    objects are moved: the young generations are collected (`gc.collect(1)`, the program's young
+    objects only) before the load starts. A load leaves no reference cycles, so nothing it drops
+    waits in the oldest generation (``tests/engine/test_no_gc.py``). Skipped when the program
+    froze objects of its own (``gc.get_freeze_count()``): ``unfreeze`` would release them.
     """
     was = gc.isenabled()
+    promote = was and PROMOTE_TO_OLDEST and gc.get_freeze_count() == 0
+    if promote:
+        gc.collect(1)
     gc.disable()
     try:
         yield
     finally:
         if was:
+            if promote and gc.get_count()[0] > _PROMOTE_MIN_OBJECTS and not gc.get_freeze_count():
+                gc.freeze()
+                gc.unfreeze()
             gc.enable()
 
 
 @lru_cache(maxsize=1)
-def fast_parser() -> tuple[Lark, _Build]:
-    """The fast LALR parser and its tree builder (use under `_FAST_LOCK`: one builder)."""
-    build = _Build()
-    lark = Lark(
-        GRAMMAR_PATH.read_text(encoding="utf-8"),
-        parser="lalr",
-        lexer=_FastLexer,
-        transformer=build,
-        keep_all_tokens=True,
-        maybe_placeholders=False,
-    )
-    # lark names rules with its own Token objects; the LALR loop looks each reduced rule's name up
-    # in a dict of plain str, and str == Token runs Token.__eq__ in Python (70k calls for a
-    # 500-affordance file, ~7 % of the parse). Plain str names hash and compare the same.
-    for rule in lark.rules:
-        origin = getattr(rule, "origin", None)
-        if origin is not None and type(getattr(origin, "name", "")) is not str:
-            origin.name = str(origin.name)
-    return lark, build
+def fast_tables() -> Tables:
+    """lark's LALR tables of the reference parser, read once for `afford.engine._fastparse`."""
+    return tables(parser())
 
 
 def _parse_fast(text: str, file: str) -> tuple[A.Stmt, ...] | None:
@@ -681,18 +352,9 @@ def _parse_fast(text: str, file: str) -> tuple[A.Stmt, ...] | None:
     differ): `test_fast_parser_reads_the_shipped_rules_exactly` fails if the fast path is lost.
     """
     try:
-        lark, build = fast_parser()
+        return fast_parse(fast_tables(), text, file)
     except Exception:
         return None
-    with _FAST_LOCK:
-        build.reset(file)
-        try:
-            out = lark.parse(text)
-        except Exception:  # _Fallback, lark's UnexpectedInput: the reference parser reports it
-            return None
-        finally:
-            build.paren = {}
-    return out if type(out) is tuple else None
 
 
 def parse_rules(text: str, file: str = "<string>") -> A.RuleFile:

@@ -41,9 +41,12 @@ PROPS: dict[str, Prop] = {
         Prop("rms", "qty", LENGTH, ALL, "fit residual"),
         Prop("n_points", "qty", DIMENSIONLESS, ALL, "inlier count"),
         Prop(
-            "free_standing", "bool", DIMENSIONLESS, ALL,
-            "not attached (from `extra`; else assumed true: geometry does not compute "
-            "attachment yet, validation by pushing decides)",
+            "free_standing",
+            "bool",
+            DIMENSIONLESS,
+            ALL,
+            "can move as a whole: the primitive's own field (geometry judges it from contacts), "
+            "overridden by `extra`; true for primitives that do not carry it",
         ),
         Prop("attached", "bool", DIMENSIONLESS, ALL, "not free_standing"),
     ]

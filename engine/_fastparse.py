@@ -1,0 +1,609 @@
+"""The fast path of `parse_rules`: one regex lexer and our own loop over lark's LALR tables.
+
+Every rule file is parsed here first; on anything unexpected (a character no terminal reads, a
+token the tables reject) `parse` returns None and `afford.engine._parser` re-parses with lark's
+reference parser, which reports the syntax error. The grammar stays in ``grammar.lark``: the
+tables (`Tables`) are lark's own LALR tables for it, read from the reference `Lark` object.
+
+How it is fast (a 500-affordance file: 47 000 tokens, 72 000 reductions in lark):
+
+- *Lexing* is one ``re.finditer`` over a pattern with one group per kind of token, so a match's
+  ``lastindex`` says what it read (a word is a keyword or a name, a punctuation mark its
+  terminal, by one dict lookup); the per-token work runs in C (``map`` over the matches).
+  ``UNIT`` can only follow a number and ``STRATEGY`` only ``validate`` (the only parser states
+  that accept them), so they are read in the same match as the token before them and split
+  afterwards. Lines and columns of all tokens come from one vectorised ``searchsorted``.
+- *Parsing* is a tight shift/reduce loop: ``int`` states, one dict per state (terminal or rule
+  name -> shift target ``>= 0`` or ``-1 - rule``), tokens pushed as their index. A rule with one
+  child that lark would inline (``?expr: and_expr``, ``_stmt: const``) only changes the state, and
+  the goto table (`Tables.gotos`) jumps over chains of them: 36 000 reductions are left.
+- *Spans*: a node spans its first token to its last (lark's ``propagate_positions``). A third stack
+  holds the first token of every stacked value; the last token of a reduced rule is always the one
+  before the lookahead. A parenthesised expression is its own node, but starts at ``(`` and ends at
+  ``)`` for its parent, as lark's "container" rule has it: it comes for free.
+- *Nodes* are built by closures over the token arrays (`_builders`), one call per reduction.
+
+Where the regex lexer would read a text differently from lark's contextual lexer the tables reject
+it and the reference parser decides; ``tests/engine/test_parser_differential.py`` compares both
+parsers (trees and every span) on the shipped rules and on generated and random files.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Callable
+from dataclasses import dataclass, fields
+from operator import attrgetter
+from typing import Any
+
+import numpy as np
+
+from . import _ast as A
+
+KEYWORDS = (
+    "include const on override robot class is affordance validate along confidence and or "
+    "not in within aligned perpendicular plane cylinder sphere true false"
+).split()
+PUNCT = {
+    "=": "EQUAL",
+    "{": "LBRACE",
+    "}": "RBRACE",
+    ",": "COMMA",
+    ":": "COLON",
+    "[": "LSQB",
+    "]": "RSQB",
+    "+": "PLUS",
+    "-": "MINUS",
+    "*": "STAR",
+    "/": "SLASH",
+    ".": "DOT",
+    "(": "LPAR",
+    ")": "RPAR",
+}
+#: rules whose value is their one token (``!shape: "plane" | ...``): reducing changes the state only
+PASS_THROUGH = frozenset({"shape", "dirrel"})
+_UNITS_RE = r"(?:m\^2|cm\^2|mm\^2|mm|cm|m|deg|rad|N|kg|s)(?![A-Za-z0-9_^])"
+# Whitespace and comments (%ignore); a comment runs to the end of its line. Possessive: skipped
+# text is never given back (no backtracking), which also makes the regex a third faster.
+SKIP = r"[ \t\f\r\n]*+(?:\#[^\n]*+[ \t\f\r\n]*+)*+"
+
+
+def _token_pattern() -> tuple[re.Pattern[str], list[str | None]]:
+    """The lexer regex and, per group number, the terminal it reads.
+
+    Alternatives in lark's order: words (a keyword when `_FIXED` lists it: whole words only),
+    numbers (with the unit after them, if any), strings, comparisons, punctuation (named by
+    `_FIXED`); then ``ERR`` (any other character) and ``EOF`` (only skipped text is left), so a
+    match never fails and ``finditer`` never skips text. Few groups: each costs every match.
+    """
+    number = r"(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?"
+    alts = [
+        rf"(?P<VALIDATE>validate)(?![A-Za-z0-9_])(?:{SKIP}(?P<STRATEGY>[0-9][0-9A-Za-z]*))?",
+        r"(?P<NAME>[A-Za-z_][A-Za-z0-9_]*)",
+        rf"(?P<NUMBER>{number})(?:{SKIP}(?P<UNIT>{_UNITS_RE}))?",
+        r'(?P<STRING>"[^"\n]*")',
+        r"(?P<CMP>>=|<=|>|<)",
+        "(?P<PUNCT>[" + re.escape("".join(PUNCT)) + "])",
+        r"(?P<ERR>[^ \t\f\r\n#])",
+        r"(?P<EOF>\Z)",
+    ]
+    pattern = re.compile(SKIP + "(?:" + "|".join(alts) + ")")
+    terms: list[str | None] = [None] * (pattern.groups + 1)
+    for name, index in pattern.groupindex.items():
+        terms[index] = name
+    return pattern, terms
+
+
+_TOKEN, _TERMS = _token_pattern()
+# the terminal of a word or punctuation token, by its text (other tokens keep their group's)
+_FIXED = {w: w.upper() for w in KEYWORDS} | PUNCT
+_GROUP = _TOKEN.groupindex
+_ERR, _EOF = _GROUP["ERR"], _GROUP["EOF"]
+# a match read as UNIT (STRATEGY) starts with the NUMBER (VALIDATE) before it
+_SPLIT = {_GROUP["UNIT"]: _GROUP["NUMBER"], _GROUP["STRATEGY"]: _GROUP["VALIDATE"]}
+_SPLIT_AT = re.compile(b"[" + re.escape(bytes(sorted(_SPLIT))) + b"]")
+_lastindex = attrgetter("lastindex")
+_tuple_new = tuple.__new__
+_start, _group = re.Match.start, re.Match.group
+
+
+@dataclass(frozen=True, slots=True)
+class Tokens:
+    """Parallel per-token lists: terminal name, text, line, column, end column (1-based)."""
+
+    terms: list[str]
+    values: list[str]
+    lines: list[int]
+    cols: list[int]
+    end_cols: list[int]
+
+
+def tokenize(text: str) -> Tokens | None:
+    """The tokens of ``text``, or None if a character starts no terminal."""
+    ms = list(_TOKEN.finditer(text))
+    codes = bytes(map(_lastindex, ms))
+    n = codes.index(_EOF)  # there is always one: a match ends only at a token or at the end
+    if _ERR in codes[:n] or ms[n].end() != len(text):
+        return None
+    del ms[n:]
+    codes = codes[:n]
+    split = [m.start() for m in _SPLIT_AT.finditer(codes)]
+    if split:  # the match of a UNIT (STRATEGY) token comes twice: first read as its NUMBER
+        firsts = [_SPLIT[codes[i]] for i in split]
+        codes = np.insert(np.frombuffer(codes, np.uint8), split, firsts).tobytes()
+        both: list[re.Match[str]] = []
+        prev = 0
+        for i in split:
+            both += ms[prev:i]
+            both.append(ms[i])
+            prev = i
+        both += ms[prev:]
+        ms = both
+    n = len(codes)
+    values = list(map(_group, ms, codes))
+    starts = np.fromiter(map(_start, ms, codes), np.int64, n)
+    ends = starts + np.fromiter(map(len, values), np.int64, n)
+    # 1-based line of each token: newlines before it; tokens never span lines
+    if text.isascii():
+        newlines = np.flatnonzero(np.frombuffer(text.encode("ascii"), np.uint8) == 10)
+    else:
+        newlines = np.flatnonzero(np.frombuffer(text.encode("utf-32-le"), np.uint32) == 10)
+    line0 = np.searchsorted(newlines, starts)
+    line_start = np.concatenate(([0], newlines + 1))[line0]
+    return Tokens(
+        list(map(_FIXED.get, values, map(_TERMS.__getitem__, codes))),
+        values,
+        (line0 + 1).tolist(),
+        (starts - line_start + 1).tolist(),
+        (ends - line_start + 1).tolist(),
+    )
+
+
+# ---- LALR tables ---------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, slots=True)
+class Tables:
+    """lark's LALR tables for the grammar, in the form the loop reads.
+
+    ``actions[state][symbol]``: a shift (or goto) target ``>= 0``, or ``-1 - r`` to reduce by
+    rule ``r``. ``rules[r]``: (number of children, rule name, builder name or None when the rule
+    passes its one child through, indices of children that are lark-inlined rules).
+
+    ``gotos[state][rule name][lookahead]``: the state after a reduction to ``rule name`` uncovers
+    ``state``, past every pass-through reduction that follows with that lookahead (``?sum:
+    product`` and the like change neither the values nor the first tokens: ~half of all
+    reductions). A lookahead missing there is a syntax error.
+    """
+
+    actions: list[dict[str, int]]
+    gotos: list[dict[str, dict[str, int]]]
+    start: int
+    end: int
+    rules: list[tuple[int, str, str | None, tuple[int, ...]]]
+
+
+def tables(lark_parser) -> Tables:
+    """Read the tables of a ``Lark(..., parser="lalr")`` built from ``grammar.lark``."""
+    pt = lark_parser.parser.parser.parser.parse_table
+    rules = list(lark_parser.rules)
+    index = {id(r): i for i, r in enumerate(rules)}
+    n_states = max(pt.states) + 1
+    actions: list[dict[str, int]] = [{} for _ in range(n_states)]
+    for state, acts in pt.states.items():
+        for sym, (action, arg) in acts.items():
+            if action.name == "Shift":
+                actions[state][str(sym)] = int(arg)
+            else:
+                actions[state][str(sym)] = -1 - index[id(arg)]
+    out = []
+    for r in rules:
+        origin = str(r.origin.name)
+        size = len(r.expansion)
+        spliced = tuple(
+            i
+            for i, sym in enumerate(r.expansion)
+            if not sym.is_term and str(sym.name).startswith("_")
+        )
+        if origin.startswith("_"):
+            build = None if size == 1 else "_inline"  # lark splices it into its parent
+        elif size == 1 and r.alias is None and (r.options.expand1 or origin in PASS_THROUGH):
+            build = None
+        else:
+            build = str(r.alias or origin)
+        out.append((size, origin, build, spliced))
+    end = int(pt.end_states["start"])
+    terminals = [str(t.name) for t in lark_parser.terminals] + ["$END"]
+    gotos: list[dict[str, dict[str, int]]] = []
+    for below, acts in enumerate(actions):
+        per_rule: dict[str, dict[str, int]] = {}
+        for sym, target in acts.items():
+            if sym in terminals:
+                continue
+            per_lookahead = {}
+            for t in terminals:
+                s = target
+                while True:
+                    a = actions[s].get(t)
+                    if a is None or a >= 0 or out[-1 - a][2] is not None or out[-1 - a][0] != 1:
+                        break
+                    s = actions[below][out[-1 - a][1]]  # pass-through: goto from `below`
+                if s == end or t in actions[s]:
+                    per_lookahead[t] = s
+            per_rule[sym] = per_lookahead
+        gotos.append(per_rule)
+    return Tables(actions, gotos, int(pt.start_states["start"]), end, out)
+
+
+class _Seq(list):
+    """Children of a lark-inlined rule (``_stmt*``, ``("," x)*``), spliced into the parent's."""
+
+    __slots__ = ()
+
+
+def _flatten(c: list) -> list:
+    out = []
+    for x in c:
+        if type(x) is _Seq:
+            out.extend(x)
+        else:
+            out.append(x)
+    return out
+
+
+def _inline(c: list, f: int, z: int) -> _Seq:
+    first = c[0] if c else None
+    if type(first) is _Seq:  # left-recursive star: extend in place (each value is used once)
+        out = first
+        rest = c[1:]
+    else:
+        out = _Seq()
+        rest = c
+    for x in rest:
+        if type(x) is _Seq:
+            out.extend(x)
+        else:
+            out.append(x)
+    return out
+
+
+_mk = {
+    cls.__name__: A.maker(cls)
+    for cls in (
+        A.Include, A.Const, A.Override, A.Robot, A.RobotItem, A.ClassDecl, A.ClassAttr,
+        A.Affordance, A.Clause, A.Validate, A.Confidence, A.ConfItem, A.Logic, A.Not, A.Compare,
+        A.InRange, A.Direction, A.BinOp, A.Neg, A.Number, A.Name, A.Attr, A.Call, A.Bool,
+    )
+}  # fmt: skip
+
+
+def _setters(cls: type) -> tuple[Callable[[Any, Any], None], ...]:
+    """The slot setters of a frozen, slotted node class, in field order (as `A.maker` uses)."""
+    return tuple(cls.__dict__[f.name].__set__ for f in fields(cls))
+
+
+_NAME_SET = _setters(A.Name)
+_NUMBER_SET = _setters(A.Number)
+_LOGIC_SET = _setters(A.Logic)
+_COMPARE_SET = _setters(A.Compare)
+_BINOP_SET = _setters(A.BinOp)
+_new_object = object.__new__
+
+
+def _builders(file: str, tk: Tokens) -> dict[str, Callable]:
+    """Node builders for one file, by rule (or alias) name: ``fn(children, first, last)``.
+
+    Children are token indices (``int``) and built values; ``first`` and ``last`` are the rule's
+    first and last token, which bound the node's span.
+    """
+    T, V, L, C, E = tk.terms, tk.values, tk.lines, tk.cols, tk.end_cols
+    Span, new = A.Span, _tuple_new
+    m = _mk
+    Logic, Not, InRange, Direction = m["Logic"], m["Not"], m["InRange"], m["Direction"]
+    Neg, Attr = m["Neg"], m["Attr"]
+
+    # the most frequent nodes are built inline (one Python call less than `A.maker`'s)
+    obj = _new_object
+    NameT, NumberT, LogicT, CompareT, BinOpT = A.Name, A.Number, A.Logic, A.Compare, A.BinOp
+    name_name, name_span = _NAME_SET
+    num_value, num_text, num_unit, num_span = _NUMBER_SET
+    logic_op, logic_left, logic_right, logic_span = _LOGIC_SET
+    cmp_op, cmp_left, cmp_right, cmp_span = _COMPARE_SET
+    bin_op, bin_left, bin_right, bin_span = _BINOP_SET
+
+    def span(f: int, z: int) -> A.Span:
+        return new(Span, (file, L[f], C[f], L[z], E[z]))
+
+    def tok(k: int) -> A.Span:
+        return new(Span, (file, L[k], C[k], L[k], E[k]))
+
+    def start(c, f, z):
+        return tuple(c)
+
+    def include(c, f, z):
+        return m["Include"](V[c[1]][1:-1], span(f, z))
+
+    def const(c, f, z):
+        return m["Const"](V[c[1]], c[3], span(f, z), tok(c[1]))
+
+    def override(c, f, z):
+        return m["Override"](V[c[1]], c[3], span(f, z), tok(c[1]))
+
+    def robot(c, f, z):
+        return m["Robot"](V[c[1]], tuple(c[3:-1]), span(f, z))
+
+    def robot_string(c, f, z):
+        return m["RobotItem"](V[c[0]], "string", V[c[2]][1:-1], span(f, z))
+
+    def robot_list(c, f, z):
+        pairs = tuple((V[lab[0]], V[lab[2]][1:-1]) for lab in c[2::2])
+        return m["RobotItem"](V[c[0]], "list", pairs, span(f, z))
+
+    def robot_expr(c, f, z):
+        return m["RobotItem"](V[c[0]], "expr", c[2], span(f, z))
+
+    def raw(c, f, z):  # labelled, class_body, shapes: the parent reads the children
+        return c
+
+    def class_decl(c, f, z):
+        name = c[1]
+        parent = c[3] if len(c) > 2 and type(c[2]) is int else None
+        attrs = tuple(c[-1][1:-1]) if type(c[-1]) is list else None
+        return m["ClassDecl"](
+            V[name],
+            None if parent is None else V[parent],
+            attrs,
+            span(f, z),
+            tok(name),
+            tok(name if parent is None else parent),
+        )
+
+    def class_attr(c, f, z):
+        value = V[c[2]]
+        if T[c[2]] == "STRING":
+            return m["ClassAttr"](V[c[0]], value[1:-1], value, span(f, z))
+        return m["ClassAttr"](V[c[0]], float(value), value, span(f, z))
+
+    def affordance(c, f, z):
+        return m["Affordance"](V[c[1]], V[c[3]], tuple(c[5:-1]), span(f, z), tok(c[1]), tok(c[3]))
+
+    def clause(c, f, z):
+        return m["Clause"](V[c[0]], c[2], new(Span, (file, L[f], C[f], L[z], E[z])))
+
+    def action(c, f, z):
+        return (tuple(V[k] for k in c[::2]), span(f, z))
+
+    def validate(c, f, z):
+        shapes = None
+        i = 2
+        if T[c[2]] == "ON":
+            shapes = tuple(V[k] for k in c[3][::2])
+            i = 4
+        words, action_span = c[i + 1]
+        i += 2
+        along = None
+        if T[c[i]] == "ALONG":
+            along = c[i + 1]
+            i += 2
+        measure, op, threshold = c[i + 1], c[i + 2], c[i + 3]
+        return m["Validate"](
+            V[c[1]],
+            shapes,
+            words,
+            along,
+            V[measure],
+            V[op],
+            threshold,
+            span(f, z),
+            tok(c[1]),
+            action_span,
+            tok(measure),
+        )
+
+    def confidence(c, f, z):
+        return m["Confidence"](tuple(c[1::2]), span(f, z))
+
+    def conf_item(c, f, z):
+        value = V[c[2]]
+        return m["ConfItem"](V[c[0]], float(value), value, span(f, z))
+
+    # expressions: the hot ones build their span inline
+    def or_(c, f, z):
+        return Logic("or", c[0], c[2], new(Span, (file, L[f], C[f], L[z], E[z])))
+
+    def and_(c, f, z):
+        o = obj(LogicT)
+        logic_op(o, "and")
+        logic_left(o, c[0])
+        logic_right(o, c[2])
+        logic_span(o, new(Span, (file, L[f], C[f], L[z], E[z])))
+        return o
+
+    def not_(c, f, z):
+        return Not(c[1], new(Span, (file, L[f], C[f], L[z], E[z])))
+
+    def compare(c, f, z):
+        o = obj(CompareT)
+        cmp_op(o, V[c[1]])
+        cmp_left(o, c[0])
+        cmp_right(o, c[2])
+        cmp_span(o, new(Span, (file, L[f], C[f], L[z], E[z])))
+        return o
+
+    def in_range(c, f, z):
+        return InRange(c[0], c[3], c[5], new(Span, (file, L[f], C[f], L[z], E[z])))
+
+    def direction(c, f, z):
+        return Direction(V[c[1]], c[0], c[2], c[4], new(Span, (file, L[f], C[f], L[z], E[z])))
+
+    def binary(op):
+        def build(c, f, z):
+            o = obj(BinOpT)
+            bin_op(o, op)
+            bin_left(o, c[0])
+            bin_right(o, c[2])
+            bin_span(o, new(Span, (file, L[f], C[f], L[z], E[z])))
+            return o
+
+        return build
+
+    def neg(c, f, z):
+        return Neg(c[1], new(Span, (file, L[f], C[f], L[z], E[z])))
+
+    def quantity(c, f, z):
+        n = V[f]
+        o = obj(NumberT)
+        num_value(o, float(n))
+        num_text(o, n)
+        num_unit(o, V[z] if z != f else None)
+        num_span(o, new(Span, (file, L[f], C[f], L[z], E[z])))
+        return o
+
+    def name(c, f, z):
+        o = obj(NameT)
+        name_name(o, V[f])
+        name_span(o, new(Span, (file, L[f], C[f], L[f], E[f])))
+        return o
+
+    def attr(c, f, z):
+        return Attr(V[f], V[z], new(Span, (file, L[f], C[f], L[z], E[z])))
+
+    def robot_attr(c, f, z):
+        return Attr("robot", V[z], new(Span, (file, L[f], C[f], L[z], E[z])))
+
+    def call(c, f, z):
+        return m["Call"](V[c[0]], tuple(c[2:-1:2]), span(f, z))
+
+    def true(c, f, z):
+        return m["Bool"](True, span(f, z))
+
+    def false(c, f, z):
+        return m["Bool"](False, span(f, z))
+
+    def unary(c, f, z):  # "(" expr ")": the expression itself, which keeps its own span
+        return c[1]
+
+    return {
+        "start": start,
+        "include": include,
+        "const": const,
+        "override": override,
+        "robot": robot,
+        "robot_string": robot_string,
+        "robot_list": robot_list,
+        "robot_expr": robot_expr,
+        "labelled": raw,
+        "class_decl": class_decl,
+        "class_body": raw,
+        "class_attr": class_attr,
+        "affordance": affordance,
+        "clause": clause,
+        "shapes": raw,
+        "action": action,
+        "validate": validate,
+        "confidence": confidence,
+        "conf_item": conf_item,
+        "or_": or_,
+        "and_": and_,
+        "not_": not_,
+        "compare": compare,
+        "in_range": in_range,
+        "direction": direction,
+        "add": binary("+"),
+        "sub": binary("-"),
+        "mul": binary("*"),
+        "div": binary("/"),
+        "neg": neg,
+        "quantity": quantity,
+        "name": name,
+        "attr": attr,
+        "robot_attr": robot_attr,
+        "call": call,
+        "true": true,
+        "false": false,
+        "unary": unary,
+        "_inline": _inline,
+    }
+
+
+def _callbacks(tb: Tables, file: str, tk: Tokens) -> list[tuple[int, str, Callable | None]]:
+    """Per rule, (size, name, callback) in the order the loop indexes them (``-1 - r``)."""
+    fns = _builders(file, tk)
+    out = []
+    for size, origin, build, spliced in tb.rules:
+        fn = None if build is None else fns[build]
+        if fn is not None and spliced and build != "_inline":
+            fn = (lambda g: lambda c, f, z: g(_flatten(c), f, z))(fn)
+        out.append((size, origin, fn))
+    out.reverse()  # index -1 - r reads rule r
+    return out
+
+
+class Reject(Exception):
+    """The tables reject a token: the reference parser must report the error."""
+
+
+def parse(tb: Tables, text: str, file: str) -> tuple[A.Stmt, ...] | None:
+    """The statements of ``text``, or None when the reference parser must decide."""
+    tk = tokenize(text)
+    if tk is None:
+        return None
+    red = _callbacks(tb, file, tk)
+    actions, gotos = tb.actions, tb.gotos
+    states = [tb.start]
+    values: list = []
+    firsts: list[int] = []
+    spush, vpush, fpush = states.append, values.append, firsts.append
+    state = tb.start
+    k = -1
+    try:
+        for k, term in enumerate(tk.terms):
+            a = actions[state][term]
+            while a < 0:  # reduce, then look at the same token again
+                size, origin, fn = red[a]
+                if size == 1:  # the stacks keep their length
+                    if fn is None:  # the child passes through: only the state changes
+                        state = actions[states[-2]][origin]
+                    else:
+                        state = gotos[states[-2]][origin][term]
+                        values[-1] = fn(values[-1:], firsts[-1], k - 1)
+                    states[-1] = state
+                elif size:
+                    f = firsts[-size]
+                    c = values[-size:]
+                    del values[-size:], states[-size:], firsts[-size:]
+                    state = gotos[states[-1]][origin][term]
+                    spush(state)
+                    vpush(fn(c, f, k - 1))
+                    fpush(f)
+                else:
+                    state = gotos[state][origin][term]
+                    spush(state)
+                    vpush(fn([], k, k - 1))
+                    fpush(k)
+                a = actions[state][term]
+            state = a  # shift
+            spush(a)
+            vpush(k)
+            fpush(k)
+        k += 1
+        end = tb.end
+        while state != end:
+            a = actions[state]["$END"]
+            if a >= 0:
+                raise Reject
+            size, origin, fn = red[a]
+            if size:
+                f = firsts[-size]
+                c = values[-size:]
+                del values[-size:], states[-size:], firsts[-size:]
+            else:
+                f, c = k, []
+            state = gotos[states[-1]][origin]["$END"]
+            spush(state)
+            vpush(c[0] if fn is None else fn(c, f, k - 1))
+            fpush(f)
+    except (KeyError, Reject):
+        return None
+    out = values[-1]
+    return out if type(out) is tuple else None
