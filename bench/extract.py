@@ -83,6 +83,10 @@ def main() -> None:
                 "open3d_plane_loop_s": round(o3d_s, 3),
                 "open3d_planes": planes,
                 "afford_over_open3d": round(total / o3d_s, 3),
+                # the same without the contact analysis (free_standing), which open3d lacks too
+                "primitives_over_open3d": round(
+                    (total - ex.timings_s.get("attachment", 0.0)) / o3d_s, 3
+                ),
                 "peak_rss_mb": round(peak_rss_mb()),
             }
         )

@@ -443,7 +443,10 @@ def _first_per_cell(p, o, cell_m):
     cell = np.floor((p - p.min(axis=0)) / cell_m).astype(np.int64)
     dims = cell.max(axis=0) + 1
     key = (cell[:, 0] * dims[1] + cell[:, 1]) * dims[2] + cell[:, 2]
-    order = np.lexsort((key, o))
+    if float(np.prod(dims, dtype=np.float64)) * (int(o.max(initial=0)) + 1) < 2**62:
+        order = np.argsort(o.astype(np.int64) * int(np.prod(dims)) + key)  # one int64 sort
+    else:
+        order = np.lexsort((key, o))
     ko, kk = o[order], key[order]
     first = np.ones(len(order), bool)
     first[1:] = (ko[1:] != ko[:-1]) | (kk[1:] != kk[:-1])
@@ -462,6 +465,27 @@ def _on_own_surface(p, o, prims, params: AttachmentParams):
     check = np.flatnonzero(is_plane[o])
     if len(check) == 0 or len(p) <= k:
         return keep
+    near = max(
+        3.0 * float(NOISE_MODELS[params.sensor].sigma(UNKNOWN_RANGE_M)), params.sample_spacing_m
+    )
+    # only samples lying on another plane, inside its samples' box, can be that plane's points
+    onto = np.zeros(len(check), bool)
+    for j in np.flatnonzero(is_plane):
+        mine = o == j
+        if not mine.any():
+            continue
+        pad = near + 3 * params.sample_spacing_m  # its samples and their neighbours
+        lo, hi = p[mine].min(axis=0) - pad, p[mine].max(axis=0) + pad
+        q = p[check]
+        onto |= (
+            (o[check] != j)
+            & (np.abs(q @ np.asarray(prims[j].normal) + prims[j].offset) <= near)
+            & (q >= lo).all(axis=1)
+            & (q <= hi).all(axis=1)
+        )
+    check = check[onto]
+    if len(check) == 0:
+        return keep
     _, nb = cKDTree(p).query(p[check], k=k)
     mine = o[check]
     other = np.where(o[nb] != mine[:, None], o[nb], -1)
@@ -476,9 +500,6 @@ def _on_own_surface(p, o, prims, params: AttachmentParams):
     offset = np.array([q.offset if isinstance(q, Plane) else 0.0 for q in prims])
     jj, mm = j[cand], mine[cand]
     dist = np.abs(np.einsum("ni,ni->n", p[check[cand]], normal[jj]) + offset[jj])
-    near = max(
-        3.0 * float(NOISE_MODELS[params.sensor].sigma(UNKNOWN_RANGE_M)), params.sample_spacing_m
-    )
     cos_t = np.cos(np.deg2rad(params.surface_angle_deg))
     theirs = np.abs(np.einsum("ni,ni->n", local, normal[jj])) >= cos_t
     own = np.abs(np.einsum("ni,ni->n", local, normal[mm])) >= cos_t

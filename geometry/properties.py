@@ -30,7 +30,7 @@ def plane_region(points: np.ndarray, normal: np.ndarray) -> tuple[float, tuple, 
     a1 = _rectangle_axis(q[:: max(1, len(q) // 4000)], vt[0], np.cross(normal, vt[0]))
     a2 = np.cross(normal, a1)
     uv = np.stack([q @ a1, q @ a2], axis=1)
-    lo, hi = np.percentile(uv, [0.5, 99.5], axis=0)
+    lo, hi = np.percentile(uv[:: max(1, len(uv) // 50000)], [0.5, 99.5], axis=0)
     extent = (float(hi[0] - lo[0]), float(hi[1] - lo[1]))
     cells = np.floor((uv - uv.min(axis=0)) / AREA_CELL_M).astype(np.int64)
     shape = cells.max(axis=0) + 3
@@ -106,8 +106,9 @@ def build_primitive(
         normal = np.asarray(params["normal"], dtype=np.float64)
         centroid = points.mean(axis=0)
         # orient towards the free side: the side the sensors saw the points from
-        near = cams[cKDTree(cams).query(points)[1]] if len(cams) > 1 else cams[[0] * len(points)]
-        if np.mean(np.sign((near - points) @ normal)) < 0:
+        probe = points[:: max(1, len(points) // 20000)]
+        near = cams[cKDTree(cams).query(probe)[1]] if len(cams) > 1 else cams[[0] * len(probe)]
+        if np.mean(np.sign((near - probe) @ normal)) < 0:
             normal = -normal
         offset = float(-normal @ centroid)
         area, extent, axes = plane_region(points, normal)

@@ -113,10 +113,31 @@ def refine(
         rho2 = np.einsum("ij,ij->i", vec, vec) - along * along
         return np.sqrt(np.maximum(rho2, 0.0)) - x[4]
 
+    def jac(x: np.ndarray) -> np.ndarray:
+        # rho = |vec - (vec.a) a|: d rho / d a = -(vec.a) e (e the unit radial direction, which
+        # is orthogonal to a), d a / d x0 = (I - a a^T) u0 / |a_raw|; d rho / d shift = -e.
+        raw = a0 + x[0] * u0 + x[1] * v0
+        norm = np.sqrt(raw @ raw)
+        axis = raw / norm
+        vec = local - (x[2] * u0 + x[3] * v0)
+        along = vec @ axis
+        radial = vec - np.outer(along, axis)
+        e = radial / np.maximum(np.linalg.norm(radial, axis=1), 1e-12)[:, None]
+        eu, ev = e @ u0, e @ v0
+        out = np.empty((len(local), 5))
+        out[:, 0] = -along * eu / norm
+        out[:, 1] = -along * ev / norm
+        out[:, 2] = -eu
+        out[:, 3] = -ev
+        out[:, 4] = -1.0
+        return out
+
     # Robust (soft L1) loss scaled to the residuals' own spread: clutter at a pipe's mouth or
     # a patch of an adjacent surface must not inflate the radius.
     scale = max(1.4826 * float(np.median(np.abs(fun(x0)))), 1e-4)
-    sol = least_squares(fun, x0, method="trf", loss="soft_l1", f_scale=scale, max_nfev=100)
+    sol = least_squares(
+        fun, x0, jac=jac, method="trf", loss="soft_l1", f_scale=scale, max_nfev=100
+    )
     return _solution(sol.x, a0, u0, v0, centre, params)
 
 

@@ -49,7 +49,7 @@ def refine_robust(points: np.ndarray, params: dict, *, iterations: int = 5) -> d
     neighbouring surface or flying pixels at the plane's rim (a stair riser's nosing) do not
     tilt it the way they tilt a plain TLS fit.
     """
-    q = points[:: max(1, len(points) // 50000)]
+    q = points[:: max(1, len(points) // 20000)]  # 20 000 points fix a normal to ~0.01°
     fit = refine(q, q, params)
     normal, centre = fit["normal"], q.mean(axis=0)
     for _ in range(iterations):
