@@ -486,7 +486,7 @@ def _on_own_surface(p, o, prims, params: AttachmentParams):
     check = check[onto]
     if len(check) == 0:
         return keep
-    _, nb = cKDTree(p).query(p[check], k=k)
+    _, nb = cKDTree(p).query(p[check], k=k, workers=-1)
     mine = o[check]
     other = np.where(o[nb] != mine[:, None], o[nb], -1)
     j = other[np.arange(len(check)), np.argmax(other >= 0, axis=1)]
@@ -560,7 +560,7 @@ def _tolerance(samples, owner, prims, camera_origins, params: AttachmentParams):
             raise AttachmentInputError(
                 f"camera_origins: expected finite (F, 3) positions, F >= 1, got shape {cams.shape}"
             )
-        z = cKDTree(cams).query(samples)[0] if len(samples) else np.zeros(0)
+        z = cKDTree(cams).query(samples, workers=-1)[0] if len(samples) else np.zeros(0)
     else:
         dist = np.array([p.camera_distance for p in prims], dtype=np.float64)
         dist = np.where(np.isfinite(dist) & (dist > 0), dist, UNKNOWN_RANGE_M)

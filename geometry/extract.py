@@ -193,7 +193,7 @@ def _ranges(points, cams):
         return np.full(len(points), UNKNOWN_RANGE_M)
     if len(cams) == 1:
         return np.linalg.norm(points - cams[0], axis=1)
-    return cKDTree(cams).query(points)[0]
+    return cKDTree(cams).query(points, workers=-1)[0]
 
 
 def _seed_for(seed: int, *keys: int) -> int:
@@ -1062,7 +1062,9 @@ def _assign_raw(raw, eps_raw, vox, inverse, found: list[_Found], voxel_m: float)
     labelled = np.flatnonzero(vox_label >= 0)
     if len(rest) and len(labelled):
         k = 4
-        dist, nb = cKDTree(vox[labelled]).query(raw[rest], k=k, distance_upper_bound=2 * voxel_m)
+        dist, nb = cKDTree(vox[labelled]).query(
+            raw[rest], k=k, distance_upper_bound=2 * voxel_m, workers=-1
+        )
         best = np.full(len(rest), np.inf)
         best_label = np.full(len(rest), -1, dtype=np.int32)
         hit = np.isfinite(dist)

@@ -51,7 +51,9 @@ def estimate_normals(
         pcd.estimate_normals(o3d.geometry.KDTreeSearchParamHybrid(radius=float(r), max_nn=max_nn))
         normals[sel] = np.asarray(pcd.normals)[pick]
     cams = np.asarray(camera_origins, dtype=np.float64).reshape(-1, 3)
-    nearest = cKDTree(cams).query(points)[1] if len(cams) > 1 else np.zeros(n, dtype=np.intp)
+    nearest = (
+        cKDTree(cams).query(points, workers=-1)[1] if len(cams) > 1 else np.zeros(n, dtype=np.intp)
+    )
     flip = np.einsum("ij,ij->i", normals, cams[nearest] - points) < 0
     normals[flip] *= -1
     return normals
