@@ -53,11 +53,10 @@ def test_a_load_leaves_no_cyclic_garbage():
         gc.enable()
 
 
-def test_a_large_load_goes_to_the_oldest_generation_and_nothing_else_does():
+def test_a_large_load_goes_to_the_oldest_generation_and_nothing_else_does(monkeypatch):
     from afford.engine import _parser
 
-    if not _parser.PROMOTE_TO_OLDEST:
-        pytest.skip("promotion switched off")
+    monkeypatch.setattr(_parser, "PROMOTE_TO_OLDEST", True)  # opt-in; off by default
     node = _Node()  # the program's garbage from before the load: collected, not promoted
     ref = weakref.ref(node)
     del node
