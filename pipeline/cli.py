@@ -144,6 +144,12 @@ def _add_extract(subparsers: Any) -> None:
         metavar="N",
         help="Algorithm 1's tau_max: largest segment (points) fitted as a whole",
     )
+    p.add_argument(
+        "--no-attachment",
+        action="store_true",
+        help="skip the contact analysis that decides each primitive's free_standing (faster; "
+        "every primitive then counts as free-standing)",
+    )
     _add_quiet(p)
     p.set_defaults(func=cmd_extract)
 
@@ -296,6 +302,7 @@ def cmd_extract(args: argparse.Namespace) -> int:
             ("tau_min", args.tau_min),
             ("tau_max", args.tau_max),
             ("sensor", args.sensor),
+            ("attachment", False if args.no_attachment else None),
         )
         if value is not None
     }

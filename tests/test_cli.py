@@ -362,3 +362,16 @@ def test_demo_unknown_scene_exit_2(tmp_path, capsys):
     assert main(["demo", "--out", str(tmp_path / "d"), "--scene", "moon"]) == 2
     err = capsys.readouterr().err
     assert "moon" in err and "obstacle" in err
+
+
+def test_no_attachment_skips_the_contact_analysis(cloud_path, tmp_path):
+    with_contacts, without = tmp_path / "a.json", tmp_path / "b.json"
+    assert main(["extract", str(cloud_path), "--json", str(with_contacts), "-q"]) == 0
+    assert main(["extract", str(cloud_path), "--json", str(without), "--no-attachment", "-q"]) == 0
+    a, b = json.loads(with_contacts.read_text()), json.loads(without.read_text())
+    assert "attachment" in a["timings_s"] and "attachment" not in b["timings_s"]
+    assert all(p["params"]["attachment"] for p in a["primitives"])  # each verdict says why
+    assert all(
+        p["params"]["free_standing"] and not p["params"]["attachment"] for p in b["primitives"]
+    )
+    assert b["input"]["extract_params"]["attachment"] is False
