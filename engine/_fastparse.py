@@ -241,30 +241,25 @@ class _Seq(list):
     __slots__ = ()
 
 
-def _flatten(c: list) -> list:
-    out = []
-    for x in c:
+def _splice(out: list, items) -> list:
+    """Append ``items`` to ``out``, a `_Seq` among them by its elements."""
+    for x in items:
         if type(x) is _Seq:
             out.extend(x)
         else:
             out.append(x)
     return out
+
+
+def _flatten(c: list) -> list:
+    return _splice([], c)
 
 
 def _inline(c: list, f: int, z: int) -> _Seq:
     first = c[0] if c else None
     if type(first) is _Seq:  # left-recursive star: extend in place (each value is used once)
-        out = first
-        rest = c[1:]
-    else:
-        out = _Seq()
-        rest = c
-    for x in rest:
-        if type(x) is _Seq:
-            out.extend(x)
-        else:
-            out.append(x)
-    return out
+        return _splice(first, c[1:])
+    return _splice(_Seq(), c)
 
 
 _mk = {

@@ -196,6 +196,11 @@ def _ranges(points, cams):
     return cKDTree(cams).query(points, workers=-1)[0]
 
 
+def _at_most(idx: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:
+    """``idx`` itself when it has at most ``k`` entries, else ``k`` of them drawn at random."""
+    return idx if len(idx) <= k else rng.choice(idx, k, replace=False)
+
+
 def _seed_for(seed: int, *keys: int) -> int:
     return int(np.random.SeedSequence([seed, *(k % 2**32 for k in keys)]).generate_state(1)[0])
 
@@ -225,7 +230,7 @@ def _curved_strip(sel, p, n_of, e, c, *, params: ExtractParams, radius_range, rn
     cylinder is judged on all its inliers: it must reach round the axis (arc test), hold more
     points than the strip, and not be explained by one plane at a third of the threshold.
     """
-    sub = sel if len(sel) <= 4000 else rng.choice(sel, 4000, replace=False)
+    sub = _at_most(sel, 4000, rng)
     nrm = n_of["cylinder"]
     fit = ransac.best_fit(
         "cylinder",
@@ -286,9 +291,7 @@ def _flat_explains(fit, p, n_of, e, c, fraction: float, *, params, rng) -> ransa
     box edge is caught by the box's top face alone) with the curved model's own normals (like
     with like), then re-scored on all points with the plane normals.
     """
-    sel = np.flatnonzero(fit.inliers)
-    if len(sel) > 4000:
-        sel = rng.choice(sel, 4000, replace=False)
+    sel = _at_most(np.flatnonzero(fit.inliers), 4000, rng)
     n = n_of[fit.shape][sel]
     flat = ransac.best_fit(
         "plane",
@@ -379,9 +382,7 @@ def _choose(fits, p, n_of, e, c, *, params: ExtractParams, radius_range, rng):
             )
     if best.shape != "plane":
         return best
-    sel = np.flatnonzero(best.inliers)
-    if len(sel) > 4000:
-        sel = rng.choice(sel, 4000, replace=False)
+    sel = _at_most(np.flatnonzero(best.inliers), 4000, rng)
     _, plane_here = ransac.score_single(
         "plane", best.params, p[sel], n_of["plane"][sel], e[sel], c[sel]
     )
@@ -770,8 +771,8 @@ def _merge_similar(
     groups = list(found)
     rng = np.random.default_rng(0)
 
-    def sample(idx: np.ndarray, k: int = 3000) -> np.ndarray:
-        return idx if len(idx) <= k else rng.choice(idx, k, replace=False)
+    def sample(idx: np.ndarray) -> np.ndarray:
+        return _at_most(idx, 3000, rng)
 
     def inlier_fraction(f: _Found, idx: np.ndarray) -> float:
         return float(np.mean(_distance_to(f, pts[idx]) <= eps[idx]))
@@ -876,11 +877,10 @@ def _layers(f: _Found, raw, params: ExtractParams) -> list[_Found]:
     )  # fmt: skip
     if layer.max() == 0:
         return [f]
-    plane = ransac.SHAPES["plane"]
     out = []
     for k in range(int(layer.max()) + 1):
         idx = f.raw[layer == k]
-        fit = plane.refine(raw[idx], np.zeros((len(idx), 3)), f.params)
+        fit = plane_fit.refine(raw[idx], np.zeros((len(idx), 3)), f.params)
         out.append(replace(f, params=fit, raw=idx, step=id(f)))
     return out
 
@@ -927,7 +927,7 @@ def _stick_not_strip(f: _Found, raw, eps_raw, params: ExtractParams) -> None:
         "point": centre + mid[0] * vt[1] + mid[1] * vt[2],
         "radius": float(np.clip(width.mean() / 4.0, lo, hi)),
     }
-    fit = ransac.SHAPES["cylinder"].refine(q, np.zeros_like(q), start)
+    fit = cylinder_fit.refine(q, np.zeros_like(q), start)
     if not lo <= fit["radius"] <= hi:
         fit = start
     f.shape, f.params = "cylinder", fit
@@ -998,7 +998,7 @@ def _absorb(
         own = found[i].raw
         if len(own) == 0:
             continue
-        probe = own if len(own) <= 2000 else rng.choice(own, 2000, replace=False)
+        probe = _at_most(own, 2000, rng)
         for j in np.argsort(-sizes, kind="stable"):
             if (
                 sizes[j] < len(own)
@@ -1010,8 +1010,7 @@ def _absorb(
             if near.mean() < explained:
                 continue
             if sizes[j] < 2 * len(own):  # about as big: absorb only what explains less
-                theirs = found[j].raw
-                back = theirs if len(theirs) <= 2000 else rng.choice(theirs, 2000, replace=False)
+                back = _at_most(found[j].raw, 2000, rng)
                 if np.mean(_distance_to(found[i], raw[back]) <= eps_raw[back]) >= 0.5:
                     continue
             if j not in trees:

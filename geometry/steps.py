@@ -166,7 +166,8 @@ def _cut_necks(cell_layer, ci, cj, count, min_points: float) -> np.ndarray:
         keep = mine & np.isin(piece, big)
         centres = np.stack([ci, cj], axis=1).astype(np.float64)
         _, nearest = cKDTree(centres[keep]).query(centres[mine])
-        new_ids = {int(b): (k if m == 0 else next_id + m - 1) for m, b in enumerate(big)}
+        new_id = np.full(n + 1, -1, dtype=out.dtype)  # piece -> layer: the largest keeps k
+        new_id[big] = np.r_[k, np.arange(next_id, next_id + len(big) - 1)]
         next_id += len(big) - 1
-        out[mine] = [new_ids[int(b)] for b in piece[keep][nearest]]
+        out[mine] = new_id[piece[keep][nearest]]
     return out
