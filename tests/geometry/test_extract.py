@@ -133,6 +133,10 @@ def test_table_scene_mug_is_a_cylinder(scene_path):
     mug = max(mugs, key=lambda p: p.n_points)
     assert 0.035 < mug.radius < 0.05  # manifest: r ~ 4 cm
     assert abs(np.dot(mug.axis, scene.up)) > np.cos(np.radians(15))  # standing on the table
+    # the contact analysis on recorded data: the mug rests on the table top, so it can move
+    table = max((p for p in ex.primitives if p.type == "plane"), key=lambda p: p.n_points)
+    assert mug.free_standing, mug.attachment
+    assert mug.attachment.startswith("stands on") and f"#{table.id}" in mug.attachment
 
 
 def test_world_frame_cloud_without_sensor_faces_the_free_side(tmp_path):
