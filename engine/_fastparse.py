@@ -7,12 +7,12 @@ tables (`Tables`) are lark's own LALR tables for it, read from the reference `La
 
 How it is fast (a 500-affordance file: 47 000 tokens, 72 000 reductions in lark):
 
-- *Lexing* is one ``re.finditer`` over a pattern with one group per kind of token, so a match's
-  ``lastindex`` says what it read (a word is a keyword or a name, a punctuation mark its
-  terminal, by one dict lookup); the per-token work runs in C (``map`` over the matches).
-  ``UNIT`` can only follow a number and ``STRATEGY`` only ``validate`` (the only parser states
-  that accept them), so they are read in the same match as the token before them and split
-  afterwards. Lines and columns of all tokens come from one vectorised ``searchsorted``.
+- *Lexing* is one ``re.split`` over a pattern with one group: it returns skipped text and
+  tokens in turn, matched and sliced in C. A token's terminal is a dict lookup by its text
+  (keywords, punctuation) or else by its first character; offsets are a ``cumsum`` of the part
+  lengths, lines and columns one vectorised ``searchsorted``. Only the few tokens that need a
+  second look get a Python loop: ``UNIT`` words (a unit only right after a number) and
+  ``STRATEGY`` (only after ``validate``: read in the same match, split afterwards).
 - *Parsing* is a tight shift/reduce loop: ``int`` states, one dict per state (terminal or rule
   name -> shift target ``>= 0`` or ``-1 - rule``), tokens pushed as their index. A rule with one
   child that lark would inline (``?expr: and_expr``, ``_stmt: const``) only changes the state, and
@@ -33,7 +33,8 @@ from __future__ import annotations
 import re
 from collections.abc import Callable
 from dataclasses import dataclass, fields
-from operator import attrgetter
+from itertools import compress
+from operator import itemgetter
 from typing import Any
 
 import numpy as np
@@ -62,49 +63,48 @@ PUNCT = {
 }
 #: rules whose value is their one token (``!shape: "plane" | ...``): reducing changes the state only
 PASS_THROUGH = frozenset({"shape", "dirrel"})
-_UNITS_RE = r"(?:m\^2|cm\^2|mm\^2|mm|cm|m|deg|rad|N|kg|s)(?![A-Za-z0-9_^])"
+#: ``UNIT`` words: a unit right after a number, a name anywhere else (lark's contextual lexer)
+UNIT_WORDS = frozenset("m^2 cm^2 mm^2 mm cm m deg rad N kg s".split())
 # Whitespace and comments (%ignore); a comment runs to the end of its line. Possessive: skipped
-# text is never given back (no backtracking), which also makes the regex a third faster.
+# text is never given back (no backtracking).
 SKIP = r"[ \t\f\r\n]*+(?:\#[^\n]*+[ \t\f\r\n]*+)*+"
+NUMBER = r"(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?"
 
 
-def _token_pattern() -> tuple[re.Pattern[str], list[str | None]]:
-    """The lexer regex and, per group number, the terminal it reads.
+def _token_pattern() -> re.Pattern[str]:
+    """The lexer regex: one group, so ``split`` alternates skipped text and tokens.
 
-    Alternatives in lark's order: words (a keyword when `_FIXED` lists it: whole words only),
-    numbers (with the unit after them, if any), strings, comparisons, punctuation (named by
-    `_FIXED`); then ``ERR`` (any other character) and ``EOF`` (only skipped text is left), so a
-    match never fails and ``finditer`` never skips text. Few groups: each costs every match.
+    Alternatives in lark's order: ``validate`` with the strategy after it (``STRATEGY`` only
+    follows ``validate``: read in the same match, split afterwards), squared units (a ``^`` is
+    read nowhere else), words, numbers, strings, comparisons, comments (dropped afterwards), and
+    any other single character (a token no terminal reads: the reference parser reports it). A
+    match never fails, so the skipped text between tokens is whitespace only.
     """
-    number = r"(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?"
     alts = [
-        rf"(?P<VALIDATE>validate)(?![A-Za-z0-9_])(?:{SKIP}(?P<STRATEGY>[0-9][0-9A-Za-z]*))?",
-        r"(?P<NAME>[A-Za-z_][A-Za-z0-9_]*)",
-        rf"(?P<NUMBER>{number})(?:{SKIP}(?P<UNIT>{_UNITS_RE}))?",
-        r'(?P<STRING>"[^"\n]*")',
-        r"(?P<CMP>>=|<=|>|<)",
-        "(?P<PUNCT>[" + re.escape("".join(PUNCT)) + "])",
-        r"(?P<ERR>[^ \t\f\r\n#])",
-        r"(?P<EOF>\Z)",
+        rf"validate(?![A-Za-z0-9_])(?:{SKIP}[0-9][0-9A-Za-z]*)?",
+        r"(?:mm|cm|m)\^2(?![A-Za-z0-9_^])",
+        r"[A-Za-z_][A-Za-z0-9_]*",
+        NUMBER,
+        r'"[^"\n]*"',
+        r"[<>]=?",
+        r"\#[^\n]*",
+        r"[^ \t\f\r\n]",
     ]
-    pattern = re.compile(SKIP + "(?:" + "|".join(alts) + ")")
-    terms: list[str | None] = [None] * (pattern.groups + 1)
-    for name, index in pattern.groupindex.items():
-        terms[index] = name
-    return pattern, terms
+    return re.compile("(" + "|".join(alts) + ")")
 
 
-_TOKEN, _TERMS = _token_pattern()
-# the terminal of a word or punctuation token, by its text (other tokens keep their group's)
-_FIXED = {w: w.upper() for w in KEYWORDS} | PUNCT
-_GROUP = _TOKEN.groupindex
-_ERR, _EOF = _GROUP["ERR"], _GROUP["EOF"]
-# a match read as UNIT (STRATEGY) starts with the NUMBER (VALIDATE) before it
-_SPLIT = {_GROUP["UNIT"]: _GROUP["NUMBER"], _GROUP["STRATEGY"]: _GROUP["VALIDATE"]}
-_SPLIT_AT = re.compile(b"[" + re.escape(bytes(sorted(_SPLIT))) + b"]")
-_lastindex = attrgetter("lastindex")
+_TOKEN = _token_pattern()
+# where a `validate` token with its strategy starts, and (its end) where the strategy starts
+_VALIDATE_STRATEGY = re.compile(rf"validate(?![A-Za-z0-9_]){SKIP}(?=[0-9])")
+# the terminal of a token: by its whole text (keywords, punctuation) or else by its first character
+_FIXED = {w: w.upper() for w in KEYWORDS} | PUNCT | {'"': None}
+_KIND = (
+    dict.fromkeys("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz_", "NAME")
+    | dict.fromkeys("0123456789.", "NUMBER")
+    | {'"': "STRING", "<": "CMP", ">": "CMP", "#": "COMMENT"}
+)
+_first = itemgetter(0)
 _tuple_new = tuple.__new__
-_start, _group = re.Match.start, re.Match.group
 
 
 @dataclass(frozen=True, slots=True)
@@ -119,30 +119,34 @@ class Tokens:
 
 
 def tokenize(text: str) -> Tokens | None:
-    """The tokens of ``text``, or None if a character starts no terminal."""
-    ms = list(_TOKEN.finditer(text))
-    codes = bytes(map(_lastindex, ms))
-    n = codes.index(_EOF)  # there is always one: a match ends only at a token or at the end
-    if _ERR in codes[:n] or ms[n].end() != len(text):
+    """The tokens of ``text``, or None if a character starts no terminal.
+
+    ``re.split`` does the matching and the slicing in C; every later step is a ``map`` or a
+    numpy operation over all tokens, or a loop over the few tokens that need a second look
+    (units after numbers, ``validate`` with its strategy).
+    """
+    parts = _TOKEN.split(text)
+    values = parts[1::2]
+    terms = list(map(_FIXED.get, values, map(_KIND.get, map(_first, values))))
+    offsets = np.cumsum(np.fromiter(map(len, parts), np.int64, len(parts)))
+    starts, ends = offsets[0:-1:2], offsets[1::2]
+    if None in terms:  # a character no terminal reads (never inside a comment)
         return None
-    del ms[n:]
-    codes = codes[:n]
-    split = [m.start() for m in _SPLIT_AT.finditer(codes)]
-    if split:  # the match of a UNIT (STRATEGY) token comes twice: first read as its NUMBER
-        firsts = [_SPLIT[codes[i]] for i in split]
-        codes = np.insert(np.frombuffer(codes, np.uint8), split, firsts).tobytes()
-        both: list[re.Match[str]] = []
-        prev = 0
-        for i in split:
-            both += ms[prev:i]
-            both.append(ms[i])
-            prev = i
-        both += ms[prev:]
-        ms = both
-    n = len(codes)
-    values = list(map(_group, ms, codes))
-    starts = np.fromiter(map(_start, ms, codes), np.int64, n)
-    ends = starts + np.fromiter(map(len, values), np.int64, n)
+    if "COMMENT" in terms:
+        keep = list(map("COMMENT".__ne__, terms))
+        values = list(compress(values, keep))
+        terms = list(compress(terms, keep))
+        kept = np.array(keep, bool)
+        starts, ends = starts[kept], ends[kept]
+    n = len(values)
+    units = np.fromiter(map(UNIT_WORDS.__contains__, values), bool, n)
+    for i in np.flatnonzero(units).tolist():
+        if i and terms[i - 1] == "NUMBER":
+            terms[i] = "UNIT"
+        elif "^" in values[i]:  # a squared unit where no unit fits
+            return None
+    if "validate" in text:
+        starts, ends = _split_strategies(text, values, terms, starts, ends)
     # 1-based line of each token: newlines before it; tokens never span lines
     if text.isascii():
         newlines = np.flatnonzero(np.frombuffer(text.encode("ascii"), np.uint8) == 10)
@@ -151,12 +155,41 @@ def tokenize(text: str) -> Tokens | None:
     line0 = np.searchsorted(newlines, starts)
     line_start = np.concatenate(([0], newlines + 1))[line0]
     return Tokens(
-        list(map(_FIXED.get, values, map(_TERMS.__getitem__, codes))),
+        terms,
         values,
         (line0 + 1).tolist(),
         (starts - line_start + 1).tolist(),
         (ends - line_start + 1).tolist(),
     )
+
+
+def _split_strategies(text, values, terms, starts, ends):
+    """Split each ``validate 1a`` token into ``VALIDATE`` and ``STRATEGY`` (lists in place)."""
+    at, cut = [], []
+    for m in _VALIDATE_STRATEGY.finditer(text):
+        i = int(np.searchsorted(starts, m.start()))
+        if i < len(values) and starts[i] == m.start() and len(values[i]) > 8:
+            at.append(i)  # not text inside a comment or a string
+            cut.append(m.end())
+    if not at:
+        return starts, ends
+    strategies = [values[i][c - starts[i] :] for i, c in zip(at, cut, strict=True)]
+    prev, v, t = 0, [], []
+    for i, s in zip(at, strategies, strict=True):
+        v += values[prev:i]
+        v += ("validate", s)
+        t += terms[prev:i]
+        t += ("VALIDATE", "STRATEGY")
+        prev = i + 1
+    values[:] = v + values[prev:]
+    terms[:] = t + terms[prev:]
+    idx = np.array(at) + 1
+    cut = np.array(cut)
+    ends = ends.copy()
+    ends[idx - 1] = starts[idx - 1] + 8
+    starts = np.insert(starts, idx, cut)
+    ends = np.insert(ends, idx, cut + np.fromiter(map(len, strategies), np.int64, len(at)))
+    return starts, ends
 
 
 # ---- LALR tables ---------------------------------------------------------------------------

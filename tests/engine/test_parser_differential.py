@@ -143,6 +143,43 @@ def test_fast_path_gives_up_on_errors(text):
     assert _reference(text) is None or text.startswith("class")
 
 
+_AFF = (
+    "class Affordance\nclass M is Affordance\naffordance A is M {{\n  plane: {cond}\n  {val}\n}}\n"
+)
+
+
+@pytest.mark.parametrize(
+    ("cond", "val"),
+    [
+        ("area >= 2 m^2", "validate 1b: push, resistance <= 5 N"),
+        ("area >= 2 # c\n m^2", "validate # strategy next\n 1b: push, resistance <= 5 N"),
+        ("area >= 2m^2 and height < 3cm", "validate\t2a: pull, resistance >= 5 N  # validate 1a"),
+        ("label_ok", 'validate 1b: push, resistance <= 5 N # "validate 2b"'),
+        ("area >= 2 m^2 and not m > 1 m", "validate 3: push, displacement >= 1 cm"),
+    ],
+)
+def test_units_strategies_and_comments_lex_as_lark_does(cond, val):
+    """``UNIT`` only after a number, ``STRATEGY`` only after ``validate``, whatever lies between."""
+    text = _AFF.format(cond=cond, val=val)
+    tk = tokenize(text)
+    lark_tokens = _lark_tokens(text)
+    assert tk is not None
+    assert list(zip(tk.terms, tk.values, tk.lines, tk.cols, tk.end_cols, strict=True)) == [
+        (t.type, t.value, t.line, t.column, t.end_column) for t in lark_tokens
+    ]
+    _same(text, fast_must_accept=True)
+
+
+@pytest.mark.parametrize(
+    "cond",
+    ["area >= m^2", 'area >= 1 m and "x', "area >= 1 m ^ 2", "area >= 1 m^2x", "area >= 1 cm²"],
+)
+def test_squared_units_and_stray_characters_fall_back(cond):
+    text = _AFF.format(cond=cond, val="validate 1b: push, resistance <= 5 N")
+    assert tokenize(text) is None
+    assert _reference(text) is None
+
+
 def test_non_ascii_text_positions():
     text = 'class C { label = "żółw" }\nconst é_x = 1\nconst y = 2 cm # ünï\n'
     # `é_x` is not a name: both parsers reject; columns after non-ASCII text stay in characters
