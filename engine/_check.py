@@ -13,10 +13,9 @@ import os
 import threading
 from collections import OrderedDict
 from collections.abc import Callable
-from dataclasses import dataclass, field, fields
-from functools import cached_property
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -31,6 +30,7 @@ from ._units import ANGLE, DIMENSIONLESS, FORCE, LENGTH, UNITS, Dim, dim_name, d
 Cols = dict[str, Any]
 Trace = dict[int, tuple]
 Fn = Callable[[Cols, Trace | None], Any]
+Ev = Callable[[Any, Cols, Trace | None], Any]  # fn(t, cols, trace) of a compiled `T`
 
 #: Table I validation strategies: action, measure, comparison sense, what it shows
 STRATEGIES: dict[str, dict[str, Any]] = {
@@ -65,7 +65,24 @@ DEFAULT_CONFIDENCE = {"prior": 0.5, "validated": 0.9, "refuted": 0.1}
 # ---- compiled form -------------------------------------------------------------------------
 
 
-@dataclass(frozen=True)
+def _cached_text(node_field: str) -> property:
+    """``text``: the canonical source text of the node in ``node_field``, worked out once.
+
+    Kept in the ``text_`` slot (the classes are slotted: a ``cached_property`` needs an instance
+    ``__dict__``, one more object per condition for the garbage collector to scan).
+    """
+
+    def text(self) -> str:
+        t = self.text_
+        if t is None:
+            t = expr_text(getattr(self, node_field))
+            object.__setattr__(self, "text_", t)
+        return t
+
+    return property(text, doc="Canonical source text of the condition.")
+
+
+@dataclass(frozen=True, slots=True)
 class Leaf:
     """One elementary condition, as recorded for explanations."""
 
@@ -76,11 +93,9 @@ class Leaf:
     negated: bool
     line: int
     op: str = ""
+    text_: str | None = field(default=None, compare=False, repr=False)
 
-    @cached_property
-    def text(self) -> str:
-        """Canonical source text of the condition."""
-        return expr_text(self.node)
+    text = _cached_text("node")
 
 
 @dataclass(frozen=True, slots=True)
@@ -96,7 +111,7 @@ class CompiledValidation:
     rule: str
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class CompiledClause:
     shape: str
     fn: Fn
@@ -104,11 +119,9 @@ class CompiledClause:
     rule: str  # file:line
     cond: A.Expr
     validations: tuple[CompiledValidation, ...]
+    text_: str | None = field(default=None, compare=False, repr=False)
 
-    @cached_property
-    def text(self) -> str:
-        """Canonical source text of the condition."""
-        return expr_text(self.cond)
+    text = _cached_text("cond")
 
 
 @dataclass(frozen=True, slots=True)
@@ -155,19 +168,8 @@ class RuleSet:
         raise KeyError(name)
 
 
-def _dict_maker(cls: type) -> Callable[..., Any]:
-    """A positional constructor of the frozen (not slotted) dataclass ``cls``: it fills the
-    instance ``__dict__`` in one step instead of one ``object.__setattr__`` per field."""
-    names = [f.name for f in fields(cls)]
-    env: dict[str, Any] = {"_new": object.__new__, "_set": object.__setattr__, "_cls": cls}
-    items = ", ".join(f"{n!r}: {n}" for n in names)
-    code = f"def make({', '.join(names)}):\n    o = _new(_cls)\n"
-    exec(code + f"    _set(o, '__dict__', {{{items}}})\n    return o\n", env)
-    return env["make"]
-
-
-_new_leaf = _dict_maker(Leaf)
-_new_clause = _dict_maker(CompiledClause)
+_new_leaf = A.maker(Leaf)
+_new_clause = A.maker(CompiledClause)
 _new_validation = A.maker(CompiledValidation)
 _new_affordance = A.maker(CompiledAffordance)
 
@@ -175,30 +177,29 @@ _new_affordance = A.maker(CompiledAffordance)
 # ---- typed values --------------------------------------------------------------------------
 
 
-class T:
-    """The type (and compiled form) of one expression; never mutated after construction.
+class T(NamedTuple):
+    """The type (and compiled form) of one expression.
 
-    A plain slotted class rather than a frozen dataclass: the checker builds one per node, and
-    a frozen dataclass's ``__init__`` costs several times more.
+    The compiled form is data, not a closure: ``fn(t, cols, trace)`` is one of the module's
+    ``_ev_*`` functions, shared by every node of its kind, and reads its operands from ``a``,
+    ``b``, ``c3`` (child `T` s), ``x`` (a ufunc, a column name, ...) and ``idx`` (the leaf this
+    node records in a trace). The checker builds one per node (~11 000 for a 500-affordance
+    file): a named tuple built by ``tuple.__new__`` costs a third of a slotted class's
+    ``__init__``, and a closure per node (a function and its defaults) cost as much again, and
+    twice the objects for the garbage collector to scan.
     """
 
-    __slots__ = ("const", "dim", "directed", "fn", "kind", "uses_props")
-
-    def __init__(
-        self,
-        kind: str,  # qty | bool | vec | err
-        dim: Dim = DIMENSIONLESS,
-        const: Any = None,  # python float/bool when known at compile time
-        fn: Fn | None = None,
-        directed: bool = True,
-        uses_props: bool = False,
-    ) -> None:
-        self.kind = kind
-        self.dim = dim
-        self.const = const
-        self.fn = fn
-        self.directed = directed
-        self.uses_props = uses_props
+    kind: str  # qty | bool | vec | err
+    dim: Dim = DIMENSIONLESS
+    const: Any = None  # python float/bool when known at compile time
+    fn: Ev | None = None
+    directed: bool = True
+    uses_props: bool = False
+    a: Any = None
+    b: Any = None
+    c3: Any = None
+    x: Any = None
+    idx: int | None = None
 
     def __repr__(self) -> str:
         return f"T({self.kind!r}, {self.dim!r}, const={self.const!r})"
@@ -211,7 +212,82 @@ class T:
         if self.const is not None:
             return self.const
         assert self.fn is not None
-        return self.fn(cols, trace)
+        return self.fn(self, cols, trace)
+
+
+_tuple_new = tuple.__new__  # `_tuple_new(T, (all eleven fields))`: a `T` in the hot paths
+
+
+def _ev_column(t: T, c: Cols, tr: Trace | None) -> Any:
+    return c[t.x]
+
+
+def _ev_up(t: T, c: Cols, tr: Trace | None) -> Any:
+    return t.x * c["up"]
+
+
+def _ev_flag(t: T, c: Cols, tr: Trace | None) -> Any:
+    ok = np.asarray(c[t.x], bool)
+    if tr is not None and t.idx is not None:
+        tr[t.idx] = (ok, None, ok)
+    return ok
+
+
+def _ev_neg(t: T, c: Cols, tr: Trace | None) -> Any:
+    return -t.a.run(c, tr)
+
+
+def _ev_abs(t: T, c: Cols, tr: Trace | None) -> Any:
+    return np.abs(t.a.run(c, tr))
+
+
+def _ev_angle(t: T, c: Cols, tr: Trace | None) -> Any:
+    return _angle(t.a.run(c, tr), t.b.run(c, tr), t.x)
+
+
+def _ev_reduce(t: T, c: Cols, tr: Trace | None) -> Any:
+    args = t.a
+    out = args[0].run(c, tr)
+    for a in args[1:]:
+        out = t.x(out, a.run(c, tr))
+    return out
+
+
+def _ev_binary(t: T, c: Cols, tr: Trace | None) -> Any:
+    """Arithmetic (``x`` = np.add, ...) and ``and`` / ``or`` (both sides always run, so every
+    leaf is traced for explanations)."""
+    return t.x(t.a.run(c, tr), t.b.run(c, tr))
+
+
+def _ev_not(t: T, c: Cols, tr: Trace | None) -> Any:
+    return ~np.asarray(t.a.run(c, tr), dtype=bool)
+
+
+def _ev_compare(t: T, c: Cols, tr: Trace | None) -> Any:
+    x, y = t.a.run(c, tr), t.b.run(c, tr)
+    ok = t.x(x, y)
+    if tr is not None and t.idx is not None:
+        tr[t.idx] = (x, y, ok)
+    return ok
+
+
+def _ev_in_range(t: T, c: Cols, tr: Trace | None) -> Any:
+    x, lo, hi = t.a.run(c, tr), t.b.run(c, tr), t.c3.run(c, tr)
+    ok = (x >= lo) & (x <= hi)
+    if tr is not None and t.idx is not None:
+        tr[t.idx] = (x, (lo, hi), ok)
+    return ok
+
+
+def _ev_direction(t: T, c: Cols, tr: Trace | None) -> Any:
+    undirected, perpendicular, key = t.x
+    ang = _memo(c, key, lambda: _angle(t.a.run(c, tr), t.b.run(c, tr), undirected))
+    dev = np.abs(ang - math.pi / 2) if perpendicular else ang
+    tol = t.c3.run(c, tr)
+    ok = dev <= tol
+    if tr is not None and t.idx is not None:
+        tr[t.idx] = (dev, tol, ok, ang)
+    return ok
 
 
 ERR = T("err")
@@ -656,13 +732,7 @@ class _Checker:
             return ERR
         if t.is_const:
             return T(t.kind, t.dim, -t.const)
-        return T(
-            t.kind,
-            t.dim,
-            fn=lambda c, tr, t=t: -t.run(c, tr),
-            directed=t.directed,
-            uses_props=t.uses_props,
-        )
+        return T(t.kind, t.dim, fn=_ev_neg, directed=t.directed, uses_props=t.uses_props, a=t)
 
     def _name(self, e: A.Name, shape: str | None, ctx: str) -> T:
         d = self.consts.get(e.name)
@@ -694,22 +764,16 @@ class _Checker:
             name = e.name
             if prop.kind == "bool" and self.leaves is not None:
                 idx = self._record(e, "bool", DIMENSIONLESS)
-
-                def fn(c, tr, name=name, idx=idx):
-                    ok = np.asarray(c[name], bool)
-                    if tr is not None and idx is not None:
-                        tr[idx] = (ok, None, ok)
-                    return ok
-
-                return T("bool", fn=fn, uses_props=True)
+                return T("bool", fn=_ev_flag, uses_props=True, x=name, idx=idx)
             t = self._name_t.get(name)
             if t is None:
                 t = self._name_t[name] = T(
                     prop.kind,
                     prop.dim,
-                    fn=lambda c, tr, name=name: c[name],
+                    fn=_ev_column,
                     directed=prop.directed,
                     uses_props=True,
+                    x=name,
                 )
             if prop.kind != "bool":  # a condition is recorded as a leaf wherever it is read
                 self._prop_t[(name, shape)] = t
@@ -718,7 +782,7 @@ class _Checker:
             t = self._name_t.get(e.name)
             if t is None:
                 sign = 1.0 if e.name == "up" else -1.0
-                t = self._name_t[e.name] = T("vec", fn=lambda c, tr, sign=sign: sign * c["up"])
+                t = self._name_t[e.name] = T("vec", fn=_ev_up, x=sign)
             return t
         options = [*self.consts, *DIRECTIONS]
         if shape is not None:
@@ -758,8 +822,11 @@ class _Checker:
             return T(
                 "qty",
                 ANGLE,
-                fn=lambda c, tr, a=a, b=b, und=und: _angle(a.run(c, tr), b.run(c, tr), und),
+                fn=_ev_angle,
                 uses_props=uses,
+                a=a,
+                b=b,
+                x=und,
             )
         if any(a.kind != "qty" for a in args):
             self.err(e.span, "type-mismatch", f"`{e.func}` takes quantities")
@@ -777,18 +844,12 @@ class _Checker:
             a = args[0]
             if a.is_const:
                 return T("qty", dim, abs(a.const))
-            return T("qty", dim, fn=lambda c, tr, a=a: np.abs(a.run(c, tr)), uses_props=uses)
+            return T("qty", dim, fn=_ev_abs, uses_props=uses, a=a)
         red = np.minimum if e.func == "min" else np.maximum
         if all(a.is_const for a in args):
             return T("qty", dim, float((min if e.func == "min" else max)(a.const for a in args)))
 
-        def fn(c, tr, args=args, red=red):
-            out = args[0].run(c, tr)
-            for a in args[1:]:
-                out = red(out, a.run(c, tr))
-            return out
-
-        return T("qty", dim, fn=fn, uses_props=uses)
+        return T("qty", dim, fn=_ev_reduce, uses_props=uses, a=tuple(args), x=red)
 
     def _binop(self, e: A.BinOp, shape: str | None, ctx: str) -> T:
         a = _DISPATCH[type(e.left)](self, e.left, shape, ctx)
@@ -828,10 +889,11 @@ class _Checker:
                 self.err(e.span, "invalid-value", f"division by zero in {ctx}")
                 return ERR
             v = x + y if op == "+" else x - y if op == "-" else x * y if op == "*" else x / y
-            return T("qty", dim, float(v), None, True, False)
-        f = _ARITH[op]
-        return T(
-            "qty", dim, None, lambda c, tr, f=f, a=a, b=b: f(a.run(c, tr), b.run(c, tr)), True, True
+            return _tuple_new(
+                T, ("qty", dim, float(v), None, True, False, None, None, None, None, None)
+            )
+        return _tuple_new(
+            T, ("qty", dim, None, _ev_binary, True, True, a, b, None, _ARITH[op], None)
         )
 
     def _logic(self, e: A.Logic | A.Not, shape: str | None, ctx: str) -> T:
@@ -850,13 +912,8 @@ class _Checker:
                 return ERR
             if t.const is not None:
                 return T("bool", DIMENSIONLESS, not t.const, None, True, False)
-            return T(
-                "bool",
-                DIMENSIONLESS,
-                None,
-                lambda c, tr, t=t: ~np.asarray(t.run(c, tr), dtype=bool),
-                True,
-                True,
+            return _tuple_new(
+                T, ("bool", DIMENSIONLESS, None, _ev_not, True, True, t, None, None, None, None)
             )
         a = _DISPATCH[type(e.left)](self, e.left, shape, ctx)
         b = _DISPATCH[type(e.right)](self, e.right, shape, ctx)
@@ -872,14 +929,8 @@ class _Checker:
                     return ERR
             return ERR  # one side is invalid
         f = np.logical_and if e.op == "and" else np.logical_or
-        # both sides always run, so every leaf is traced for explanations
-        return T(
-            "bool",
-            DIMENSIONLESS,
-            None,
-            lambda c, tr, f=f, a=a, b=b: f(a.run(c, tr), b.run(c, tr)),
-            True,
-            True,
+        return _tuple_new(
+            T, ("bool", DIMENSIONLESS, None, _ev_binary, True, True, a, b, None, f, None)
         )
 
     def _record(self, e, kind: str, dim: Dim, op: str = "") -> int | None:
@@ -887,7 +938,7 @@ class _Checker:
         if leaves is None:
             return None
         idx = len(leaves)
-        leaves.append(_new_leaf(idx, e, kind, dim, self.negated, e.span.line, op))
+        leaves.append(_new_leaf(idx, e, kind, dim, self.negated, e.span.line, op, None))
         return idx
 
     def _leaf(self, e, shape: str | None, ctx: str) -> T:
@@ -918,17 +969,13 @@ class _Checker:
             idx = None
             if leaves is not None:
                 idx = len(leaves)
-                leaves.append(_new_leaf(idx, e, "compare", a.dim, self.negated, e.span.line, e.op))
-            cmp = _CMP[e.op]
-
-            def fn(c, tr, a=a, b=b, cmp=cmp, idx=idx):
-                x, y = a.run(c, tr), b.run(c, tr)
-                ok = cmp(x, y)
-                if tr is not None and idx is not None:
-                    tr[idx] = (x, y, ok)
-                return ok
-
-            return T("bool", DIMENSIONLESS, None, fn, True, True)
+                leaves.append(
+                    _new_leaf(idx, e, "compare", a.dim, self.negated, e.span.line, e.op, None)
+                )
+            return _tuple_new(
+                T,
+                ("bool", DIMENSIONLESS, None, _ev_compare, True, True, a, b, None, _CMP[e.op], idx),
+            )
         if kind is A.InRange:
             v = _DISPATCH[type(e.value)](self, e.value, shape, ctx)
             lo = _DISPATCH[type(e.lo)](self, e.lo, shape, ctx)
@@ -962,15 +1009,9 @@ class _Checker:
                 )
                 return ERR
             idx = self._record(e, "range", v.dim)
-
-            def fn(c, tr, v=v, lo=lo, hi=hi, idx=idx):
-                x, a_, b_ = v.run(c, tr), lo.run(c, tr), hi.run(c, tr)
-                ok = (x >= a_) & (x <= b_)
-                if tr is not None and idx is not None:
-                    tr[idx] = (x, (a_, b_), ok)
-                return ok
-
-            return T("bool", DIMENSIONLESS, None, fn, True, True)
+            return _tuple_new(
+                T, ("bool", DIMENSIONLESS, None, _ev_in_range, True, True, v, lo, hi, None, idx)
+            )
         # Direction
         vec = _DISPATCH[type(e.vector)](self, e.vector, shape, ctx)
         d = _DISPATCH[type(e.direction)](self, e.direction, shape, ctx)
@@ -999,17 +1040,22 @@ class _Checker:
         idx = self._record(e, "direction", ANGLE, e.rel)
 
         key = ("angle", e.vector, e.direction, und)
-
-        def fn(c, tr, vec=vec, d=d, tol=tol, und=und, perp=perp, idx=idx, key=key):
-            ang = _memo(c, key, lambda: _angle(vec.run(c, tr), d.run(c, tr), und))
-            dev = np.abs(ang - math.pi / 2) if perp else ang
-            t_ = tol.run(c, tr)
-            ok = dev <= t_
-            if tr is not None and idx is not None:
-                tr[idx] = (dev, t_, ok, ang)
-            return ok
-
-        return T("bool", DIMENSIONLESS, None, fn, True, True)
+        return _tuple_new(
+            T,
+            (
+                "bool",
+                DIMENSIONLESS,
+                None,
+                _ev_direction,
+                True,
+                True,
+                vec,
+                d,
+                tol,
+                (und, perp, key),
+                idx,
+            ),
+        )
 
     # top-level pieces
     def check_ontology(self) -> Ontology:
@@ -1370,6 +1416,7 @@ class _Checker:
                     f"{it.span.file}:{it.span.line}",
                     it.cond,
                     tuple(vals),
+                    None,
                 )
             for v in validates:  # validate lines of an affordance without clauses
                 if id(v) not in reported:
