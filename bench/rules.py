@@ -9,8 +9,10 @@
 Run: ``.venv/bin/python bench/rules.py [--repeat 5]``. ``seconds`` is the median and
 ``min_seconds`` the minimum of ``--repeat`` runs, on whatever machine runs it (noisy on a shared
 one: compare minima). ``load`` is cold: the parse cache is cleared (untimed) before each run;
-``parse_`` is `parse_rules` alone and ``lex_`` its tokenizer; ``reload_unchanged_text`` (parse
-cached) is check + compile.
+``parse_`` is `parse_rules` alone and ``lex_`` its tokenizer; ``lark_parse_`` is lark's own
+LALR parser building its tree for the same text, a yardstick of the machine's speed at the time
+(``load_over_lark_parse``, of the minima, compares across machines and days);
+``reload_unchanged_text`` (parse cached) is check + compile.
 """
 
 from __future__ import annotations
@@ -139,6 +141,9 @@ def main() -> None:
             return tokenize(text500)
 
     t_lex = timed(lex, args.repeat)
+    # a yardstick of the machine's speed at the time: lark's own LALR parser building its tree
+    # for the same text (no AST, no check); the ratio is comparable across machines and days
+    t_lark = timed(lambda: parser().parse(text500), args.repeat)
     print(
         json.dumps(
             {
@@ -149,6 +154,8 @@ def main() -> None:
                 **figures(t),
                 **figures(t_parse, "parse_"),
                 **figures(t_lex, "lex_"),
+                **figures(t_lark, "lark_parse_"),
+                "load_over_lark_parse": round(t[0] / t_lark[0], 3),
                 "target_seconds": 0.100,
             }
         )
