@@ -664,26 +664,9 @@ def extract_primitives(
     remap[keep] = np.arange(len(keep), dtype=np.int32)
     raw_label = remap[raw_label]
     h0 = floor_height(kept, raw, up)
+    free = np.flatnonzero(raw_label < 0)  # raw points no fit labels
     for f in kept:  # final geometric refit on the raw points each fit labels
-        if f.shape == "plane" and len(f.raw) >= 50:
-            f.params = plane_fit.refine_robust(raw[f.raw], f.params)
-        elif len(f.raw) >= 50:
-            mod = ransac.SHAPES[f.shape]
-            refit = mod.refine(raw[f.raw], np.zeros((len(f.raw), 3)), f.params)
-            if f.shape == "cylinder" and origins is not None:
-                o = origins[f.raw]
-                if np.isfinite(o).all():
-                    sigma = NOISE_MODELS[params.sensor].sigma(
-                        np.linalg.norm(raw[f.raw] - o, axis=1)
-                    )
-                    along = cylinder_fit.refine_along_rays(raw[f.raw], o, sigma, refit)
-                    # the geometric fit reads thin radii up to ~30 % small; a ray fit far
-                    # from it is the noise speaking (a 2 cm post at 3 m), not a correction
-                    if abs(along["radius"] - refit["radius"]) <= 0.5 * refit["radius"]:
-                        refit = along
-            lo, hi = _radii(f.shape, params.radius_range_m, params)
-            if lo <= refit["radius"] <= hi:
-                f.params = refit
+        _final_refit(f, raw, origins, params, free=free, eps_raw=eps_raw)
     for new_id, f in enumerate(kept):
         primitives.append(
             build_primitive(
@@ -722,6 +705,119 @@ def extract_primitives(
     notify("done", 1.0)
     stats = {"n_voxels": len(vox), "n_segments": len(seg_ids), "floor_height": h0}
     return Extraction(tuple(primitives), labels, seg_out, timings, params, stats)
+
+
+#: Cylinders whose geometric refit is at most this thick get the thin-cylinder ray refit
+#: (`_thin_refit`): up to here the radius is within a few σ of the range noise at 1-3 m.
+THIN_REFIT_RADIUS_M = 0.03
+
+
+def _final_refit(
+    f: _Found,
+    raw: np.ndarray,
+    origins: np.ndarray | None,
+    params: ExtractParams,
+    *,
+    free: np.ndarray | None = None,
+    eps_raw: np.ndarray | None = None,
+) -> None:
+    """Refit ``f.params`` on the raw points ``f.raw`` (in place).
+
+    Planes: robust TLS on ``f.raw`` and the unlabelled raw points ``free`` within the plane's
+    inlier threshold ``eps_raw`` and its extent (`_plane_support`). Cylinders and spheres: a
+    geometric refit; then, for cylinders whose
+    points record their sensor (``origins``), the maximum-likelihood refit along the sensor
+    rays, on a support gathered by ray geometry from ``f.raw`` and the unlabelled raw points
+    ``free`` when the cylinder is thin (`_thin_refit`).
+    """
+    if len(f.raw) < 50:
+        return
+    if f.shape == "plane":
+        f.params = plane_fit.refine_robust(raw[f.raw], f.params)
+        idx = _plane_support(f, raw, free, eps_raw)  # about the refitted plane
+        if len(idx) - len(f.raw) >= max(20, 0.02 * len(f.raw)):  # else the same plane
+            f.params = plane_fit.refine_robust(raw[idx], f.params)
+        return
+    mod = ransac.SHAPES[f.shape]
+    refit = mod.refine(raw[f.raw], np.zeros((len(f.raw), 3)), f.params)
+    if f.shape == "cylinder" and origins is not None and np.isfinite(origins[f.raw]).all():
+        # the thinner of the RANSAC and the geometric fit starts it: clutter inflates a
+        # geometric refit (a 2 cm rail read as 4.4 cm), noise only shrinks it
+        start = refit if refit["radius"] <= f.params["radius"] else f.params
+        thin = _thin_refit(f, raw, origins, free, start, params)
+        if thin is not None:
+            refit = thin
+        else:
+            o = origins[f.raw]
+            sigma = NOISE_MODELS[params.sensor].sigma(np.linalg.norm(raw[f.raw] - o, axis=1))
+            along = cylinder_fit.refine_along_rays(raw[f.raw], o, sigma, refit)
+            # the geometric fit reads thin radii up to ~30 % small; a ray fit far
+            # from it is the noise speaking (a 2 cm post at 3 m), not a correction
+            if abs(along["radius"] - refit["radius"]) <= 0.5 * refit["radius"]:
+                refit = along
+    lo, hi = _radii(f.shape, params.radius_range_m, params)
+    # The range bounds hypotheses; a refit may measure a hypothesis at the bound a little
+    # beyond it (a 1 cm handle at 0.98 cm, where RANSAC could only return >= 1 cm): only a
+    # refit far outside, a collapse or a runaway, keeps the hypothesis.
+    if 0.8 * lo <= refit["radius"] <= 1.25 * hi:
+        f.params = refit
+
+
+def _plane_support(f: _Found, raw, free, eps_raw) -> np.ndarray:
+    """``f.raw`` and the unlabelled raw points within the plane's threshold and in the
+    rectangle its own points span (in a basis of the plane).
+
+    The points a plane loses are not a random sample: at 3 m (σ ≈ 1.7 cm, depth steps of
+    2.9 cm) those that noise put beyond the threshold of the fit as it stood during
+    assignment stay unlabelled, and a refit without them tilts (a 0.55 m box side seen at
+    3 m: 2.1° off on its own points, 0.7° with them).
+    """
+    if free is None or eps_raw is None or not len(free):
+        return f.raw
+    normal = np.asarray(f.params["normal"], dtype=np.float64)
+    dist = raw[free] @ normal + f.params["offset"]
+    near = free[np.abs(dist) <= eps_raw[free]]
+    if not len(near):
+        return f.raw
+    u, v = cylinder_fit.orthonormal(normal)
+    basis = np.stack([u, v], axis=1)
+    own = raw[f.raw[:: max(1, len(f.raw) // 20000)]] @ basis
+    lo, hi = own.min(axis=0), own.max(axis=0)
+    q = raw[near] @ basis
+    near = near[np.all((q >= lo) & (q <= hi), axis=1)]
+    return np.concatenate([f.raw, near])
+
+
+def _thin_refit(f: _Found, raw, origins, free, start: dict, params: ExtractParams) -> dict | None:
+    """`cylinder.refine_thin_along_rays` of a thin cylinder, or None (not thin, or the result
+    is implausible: radius beyond half or twice the starting one, axis turned over 10°).
+
+    Candidates are the fit's raw points and the unlabelled ones (``free``) in its bounding box
+    grown by 5 cm: the silhouette points an inlier test against a too-thin fit dropped are
+    unlabelled, not lost to another fit.
+    """
+    radius = float(start["radius"])
+    if radius > THIN_REFIT_RADIUS_M:
+        return None
+    own = raw[f.raw]
+    cand = np.zeros(0, dtype=np.intp)
+    if free is not None and len(free):
+        lo, hi = own.min(axis=0) - 0.05, own.max(axis=0) + 0.05
+        q = raw[free, 0]  # x first: most free points are far off, and one column is cheap
+        near = free[(q >= lo[0]) & (q <= hi[0])]
+        q = raw[near]
+        cand = near[np.all((q >= lo) & (q <= hi), axis=1)]
+        cand = cand[np.isfinite(origins[cand]).all(axis=1)]
+    idx = np.concatenate([f.raw, cand])
+    pts, org = raw[idx], origins[idx]
+    sigma = NOISE_MODELS[params.sensor].sigma(np.linalg.norm(pts - org, axis=1))
+    members = np.zeros(len(idx), dtype=bool)
+    members[: len(f.raw)] = True
+    fit, _ = cylinder_fit.refine_thin_along_rays(pts, org, sigma, start, members=members)
+    turn = abs(float(np.dot(fit["axis"], start["axis"])))
+    if not 0.5 * radius <= fit["radius"] <= 2.0 * radius or turn < np.cos(np.deg2rad(10.0)):
+        return None
+    return fit
 
 
 def _similar(a: _Found, b: _Found, tol_m: float, max_angle_deg: float = 10.0) -> bool:

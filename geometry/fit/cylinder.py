@@ -15,7 +15,8 @@ N_SAMPLES = 2
 NAME = "cylinder"
 
 
-def _orthonormal(axis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def orthonormal(axis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Two unit vectors completing the unit vector(s) ``axis`` (..., 3) to a right-handed basis."""
     helper = np.where(np.abs(axis[..., :1]) < 0.9, [1.0, 0.0, 0.0], [0.0, 1.0, 0.0])
     u = np.cross(axis, helper)
     u /= np.maximum(np.linalg.norm(u, axis=-1, keepdims=True), 1e-12)  # zero axis: rejected later
@@ -30,7 +31,7 @@ def from_samples(
     length = np.linalg.norm(axis, axis=1)
     ok = length > 0.05  # normals nearly parallel: no axis
     axis = axis / np.where(ok, length, 1.0)[:, None]
-    u, v = _orthonormal(axis)
+    u, v = orthonormal(axis)
     # 2-D lines p_i + t n_i in the (u, v) plane; solve p0 + t0 n0 = p1 + t1 n1
     p2 = np.stack([np.einsum("ksj,kj->ks", p, u), np.einsum("ksj,kj->ks", p, v)], axis=-1)
     n2 = np.stack([np.einsum("ksj,kj->ks", n, u), np.einsum("ksj,kj->ks", n, v)], axis=-1)
@@ -101,7 +102,7 @@ def refine(
         points = points[idx]
     a0 = np.asarray(params["axis"], dtype=np.float64)
     centre = params["point"] + ((points - params["point"]) @ a0).mean() * a0
-    u0, v0 = _orthonormal(a0)
+    u0, v0 = orthonormal(a0)
     local = points - centre
     x0 = np.array([0.0, 0.0, 0.0, 0.0, params["radius"]])  # start at the hypothesis
 
@@ -135,10 +136,108 @@ def refine(
     # Robust (soft L1) loss scaled to the residuals' own spread: clutter at a pipe's mouth or
     # a patch of an adjacent surface must not inflate the radius.
     scale = max(1.4826 * float(np.median(np.abs(fun(x0)))), 1e-4)
-    sol = least_squares(
-        fun, x0, jac=jac, method="trf", loss="soft_l1", f_scale=scale, max_nfev=100
-    )
+    sol = least_squares(fun, x0, jac=jac, method="trf", loss="soft_l1", f_scale=scale, max_nfev=100)
     return _solution(sol.x, a0, u0, v0, centre, params)
+
+
+def _ray_residuals(ray, measured, rel, inv_sigma, a0, u0, v0):
+    """The residual function of `refine_along_rays` for unit rays ``ray`` from sensors at
+    ``rel`` (relative to the reference axis point) with measured ranges ``measured``."""
+
+    def fun(x: np.ndarray) -> np.ndarray:
+        axis = a0 + x[0] * u0 + x[1] * v0
+        axis = axis / np.sqrt(axis @ axis)
+        w = rel - (x[2] * u0 + x[3] * v0)  # sensor relative to the axis point
+        dp = ray - np.outer(ray @ axis, axis)  # components across the axis
+        wp = w - np.outer(w @ axis, axis)
+        a = np.maximum(np.einsum("ij,ij->i", dp, dp), 1e-12)
+        b = np.einsum("ij,ij->i", dp, wp)
+        t_close = -b / a  # range of the ray's closest approach to the axis
+        miss2 = np.einsum("ij,ij->i", wp, wp) - b * b / a  # squared closest distance
+        disc = x[4] ** 2 - miss2
+        hit = disc >= 0.0
+        half = np.sqrt(np.maximum(disc, 0.0) / a)
+        t_hit = t_close - half  # the first crossing in front of the sensor: the near wall of
+        t_hit = np.where(t_hit > 0.0, t_hit, t_close + half)  # a pipe, the far one of a tunnel
+        along = np.where(hit, measured - t_hit, measured - t_close) * inv_sigma
+        off = np.where(hit, 0.0, np.sqrt(np.maximum(miss2, 0.0)) - x[4]) * 3.0 * inv_sigma
+        return np.concatenate([along, off])
+
+    return fun
+
+
+def _ray_jacobian(ray, measured, rel, inv_sigma, a0, u0, v0):
+    """Analytic Jacobian of `_ray_residuals` (same arguments), (2N, 5).
+
+    With a the unit axis, w the sensor relative to the axis point and r the unit ray:
+    A = 1 - (r.a)^2, B = r.w - (r.a)(w.a), C = |w|^2 - (w.a)^2; the closest approach is at
+    range -B/A, the squared miss distance is C - B^2/A and the hit lies half =
+    sqrt((R^2 - miss^2)/A) before (or after) it. a depends on x0, x1 through
+    da = (I - a a^T) u0 / |a_raw|; w on x2, x3 through dw = -u0, -v0.
+    """
+    n = len(ray)
+
+    def jac(x: np.ndarray) -> np.ndarray:
+        raw = a0 + x[0] * u0 + x[1] * v0
+        norm = np.sqrt(raw @ raw)
+        axis = raw / norm
+        g = [(u0 - (axis @ u0) * axis) / norm, (v0 - (axis @ v0) * axis) / norm]
+        radius = x[4]
+        w = rel - (x[2] * u0 + x[3] * v0)
+        ra, wa = ray @ axis, w @ axis
+        a = np.maximum(1.0 - ra * ra, 1e-12)
+        b = np.einsum("ij,ij->i", ray, w) - ra * wa
+        c = np.einsum("ij,ij->i", w, w) - wa * wa
+        t_close = -b / a
+        miss2 = np.maximum(c - b * b / a, 0.0)
+        disc = radius * radius - miss2
+        hit = disc >= 0.0
+        half = np.sqrt(np.maximum(disc, 0.0) / a)
+        far = hit & (t_close - half <= 0.0)  # the far wall: the sensor is inside
+        sign = np.where(far, 1.0, -1.0)  # t = t_close + sign * half on a hit
+        half_safe = np.maximum(half, 1e-9)
+        miss = np.maximum(np.sqrt(miss2), 1e-12)
+        dp = ray - ra[:, None] * axis
+        wp = w - wa[:, None] * axis
+        out = np.zeros((2 * n, 5))
+        for k in range(4):
+            if k < 2:  # axis tilt
+                rg, wg = ray @ g[k], w @ g[k]
+                da = -2.0 * ra * rg
+                db = -(wa * rg + ra * wg)
+                dc = -2.0 * wa * wg
+            else:  # axis point shift: dw = -u0 or -v0
+                e = u0 if k == 2 else v0
+                da = np.zeros(n)
+                db = -(dp @ e)
+                dc = -2.0 * (wp @ e)
+            dt_close = -db / a + b * da / (a * a)
+            dm2 = dc - 2.0 * b * db / a + b * b * da / (a * a)
+            dhalf = (-dm2 / a - disc * da / (a * a)) / (2.0 * half_safe)
+            dt = np.where(hit, dt_close + sign * dhalf, dt_close)
+            out[:n, k] = -dt * inv_sigma
+            out[n:, k] = np.where(hit, 0.0, dm2 / (2.0 * miss)) * 3.0 * inv_sigma
+        dt_r = np.where(hit, sign * radius / (a * half_safe), 0.0)
+        out[:n, 4] = -dt_r * inv_sigma
+        out[n:, 4] = np.where(hit, 0.0, -3.0 * inv_sigma)
+        return out
+
+    return jac
+
+
+def _ray_setup(points, origins, sigma_m, params, max_points):
+    if len(points) > max_points:
+        idx = np.random.default_rng(0).choice(len(points), max_points, replace=False)
+        points, origins, sigma_m = points[idx], origins[idx], sigma_m[idx]
+    a0 = np.asarray(params["axis"], dtype=np.float64)
+    centre = params["point"] + ((points - params["point"]) @ a0).mean() * a0
+    u0, v0 = orthonormal(a0)
+    ray = points - origins
+    measured = np.linalg.norm(ray, axis=1)
+    ray /= np.maximum(measured, 1e-12)[:, None]
+    rel = origins - centre
+    inv_sigma = 1.0 / np.maximum(sigma_m, 1e-4)
+    return ray, measured, rel, inv_sigma, a0, u0, v0, centre
 
 
 def refine_along_rays(
@@ -170,44 +269,199 @@ def refine_along_rays(
     params : dict
         Starting cylinder (``axis``, ``point``, ``radius``), e.g. from `refine`.
     """
-    if len(points) > max_points:
-        idx = np.random.default_rng(0).choice(len(points), max_points, replace=False)
-        points, origins, sigma_m = points[idx], origins[idx], sigma_m[idx]
-    a0 = np.asarray(params["axis"], dtype=np.float64)
-    centre = params["point"] + ((points - params["point"]) @ a0).mean() * a0
-    u0, v0 = _orthonormal(a0)
-    ray = points - origins
-    measured = np.linalg.norm(ray, axis=1)
-    ray /= np.maximum(measured, 1e-12)[:, None]
-    rel = origins - centre
-    inv_sigma = 1.0 / np.maximum(sigma_m, 1e-4)
+    ray, measured, rel, inv_sigma, a0, u0, v0, centre = _ray_setup(
+        points, origins, sigma_m, params, max_points
+    )
     x0 = np.array([0.0, 0.0, 0.0, 0.0, params["radius"]])
-
-    def fun(x: np.ndarray) -> np.ndarray:
-        axis = a0 + x[0] * u0 + x[1] * v0
-        axis = axis / np.sqrt(axis @ axis)
-        w = rel - (x[2] * u0 + x[3] * v0)  # sensor relative to the axis point
-        dp = ray - np.outer(ray @ axis, axis)  # components across the axis
-        wp = w - np.outer(w @ axis, axis)
-        a = np.maximum(np.einsum("ij,ij->i", dp, dp), 1e-12)
-        b = np.einsum("ij,ij->i", dp, wp)
-        t_close = -b / a  # range of the ray's closest approach to the axis
-        miss2 = np.einsum("ij,ij->i", wp, wp) - b * b / a  # squared closest distance
-        disc = x[4] ** 2 - miss2
-        hit = disc >= 0.0
-        half = np.sqrt(np.maximum(disc, 0.0) / a)
-        t_hit = t_close - half  # the first crossing in front of the sensor: the near wall of
-        t_hit = np.where(t_hit > 0.0, t_hit, t_close + half)  # a pipe, the far one of a tunnel
-        along = np.where(hit, measured - t_hit, measured - t_close) * inv_sigma
-        off = np.where(hit, 0.0, np.sqrt(np.maximum(miss2, 0.0)) - x[4]) * 3.0 * inv_sigma
-        return np.concatenate([along, off])
-
-    sol = least_squares(fun, x0, method="trf", loss="cauchy", f_scale=2.0, max_nfev=100)
+    args = (ray, measured, rel, inv_sigma, a0, u0, v0)
+    kw = {"method": "trf", "loss": "cauchy", "f_scale": 2.0, "max_nfev": 100}
+    sol = least_squares(_ray_residuals(*args), x0, jac=_ray_jacobian(*args), **kw)
     # a second solve without the points the first leaves beyond 3 σ (a post's top, a patch of
     # the surface behind): the Cauchy loss bounds their pull but does not remove it
     res = np.abs(sol.fun).reshape(2, -1).max(axis=0)
     keep = res <= 3.0
     if 20 <= keep.sum() < len(keep):
-        ray, measured, rel, inv_sigma = ray[keep], measured[keep], rel[keep], inv_sigma[keep]
-        sol = least_squares(fun, sol.x, method="trf", loss="cauchy", f_scale=2.0, max_nfev=100)
+        args = (ray[keep], measured[keep], rel[keep], inv_sigma[keep], a0, u0, v0)
+        sol = least_squares(_ray_residuals(*args), sol.x, jac=_ray_jacobian(*args), **kw)
     return _solution(sol.x, a0, u0, v0, centre, params)
+
+
+def _ray_solve(
+    points, origins, sigma_m, params, *, max_points: int, max_nfev: int, tol: float
+) -> dict:
+    """One Cauchy-loss solve of the `refine_along_rays` problem (no trimming)."""
+    ray, measured, rel, inv_sigma, a0, u0, v0, centre = _ray_setup(
+        points, origins, sigma_m, params, max_points
+    )
+    x0 = np.array([0.0, 0.0, 0.0, 0.0, params["radius"]])
+    args = (ray, measured, rel, inv_sigma, a0, u0, v0)
+    sol = least_squares(
+        _ray_residuals(*args),
+        x0,
+        jac=_ray_jacobian(*args),
+        method="trf",
+        loss="cauchy",
+        f_scale=2.0,
+        max_nfev=max_nfev,
+        ftol=tol,
+        xtol=tol,
+    )
+    return _solution(sol.x, a0, u0, v0, centre, params)
+
+
+def ray_offsets(
+    points: np.ndarray, origins: np.ndarray, params: dict
+) -> tuple[np.ndarray, np.ndarray]:
+    """Where each point's sensor ray passes the cylinder.
+
+    Parameters
+    ----------
+    points, origins : (N, 3) arrays
+        Points and the sensor position each was measured from, m.
+    params : dict
+        The cylinder (``axis``, ``point``, ``radius``).
+
+    Returns
+    -------
+    miss_m : (N,) array
+        Closest distance between the ray and the axis, m. It depends on the pixel, not on the
+        measured range, so it carries no range noise: a ray with ``miss_m > radius`` cannot
+        have seen the cylinder.
+    range_residual_m : (N,) array
+        Measured range minus the range at which the ray first meets the cylinder (the far
+        wall when the sensor is inside), or minus the range of its closest approach to the
+        axis when it misses, m.
+    """
+    axis, radius = np.asarray(params["axis"], dtype=np.float64), float(params["radius"])
+    ray = points - origins
+    measured = np.linalg.norm(ray, axis=1)
+    ray = ray / np.maximum(measured, 1e-12)[:, None]
+    w = origins - params["point"]
+    dp = ray - np.outer(ray @ axis, axis)
+    wp = w - np.outer(w @ axis, axis)
+    a = np.maximum(np.einsum("ij,ij->i", dp, dp), 1e-12)
+    b = np.einsum("ij,ij->i", dp, wp)
+    t_close = -b / a
+    miss2 = np.maximum(np.einsum("ij,ij->i", wp, wp) - b * b / a, 0.0)
+    disc = radius * radius - miss2
+    half = np.sqrt(np.maximum(disc, 0.0) / a)
+    t_hit = t_close - half
+    t_hit = np.where(t_hit > 0.0, t_hit, t_close + half)
+    return np.sqrt(miss2), measured - np.where(disc >= 0.0, t_hit, t_close)
+
+
+def refine_thin_along_rays(
+    points: np.ndarray,
+    origins: np.ndarray,
+    sigma_m: np.ndarray,
+    params: dict,
+    *,
+    members: np.ndarray,
+    end_trim_m: float = 0.03,
+    max_miss: float = 2.0,
+    window_sigmas: float = 4.0,
+    rounds: int = 2,
+    silhouette_quantile: float = 0.995,
+    max_points: int = 1500,
+) -> tuple[dict, np.ndarray]:
+    """Ray refit of a thin cylinder on a support chosen by ray geometry, not by the old fit.
+
+    Near the silhouette of a cylinder whose radius is about the range noise (a 2 cm post at
+    2-3 m, a 1 cm handle), which points an inlier test keeps depends on the noise: a fit whose
+    radius came out 40 % small keeps the silhouette points that noise pulled onto it and drops
+    the others, and a ray fit on that biased sample reads radii 20-30 % large. So each round
+    (1) gathers, from the candidate ``points``, those whose ray passes within ``max_miss``
+    radii of the axis (a noise-free test) and whose range lies within ``window_sigmas`` σ plus
+    one radius of the surface, between the ends of the ``members``' axial extent less
+    ``end_trim_m`` (or two radii) at each end, where the cylinder meets the floor, a rail or a
+    seat; (2) solves the ray problem of `refine_along_rays` on them; (3) drops the points
+    whose ray misses the new cylinder (a mixed pixel at the silhouette lies on a ray that
+    grazes past it, between the cylinder and the background behind: it can only widen the
+    fit) or whose range is beyond 3 σ, and solves again.
+
+    Parameters
+    ----------
+    points, origins : (N, 3) arrays
+        Candidate points (the fit's own and unlabelled ones nearby) and their sensors, m.
+    sigma_m : (N,) array
+        Range noise σ of each point, m.
+    params : dict
+        Starting cylinder (``axis``, ``point``, ``radius``), e.g. from `refine`.
+    members : (N,) bool array
+        The points the fit labels; their axial extent bounds the support.
+    end_trim_m : float
+        Least length left out at each end of that extent, m.
+    max_miss, window_sigmas : float
+        Support test: ray-to-axis distance in radii, range offset in σ (plus one radius).
+    rounds : int
+        Gather-and-solve rounds.
+    silhouette_quantile : float, in (0, 1]
+        The radius is capped at this quantile of the rays' miss distances (points within
+        2 σ in range; the silhouette bound, less the few mixed pixels beyond it) plus the
+        widest step between those distances in its upper half (the sampling's resolution).
+
+    Returns
+    -------
+    params : dict
+        The refitted cylinder.
+    support : (N,) bool array
+        The points of the last solve.
+    """
+    members = np.asarray(members, dtype=bool)
+    if members.shape != (len(points),) or not members.any():
+        raise ValueError(
+            f"members: expected a ({len(points)},) bool mask with at least one member, "
+            f"got shape {members.shape} with {int(members.sum())}"
+        )
+
+    def solve(idx: np.ndarray, start: dict) -> dict:
+        return _ray_solve(
+            points[idx], origins[idx], sigma_m[idx], start,
+            max_points=max_points, max_nfev=100, tol=1e-6,
+        )  # fmt: skip
+
+    cur = params
+    trim = max(end_trim_m, 2.0 * float(params["radius"]))
+    support = np.zeros(len(points), dtype=bool)
+    for _ in range(rounds):
+        along = (points[members] - cur["point"]) @ cur["axis"]
+        lo, hi = np.quantile(along, [0.01, 0.99]) + np.array([trim, -trim])
+        radius = float(cur["radius"])
+        miss, res = ray_offsets(points, origins, cur)
+        along = (points - cur["point"]) @ cur["axis"]
+        sel = (miss <= max_miss * radius) & (np.abs(res) <= window_sigmas * sigma_m + radius)
+        sel &= (along >= lo) & (along <= hi)
+        if sel.sum() < 20:
+            break
+        idx = np.flatnonzero(sel)
+        cur = solve(idx, cur)
+        miss, res = ray_offsets(points[idx], origins[idx], cur)
+        keep = (miss <= cur["radius"]) & (np.abs(res) <= 3.0 * sigma_m[idx])
+        if keep.sum() >= 20:
+            idx = idx[keep]
+            cur = solve(idx, cur)
+        support[:] = False
+        support[idx] = True
+    if not support.any():
+        return cur, support
+    # The silhouette caps the radius: a ray that met the cylinder passes within one radius of
+    # its axis, and that distance carries no range noise, so the radius is at most the
+    # largest miss distance among the points in range (less the mixed pixels, a few per
+    # cent, on rays grazing past the silhouette), plus the widest step between the miss
+    # distances sampled below it: a pixel grid whose columns run along the axis samples
+    # them a pixel apart, and the silhouette lies anywhere in the step beyond the last one.
+    # Where σ approaches the radius (a 2 cm post at 3 m) the range profile alone hardly
+    # constrains it.
+    miss, res = ray_offsets(points, origins, cur)
+    along = (points - cur["point"]) @ cur["axis"]
+    span = along[support]
+    near = (miss <= max_miss * cur["radius"]) & (np.abs(res) <= 2.0 * sigma_m)
+    near &= (along >= span.min()) & (along <= span.max())
+    if near.sum() >= 20:
+        d = miss[near]
+        top = float(np.quantile(d, silhouette_quantile))
+        levels = np.unique(np.round(d[(d <= top) & (d >= 0.5 * top)], 6))  # micrometres
+        step = float(np.diff(levels).max()) if len(levels) > 1 else top
+        if top + step < cur["radius"]:
+            cur = {**cur, "radius": top + step}
+    return cur, support
