@@ -11,6 +11,12 @@ Run: ``.venv/bin/python bench/attachment.py [--seeds 0,1] [--views 3] [--oracle]
 parameters were tuned on seeds 0-1 (then checked on 2-3 and 4-5); ``--oracle`` scores the
 ground-truth primitives and labels instead of extracted ones. Timings are of the attachment
 step alone, on a shared machine: noisy.
+
+``--time [--repeat 3]`` times the attachment step instead, as ``extract_primitives`` runs it,
+on bench/extract.py's scene (obstacle, 6 views, seed 0: ~1.5 M points), together with a fixed
+reference workload (an argsort of 1.5 M integers and a KD-tree of 200 k points) timed in the
+same run: the ratio of the two minima is comparable across machines and loads. Target (issue
+2): attachment <= 0.3 s.
 """
 
 import argparse
@@ -20,8 +26,9 @@ import time
 
 import numpy as np
 from afford.geometry.attachment import attachment
-from afford.geometry.extract import extract_primitives
+from afford.geometry.extract import ExtractParams, extract_primitives
 from afford.geometry.synthetic import SCENES, make_scene
+from scipy.spatial import cKDTree
 
 #: Ground-truth parts that are attached (matched with ``re.search``); every other part is free.
 ATTACHED_PARTS = re.compile(
@@ -44,13 +51,65 @@ def score(synth, primitives, labels, result):
     return rows
 
 
+def reference_workload() -> float:
+    """Seconds of a fixed workload of the kind the attachment step does (a large argsort, a
+    KD-tree build and queries), on fixed data."""
+    rng = np.random.default_rng(0)
+    keys = rng.integers(0, 2**40, 1_500_000)
+    cloud = rng.random((200_000, 3))
+    t0 = time.perf_counter()
+    np.argsort(keys)
+    cKDTree(cloud).query(cloud[:20_000], k=12)
+    return time.perf_counter() - t0
+
+
+def time_attachment(repeat: int) -> None:
+    """Time ``attachment`` on bench/extract.py's scene with the inputs extraction gives it."""
+    synth = make_scene("obstacle", n_views=6, seed=0)
+    scene = synth.scene
+    ex = extract_primitives(scene, seed=0, params=ExtractParams(attachment=False))
+    valid = np.flatnonzero(scene.valid)
+    args = (ex.primitives, scene.points[valid], ex.labels[valid], scene.up)
+    kwargs = {
+        "floor_height_m": ex.stats["floor_height"],
+        "camera_origins": scene.viewpoints() if scene.camera_origins_known else None,
+    }
+    att, ref = [], []
+    for _ in range(repeat):  # interleaved, so both see the same load
+        t0 = time.perf_counter()
+        attachment(*args, **kwargs)
+        att.append(time.perf_counter() - t0)
+        ref.append(reference_workload())
+    print(
+        json.dumps(
+            {
+                "bench": "attachment_time",
+                "scene": "obstacle",
+                "views": 6,
+                "n_points": len(valid),
+                "n_primitives": len(ex.primitives),
+                "attachment_s": [round(t, 3) for t in att],
+                "reference_s": [round(t, 3) for t in ref],
+                "attachment_min_s": round(min(att), 3),
+                "reference_min_s": round(min(ref), 3),
+                "attachment_over_reference": round(min(att) / min(ref), 3),
+            }
+        )
+    )
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--seeds", default="0,1", help="comma-separated seeds (noise and RANSAC)")
     ap.add_argument("--views", type=int, default=3)
     ap.add_argument("--scenes", default=",".join(SCENES))
     ap.add_argument("--oracle", action="store_true", help="ground-truth primitives and labels")
+    ap.add_argument("--time", action="store_true", help="time attachment on the extract scene")
+    ap.add_argument("--repeat", type=int, default=3, help="timed runs with --time")
     args = ap.parse_args()
+    if args.time:
+        time_attachment(args.repeat)
+        return
     seeds = [int(s) for s in args.seeds.split(",")]
     total = [0, 0]
     per_scene: dict[str, list[int]] = {}

@@ -47,6 +47,7 @@ as attached.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -56,8 +57,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import ConvexHull, QhullError, cKDTree
 
-from ._types import as_points, unit
-from .cluster import euclidean_clusters
+from ._types import unit
 from .noise import NOISE_MODELS
 from .primitives import Cylinder, Plane, Sphere
 
@@ -322,24 +322,44 @@ def _check_points_labels(points, labels, prims):
     ids = np.array([p.id for p in prims], dtype=np.int64)
     if len(np.unique(ids)) != len(ids):
         raise AttachmentInputError("primitives: ids are not distinct")
-    used = lab >= 0
-    pos = np.full(lab.shape, -1, dtype=np.int64)
-    if not used.any():
-        return pts, pos
-    known = np.isin(lab[used], ids)
-    if not known.all():
+    pos = _positions(lab, ids)
+    unknown = pos == -2
+    if unknown.any():
         raise AttachmentInputError(
-            f"labels: {int((~known).sum())} points carry the id of no primitive "
-            f"(e.g. {int(lab[used][~known][0])})"
+            f"labels: {int(unknown.sum())} points carry the id of no primitive "
+            f"(e.g. {int(lab[unknown][0])})"
         )
-    try:
-        as_points(pts[used], name="points")
-    except ValueError:
-        n_bad = int((~np.isfinite(pts[used]).all(axis=1)).sum())
-        raise AttachmentInputError(f"points: {n_bad} labelled points are not finite") from None
-    order = np.argsort(ids)
-    pos[used] = order[np.searchsorted(ids[order], lab[used])]
+    if not np.isfinite(pts.sum()):  # NaN is allowed where nothing is labelled
+        bad = ~np.isfinite(pts).all(axis=1) & (pos >= 0)
+        if bad.any():
+            raise AttachmentInputError(f"points: {int(bad.sum())} labelled points are not finite")
     return pts, pos
+
+
+def _positions(lab, ids):
+    """Position (0..P-1) in ``ids`` of each label; -1 for negative labels, -2 for unknown ones.
+    One table lookup when the ids are small non-negative integers, else a sorted search."""
+    pos = np.full(lab.shape, -1, dtype=np.int64)
+    if lab.size == 0:
+        return pos
+    top = int(ids.max(initial=-1))
+    if len(ids) and int(ids.min()) >= 0 and top <= 4 * lab.size + 1024:
+        table = np.full(top + 2, -2, dtype=np.int64)  # label -> position; table[-1]: -1
+        table[-1] = -1
+        table[ids] = np.arange(len(ids))
+        if int(lab.min()) < -1 or int(lab.max()) > top:
+            pos = table[np.clip(lab.astype(np.int64), -1, top)]  # below -1: unlabelled
+            pos[lab > top] = -2
+            return pos
+        return table[lab]
+    used = lab >= 0
+    if not len(ids):
+        pos[used] = -2
+        return pos
+    order = np.argsort(ids)
+    at = np.minimum(np.searchsorted(ids[order], lab[used]), len(ids) - 1)
+    pos[used] = np.where(ids[order][at] == lab[used], order[at], -2)
+    return pos
 
 
 def _floor_height(prims, up) -> float:
@@ -410,22 +430,22 @@ def _samples(prims, pts, pos, params: AttachmentParams):
     n = len(prims)
     out_p, out_o = [], []
     single = np.zeros(n)
-    used = np.flatnonzero(pos >= 0)
-    if len(used):
-        p, o = pts[used], pos[used]
-        keep, n_in_cell = _first_per_cell(p, o, params.sample_spacing_m)
-        ko = o[keep]
-        single = np.bincount(ko[n_in_cell == 1], minlength=n) / np.maximum(
-            np.bincount(ko, minlength=n), 1
-        )
-        dense = n_in_cell >= params.min_cell_points
+    has_points = np.zeros(n, bool)
+    if (pos >= 0).any():
+        cells = _first_per_cell(pts, pos, params.sample_spacing_m)
+        ko = cells.owner
+        n_cells = np.bincount(ko, minlength=n)
+        has_points = n_cells > 0
+        single = np.bincount(ko[cells.count == 1], minlength=n) / np.maximum(n_cells, 1)
+        dense = cells.count >= params.min_cell_points
         dense |= np.bincount(ko[dense], minlength=n)[ko] < 2 * params.min_part_samples
-        keep = keep[dense]
-        keep = keep[_on_own_surface(p[keep], o[keep], prims, params)]
-        keep = keep[_main_parts(p[keep], o[keep], params)]
-        out_p.append(p[keep])
-        out_o.append(o[keep])
-    has_points = np.bincount(pos[used], minlength=n) > 0
+        first, key, ko = cells.first[dense], cells.key[dense], ko[dense]
+        p = pts[first]
+        tree = functools.cache(lambda: _tree(p))  # shared by the two filters
+        on = np.flatnonzero(_on_own_surface(p, ko, prims, params, tree))
+        main = _main_parts(p, ko, key[on], on, cells.steps, params, tree)
+        out_p.append(p[on[main]])
+        out_o.append(ko[on[main]])
     for k, prim in enumerate(prims):
         model = _model_samples(prim, params) if has_points[k] else None
         if model is not None:
@@ -438,27 +458,102 @@ def _samples(prims, pts, pos, params: AttachmentParams):
     return samples[order], owner[order], single
 
 
-def _first_per_cell(p, o, cell_m):
-    """Index of the first point of each (owner, cell) and the number of points there."""
-    cell = np.floor((p - p.min(axis=0)) / cell_m).astype(np.int64)
-    dims = cell.max(axis=0) + 1
-    key = (cell[:, 0] * dims[1] + cell[:, 1]) * dims[2] + cell[:, 2]
-    if float(np.prod(dims, dtype=np.float64)) * (int(o.max(initial=0)) + 1) < 2**62:
-        order = np.argsort(o.astype(np.int64) * int(np.prod(dims)) + key)  # one int64 sort
-    else:
-        order = np.lexsort((key, o))
-    ko, kk = o[order], key[order]
-    first = np.ones(len(order), bool)
-    first[1:] = (ko[1:] != ko[:-1]) | (kk[1:] != kk[:-1])
-    return order[first], np.diff(np.append(np.flatnonzero(first), len(order)))
+@dataclass(frozen=True, eq=False)
+class _Cells:
+    """The occupied (owner, cell) pairs of a grid, in (owner, cell) order."""
+
+    first: np.ndarray  # (C,) index of one point of that owner in that cell
+    count: np.ndarray  # (C,) points of that owner there
+    owner: np.ndarray  # (C,) owner position
+    key: np.ndarray  # (C,) int64 code of (owner, cell), increasing
+    steps: np.ndarray  # (3,) code differences to the next cell along z, y and x
 
 
-def _on_own_surface(p, o, prims, params: AttachmentParams):
+def _first_per_cell(pts, pos, cell_m) -> _Cells:
+    """The (owner, cell) pairs of the labelled points (``pos >= 0``) on a ``cell_m`` grid
+    starting at their minimum corner. One padding cell per axis keeps the codes of face
+    neighbours of occupied cells from aliasing another occupied cell."""
+    labelled = pos >= 0
+    used = np.flatnonzero(labelled)
+    n_owner = int(pos.max()) + 1
+    low, top = _labelled_box(pts, labelled)
+    extent = (top - low) / cell_m
+    if not (extent < 2.0**48).all():  # cells stay sharp to well below a cell (float64)
+        raise AttachmentInputError(
+            f"points: labelled points too far apart for a {cell_m} m sample grid "
+            f"(spanning {(top - low).tolist()} m)"
+        )
+    d0, d1, d2 = (int(d) + 2 for d in extent)
+    span = float(d0) * d1 * d2
+    if span * n_owner < 2.0**62:
+        code = pos.copy()  # -> ((pos * d0 + i) * d1 + j) * d2 + k
+        step = 1 << 15  # in blocks that stay in cache, into reused buffers
+        x, ijk = np.zeros(step), np.zeros(step, np.int64)
+        with np.errstate(invalid="ignore"):  # unlabelled points may be NaN: dropped below
+            for s in range(0, len(pts), step):
+                n = min(step, len(pts) - s)
+                for axis, dim in enumerate((d0, d1, d2)):
+                    np.subtract(pts[s : s + n, axis], low[axis], out=x[:n])
+                    np.divide(x[:n], cell_m, out=x[:n])
+                    ijk[:n] = x[:n]  # >= 0 where labelled, so the cast floors
+                    code[s : s + n] *= dim
+                    code[s : s + n] += ijk[:n]
+        code = code[used]
+        # the default (unstable) argsort picks the point of each cell, as it always did here:
+        # the lowest index (a cheaper sort) moves samples, and tip angles follow them
+        at = np.argsort(code)
+    else:  # far-flung points: close the gaps between occupied cells; sorted stably, as
+        # the code before did for such grids
+        code, (d0, d1, d2) = _gapless_code(pts[used], pos[used], low, cell_m)
+        span = float(d0) * d1 * d2
+        at = np.argsort(code, kind="stable")
+    code = code[at]
+    head = np.ones(len(code), bool)
+    np.not_equal(code[1:], code[:-1], out=head[1:])
+    starts = np.flatnonzero(head)
+    key = code[starts]
+    return _Cells(
+        first=used[at[starts]],
+        count=np.diff(np.append(starts, len(code))),
+        owner=key // int(span),
+        key=key,
+        steps=np.array([1, d2, d1 * d2], dtype=np.int64),
+    )
+
+
+def _gapless_code(p, o, low, cell_m):
+    """(owner, cell) codes of points ``p`` (owners ``o``) spread too far for one code per cell
+    of their box: along each axis, gaps between occupied cells shrink to one empty cell, so
+    the order of cells and which of them are face neighbours are kept. Also the dimensions."""
+    ijk = ((p - low) / cell_m).astype(np.int64)
+    dims = []
+    for axis in range(3):
+        occupied, inverse = np.unique(ijk[:, axis], return_inverse=True)
+        ijk[:, axis] = np.cumsum(np.minimum(np.diff(occupied, prepend=occupied[0]), 2))[inverse]
+        dims.append(int(ijk[:, axis].max()) + 2)
+    if float(dims[0]) * dims[1] * dims[2] * (int(o.max()) + 1) >= 2.0**62:
+        raise AttachmentInputError(
+            f"points: too many occupied {cell_m} m sample cells to number "
+            f"({[d - 2 for d in dims]} along x, y, z)"
+        )
+    return ((o * dims[0] + ijk[:, 0]) * dims[1] + ijk[:, 1]) * dims[2] + ijk[:, 2], dims
+
+
+def _labelled_box(pts, labelled):
+    """Smallest and largest coordinates (3,) of the labelled points, one column at a time
+    (a reduction along the columns of an (N, 3) array is much slower)."""
+    low = [pts[:, axis].min(where=labelled, initial=np.inf) for axis in range(3)]
+    top = [pts[:, axis].max(where=labelled, initial=-np.inf) for axis in range(3)]
+    return np.array(low), np.array(top)
+
+
+def _on_own_surface(p, o, prims, params: AttachmentParams, tree):
     """Mask leaving out plane samples that are another plane's points: a strip of wall points
     lies within the fit threshold of a horizontal plane through a pipe's top and would join the
     pipe to the wall. Dropped: a plane sample most of whose nearest samples belong to one other
     plane, lying on that plane (within 3 noise sigmas at 1.5 m, or the sample spacing), where
-    the local surface (PCA of the neighbours) is that plane's and not its own."""
+    the local surface (PCA of the neighbours) is that plane's and not its own. ``p`` is sorted
+    by owner ``o``; ``tree()`` is a KD-tree of ``p``."""
     keep = np.ones(len(p), bool)
     k = params.normal_neighbours
     is_plane = np.array([isinstance(q, Plane) for q in prims], bool)
@@ -469,24 +564,30 @@ def _on_own_surface(p, o, prims, params: AttachmentParams):
         3.0 * float(NOISE_MODELS[params.sensor].sigma(UNKNOWN_RANGE_M)), params.sample_spacing_m
     )
     # only samples lying on another plane, inside its samples' box, can be that plane's points
+    pad = near + 3 * params.sample_spacing_m  # its samples and their neighbours
+    bounds = np.searchsorted(o, np.arange(len(prims) + 1))
+    planes = np.flatnonzero(is_plane & (np.diff(bounds) > 0))
+    q, oq = p[check], o[check]
     onto = np.zeros(len(check), bool)
-    for j in np.flatnonzero(is_plane):
-        mine = o == j
-        if not mine.any():
-            continue
-        pad = near + 3 * params.sample_spacing_m  # its samples and their neighbours
-        lo, hi = p[mine].min(axis=0) - pad, p[mine].max(axis=0) + pad
-        q = p[check]
-        onto |= (
-            (o[check] != j)
-            & (np.abs(q @ np.asarray(prims[j].normal) + prims[j].offset) <= near)
-            & (q >= lo).all(axis=1)
-            & (q <= hi).all(axis=1)
-        )
+    group = max(1, (1 << 22) // len(check))  # planes per pass: (samples, planes) stays small
+    for first in range(0, len(planes), group):
+        some = planes[first : first + group]
+        normals = np.array([prims[j].normal for j in some], dtype=np.float64)
+        offsets = np.array([prims[j].offset for j in some], dtype=np.float64)
+        on_plane = np.abs(q @ normals.T + offsets) <= near  # (samples, planes)
+        on_plane &= oq[:, None] != some[None]
+        for col, j in enumerate(some):
+            idx = np.flatnonzero(on_plane[:, col] & ~onto)
+            mine = p[bounds[j] : bounds[j + 1]]
+            inside = np.ones(len(idx), bool)
+            for axis in range(3):
+                lo, hi = mine[:, axis].min() - pad, mine[:, axis].max() + pad
+                inside &= (q[idx, axis] >= lo) & (q[idx, axis] <= hi)
+            onto[idx[inside]] = True
     check = check[onto]
     if len(check) == 0:
         return keep
-    _, nb = cKDTree(p).query(p[check], k=k, workers=-1)
+    _, nb = tree().query(p[check], k=k, workers=-1)
     mine = o[check]
     other = np.where(o[nb] != mine[:, None], o[nb], -1)
     j = other[np.arange(len(check)), np.argmax(other >= 0, axis=1)]
@@ -507,21 +608,74 @@ def _on_own_surface(p, o, prims, params: AttachmentParams):
     return keep
 
 
-def _main_parts(p, o, params: AttachmentParams):
-    """Mask of the samples in the main connected parts of their primitive: a few points on
-    the primitive's surface far from its body (flying pixels near a wall) make false contacts."""
-    keep = np.ones(len(p), bool)
-    order = np.argsort(o, kind="stable")
-    bounds = np.searchsorted(o[order], np.arange(int(o.max(initial=-1)) + 2))
-    for k in range(len(bounds) - 1):
-        idx = order[bounds[k] : bounds[k + 1]]
-        if len(idx) < 2 * params.min_part_samples:
-            continue
-        lab = euclidean_clusters(p[idx], tolerance_m=params.part_link_m)
-        sizes = np.bincount(lab)
-        small = sizes < max(params.min_part_samples, params.min_part_fraction * sizes[0])
-        keep[idx[small[lab]]] = False
+def _main_parts(p, o, key, on, steps, params: AttachmentParams, tree):
+    """Mask over the samples ``p[on]`` keeping those in the main connected parts of their
+    primitive: a few points on the primitive's surface far from its body (flying pixels near a
+    wall) make false contacts.
+
+    The parts are the Euclidean clusters of each primitive's samples (links up to
+    ``part_link_m``, as :func:`afford.geometry.cluster.euclidean_clusters`), found without
+    listing every link: samples in face-neighbouring cells (codes ``key`` + ``steps``; ``key``
+    increasing) are linked where they are close enough (always, for links longer than the
+    cells' farthest corners), then only the samples outside the largest part so found look
+    for their other links (``tree()``, a KD-tree of ``p``). A link missed that way joins two
+    samples of one part already."""
+    n = len(on)
+    keep = np.ones(n, bool)
+    if n == 0:
+        return keep
+    q, oq = p[on], o[on]
+    n_prims = int(o.max()) + 1
+    checked = np.bincount(oq, minlength=n_prims) >= 2 * params.min_part_samples
+    if not checked.any():
+        return keep
+    link_m = params.part_link_m
+    sure = link_m > 6**0.5 * params.sample_spacing_m * (1 + 1e-6)
+    rows, cols = [], []
+    for step in steps:
+        want = key + step
+        j = np.minimum(np.searchsorted(key, want), n - 1)
+        i = np.flatnonzero(key[j] == want)
+        j = j[i]
+        if not sure:
+            d = q[i] - q[j]
+            close = np.einsum("ij,ij->i", d, d) <= link_m**2 * (1 - 1e-9)  # surely a link
+            i, j = i[close], j[close]
+        rows.append(i)
+        cols.append(j)
+    comp = _components(n, rows, cols)
+    comp_owner = np.zeros(int(comp.max()) + 1, np.int64)
+    comp_owner[comp] = oq
+    by_size = np.lexsort((np.bincount(comp), comp_owner))
+    last = np.ones(len(by_size), bool)
+    last[:-1] = comp_owner[by_size[1:]] != comp_owner[by_size[:-1]]
+    largest = np.zeros(len(by_size), bool)
+    largest[by_size[last]] = True  # one per primitive
+    rest = np.flatnonzero(checked[oq] & ~largest[comp])
+    if len(rest):
+        where = np.full(len(p), -1, np.int64)
+        where[on] = np.arange(n)
+        hits = _tree(q[rest]).sparse_distance_matrix(tree(), link_m, output_type="ndarray")
+        a, found = rest[hits["i"]], hits["j"]  # all pairs within link_m, as query_pairs
+        b = where[found]
+        ok = (b >= 0) & (o[found] == oq[a])
+        comp = _components(len(comp_owner), [comp[a[ok]]], [comp[b[ok]]])[comp]
+        comp_owner = np.zeros(int(comp.max()) + 1, np.int64)
+        comp_owner[comp] = oq
+    sizes = np.bincount(comp)
+    biggest = np.zeros(n_prims)
+    np.maximum.at(biggest, comp_owner, sizes)
+    limit = np.maximum(params.min_part_samples, params.min_part_fraction * biggest)
+    keep[checked[oq] & (sizes < limit[comp_owner])[comp]] = False
     return keep
+
+
+def _components(n, rows, cols):
+    """Connected components (labels 0..) of the graph on ``n`` nodes with the given links."""
+    r = np.concatenate(rows) if rows else np.zeros(0, np.intp)
+    c = np.concatenate(cols) if cols else np.zeros(0, np.intp)
+    graph = coo_matrix((np.ones(len(r), np.int8), (r, c)), shape=(n, n))
+    return connected_components(graph, directed=False)[1]
 
 
 def _model_samples(prim, params: AttachmentParams):
@@ -560,12 +714,24 @@ def _tolerance(samples, owner, prims, camera_origins, params: AttachmentParams):
             raise AttachmentInputError(
                 f"camera_origins: expected finite (F, 3) positions, F >= 1, got shape {cams.shape}"
             )
-        z = cKDTree(cams).query(samples, workers=-1)[0] if len(samples) else np.zeros(0)
+        z = _nearest_distance(samples, cams)
     else:
         dist = np.array([p.camera_distance for p in prims], dtype=np.float64)
         dist = np.where(np.isfinite(dist) & (dist > 0), dist, UNKNOWN_RANGE_M)
         z = dist[owner]
     return params.contact_gap_m + params.contact_sigmas * NOISE_MODELS[params.sensor].sigma(z)
+
+
+def _nearest_distance(samples, cams):
+    """Distance (m) of each sample to the nearest of a few sensors: one pass per sensor (the
+    same sums as a KD-tree's), or a KD-tree for many."""
+    if len(cams) > 16 or not len(samples):
+        return cKDTree(cams).query(samples, workers=-1)[0] if len(samples) else np.zeros(0)
+    best = np.full(len(samples), np.inf)
+    for c in cams:
+        d = samples - c
+        np.minimum(best, d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] + d[:, 2] * d[:, 2], out=best)
+    return np.sqrt(best)
 
 
 def _largest_dimension(prims, params: AttachmentParams):
@@ -637,28 +803,48 @@ class _Contact:
 
 
 def _contacts(w: _World) -> list[_Contact]:
-    """Touching pairs: samples of each side within their tolerance of the other's samples."""
+    """Touching pairs: samples of each side within their tolerance of the other's samples.
+
+    Only the samples of each side inside the other's box (grown by the largest tolerance) can
+    touch it, so each pair is decided on those alone: the two KD-trees are built on them. The
+    samples of a large primitive are sorted along x once; a box then takes a run of them."""
     s, own, tol = w.samples, w.own, w.tol
     present = [k for k in range(len(own)) if len(own[k])]
     if len(present) < 2:
         return []
     reach = float(tol.max())
-    lo = np.array([s[own[k]].min(axis=0) for k in present]) - reach
-    hi = np.array([s[own[k]].max(axis=0) for k in present]) + reach
+    part = [s[own[k][0] : own[k][-1] + 1] for k in present]  # own[k]: a run of samples
+    # column by column: a reduction along the columns of an (N, 3) array is much slower
+    lo = np.array([[q[:, c].min() for c in range(3)] for q in part]) - reach
+    hi = np.array([[q[:, c].max() for c in range(3)] for q in part]) + reach
     near = np.all((lo[:, None] <= hi[None]) & (lo[None] <= hi[:, None]), axis=2)
-    trees = {}
+    by_x = {}
+
+    def inside(k: int, b: int) -> np.ndarray:
+        """Samples of primitive ``k`` (increasing) inside the box of ``present[b]``."""
+        idx = own[k]
+        if len(idx) > 4096:  # a run sorted along x picks the box's slab without a full pass
+            if k not in by_x:
+                order = np.argsort(s[idx, 0], kind="stable")
+                by_x[k] = (idx[order], s[idx[order], 0])
+            idx, x = by_x[k]
+            idx = idx[np.searchsorted(x, lo[b, 0]) : np.searchsorted(x, hi[b, 0], side="right")]
+        q = s[idx]
+        box = (q[:, 0] >= lo[b, 0]) & (q[:, 0] <= hi[b, 0])
+        for c in (1, 2):
+            box &= (q[:, c] >= lo[b, c]) & (q[:, c] <= hi[b, c])
+        return np.sort(idx[box])
+
     out = []
     for a, b in zip(*np.nonzero(np.triu(near, 1)), strict=True):
         i, j = present[a], present[b]
-        si = own[i][np.all((s[own[i]] >= lo[b]) & (s[own[i]] <= hi[b]), axis=1)]
-        sj = own[j][np.all((s[own[j]] >= lo[a]) & (s[own[j]] <= hi[a]), axis=1)]
+        si, sj = inside(i, b), inside(j, a)
         if len(si) == 0 or len(sj) == 0:
             continue
-        for k in (i, j):
-            if k not in trees:
-                trees[k] = cKDTree(s[own[k]])
-        ci = si[trees[j].query(s[si], distance_upper_bound=reach)[0] <= tol[si]]
-        cj = sj[trees[i].query(s[sj], distance_upper_bound=reach)[0] <= tol[sj]]
+        # a sample of j within `reach` of one of `si` lies in i's grown box: among `sj`
+        pi, pj = s[si], s[sj]
+        ci = si[_tree(pj).query(pi, distance_upper_bound=reach)[0] <= tol[si]]
+        cj = sj[_tree(pi).query(pj, distance_upper_bound=reach)[0] <= tol[sj]]
         if len(ci) and len(cj) and len(ci) + len(cj) >= w.params.min_contact_points:
             out.append(
                 _Contact(
@@ -902,6 +1088,24 @@ def _join_legs(w: _World, groups):
     return [np.sort(np.concatenate(v)) for v in joined.values()]
 
 
+def _unique_rows(cells):
+    """Index of the first of each distinct row of ``cells`` (N, 3) int, the rows in increasing
+    lexicographic order: ``numpy.unique(cells, axis=0, return_index=True)[1]``, from one code
+    per row."""
+    if len(cells) == 0:
+        return np.zeros(0, np.intp)
+    c = cells - cells.min(axis=0)
+    dims = c.max(axis=0) + 1
+    if float(dims[0]) * dims[1] * dims[2] >= 2.0**62:
+        return np.unique(cells, axis=0, return_index=True)[1]
+    return np.unique((c[:, 0] * dims[1] + c[:, 1]) * dims[2] + c[:, 2], return_index=True)[1]
+
+
+def _tree(p):
+    """KD-tree of ``p`` built for one use: a sliding-midpoint tree builds faster."""
+    return cKDTree(p, balanced_tree=False, compact_nodes=False)
+
+
 def _body_size(w: _World, s, *, horizontal: bool = False) -> float:
     """Largest horizontal (and, unless ``horizontal``, vertical) extent of samples ``s``, m,
     between their 2 % and 98 % quantiles."""
@@ -923,7 +1127,7 @@ def _tip_angle_deg(w: _World, g, touch) -> float:
     body = w.of(g)
     # one sample per cell: a surface fitted twice (two overlapping planes) counts once
     cell = np.floor(np.column_stack([w.flat[body], w.height[body]]) / w.params.sample_spacing_m)
-    body = body[np.unique(cell.astype(np.int64), axis=0, return_index=True)[1]]
+    body = body[_unique_rows(cell.astype(np.int64))]
     com_xy, com_h = w.flat[body].mean(axis=0), float(w.height[body].mean())
     touch = np.unique(touch)
     xy = w.flat[touch]

@@ -2,7 +2,9 @@
 
 Hand-built arrangements (sampled surfaces with 3 mm noise, models with their true
 parameters) check each rule; the generated scenes check the agreement with the ground truth on
-ground-truth primitives (all scenes) and on extracted ones (obstacle, kitchen; seed 0).
+ground-truth primitives (all scenes) and on extracted ones (obstacle, kitchen; seed 0). The
+fast paths (parts from grid links, contacts from box picks, label lookup) are checked against
+the plain computations (Euclidean clusters, contacts between whole primitives).
 """
 
 from __future__ import annotations
@@ -317,6 +319,152 @@ def test_empty_and_pointless_primitives():
 
 
 # ------------------------------------------------------------------------------------------
+# fast paths: they must give what the plain computations give
+
+
+def _clouds(seed, *, n_owners=4):
+    """Labelled points of a few rotated, noisy surfaces (a patch with holes, a tube) and stray
+    clumps near them, with unlabelled NaN points between."""
+    rng = np.random.default_rng(seed)
+    pts, lab = [], []
+    for k in range(n_owners):
+        u, v = rng.uniform(-0.6, 0.6, (2, rng.integers(3000, 9000)))
+        if k % 2:
+            surf = np.stack([u, v, 0.02 * np.sin(5 * u)], 1)
+            surf = surf[(np.abs(u) > 0.1) | (np.abs(v) > 0.15)]  # a slot: two parts or one
+        else:
+            a = np.pi * (u + 0.6)
+            surf = np.stack([0.1 * np.cos(a), 0.1 * np.sin(a), v], 1)
+        clumps = rng.normal(0, 0.01, (rng.integers(1, 6), rng.integers(2, 40), 3))
+        clumps += rng.uniform(-0.8, 0.8, (len(clumps), 1, 3))
+        q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+        cloud = np.concatenate([surf, clumps.reshape(-1, 3)]) @ q.T + rng.uniform(-0.3, 0.3, 3)
+        pts.append(cloud + rng.normal(0, 0.002, cloud.shape))
+        lab.append(np.full(len(cloud), k))
+    pts.append(np.full((7, 3), np.nan))
+    lab.append(np.full(7, -1))
+    order = rng.permutation(sum(len(x) for x in lab))
+    return np.concatenate(pts)[order], np.concatenate(lab)[order]
+
+
+@pytest.mark.parametrize("seed", range(4))
+@pytest.mark.parametrize(("spacing_m", "link_m"), [(0.02, 0.06), (0.02, 0.045), (0.01, 0.06)])
+def test_main_parts_are_those_of_euclidean_clusters(seed, spacing_m, link_m):
+    from afford.geometry import attachment as att
+    from afford.geometry.cluster import euclidean_clusters
+    from scipy.spatial import cKDTree
+
+    pts, pos = _clouds(seed)
+    params = AttachmentParams(sample_spacing_m=spacing_m, part_link_m=link_m)
+    cells = att._first_per_cell(pts, pos, spacing_m)
+    p, o = pts[cells.first], cells.owner
+    # the cells: each is one owner's, and holds its points' count
+    cell = np.floor((pts[pos >= 0] - pts[pos >= 0].min(axis=0)) / spacing_m).astype(int)
+    pairs = np.unique(np.column_stack([pos[pos >= 0], cell]), axis=0, return_counts=True)
+    assert len(p) == len(pairs[0]) and sorted(cells.count) == sorted(pairs[1])
+    assert (pos[cells.first] == o).all() and (np.diff(cells.key) > 0).all()
+    on = np.flatnonzero(np.random.default_rng(seed).random(len(p)) < 0.9)  # a filter before
+    got = att._main_parts(p, o, cells.key[on], on, cells.steps, params, lambda: cKDTree(p))
+    want = np.ones(len(on), bool)
+    for k in np.unique(o[on]):
+        idx = np.flatnonzero(o[on] == k)
+        if len(idx) < 2 * params.min_part_samples:
+            continue
+        lab = euclidean_clusters(p[on[idx]], tolerance_m=link_m)
+        sizes = np.bincount(lab)
+        want[idx] = sizes[lab] >= max(params.min_part_samples, params.min_part_fraction * sizes[0])
+    assert np.array_equal(got, want)
+    assert (~want).sum() > 0  # stray clumps were dropped
+
+
+def test_parts_join_neither_across_primitives_nor_across_the_grid_edge():
+    from afford.geometry import attachment as att
+    from scipy.spatial import cKDTree
+
+    g = np.arange(0.0, 1.0, 0.01)
+    floor = np.stack(np.meshgrid(g, g), -1).reshape(-1, 2)
+    floor = np.column_stack([floor, np.zeros(len(floor))])  # owner 0, the lowest cells
+    line = np.arange(15)[:, None] * np.array([0.025, 0, 0])
+    top = line + np.array([0.3, 0.3, 1.0])  # owner 0, the highest cells: a stray row far above
+    wall = np.stack(np.meshgrid(0.6 + g[:30], 0.5 + g[:30]), -1).reshape(-1, 2)
+    wall = np.column_stack([np.full(len(wall), 0.5), wall])  # owner 1
+    stray = line + np.array([0.3, 0.2, 0.02])  # owner 1 too, lying on the floor
+    wall = np.concatenate([wall, stray])
+    pts = np.concatenate([floor, top, wall])
+    pos = np.repeat([0, 0, 1], [len(floor), len(top), len(wall)])
+    cells = att._first_per_cell(pts, pos, 0.02)
+    p, o = pts[cells.first], cells.owner
+    on = np.arange(len(p))
+    keep = att._main_parts(p, o, cells.key, on, cells.steps, AttachmentParams(), lambda: cKDTree(p))
+    dropped = p[~keep]
+    assert len(dropped) == 30  # both rows; neither joins through the floor or the grid's edge
+    assert set(np.round(dropped[:, 2], 2)) == {1.0, 0.02}
+
+
+@pytest.mark.parametrize("n_cams", [1, 6, 40])
+def test_range_to_the_nearest_sensor_is_the_kd_tree_one(n_cams):
+    from afford.geometry import attachment as att
+    from scipy.spatial import cKDTree
+
+    rng = np.random.default_rng(n_cams)
+    samples, cams = rng.uniform(-3, 3, (5000, 3)), rng.uniform(-3, 3, (n_cams, 3))
+    want = cKDTree(cams).query(samples)[0]
+    np.testing.assert_allclose(att._nearest_distance(samples, cams), want, rtol=1e-14)
+    assert att._nearest_distance(samples[:0], cams).shape == (0,)
+
+
+@pytest.mark.parametrize("dtype", [np.int8, np.uint16, np.int32, np.int64])
+def test_labels_of_any_integer_type(dtype):
+    a = add_box(room(), 0.0, 0.5)
+    prims, pts, lab = [], [], []
+    for k, (p, m) in enumerate(a.parts.values()):
+        cls = {"plane": Plane, "cylinder": Cylinder, "sphere": Sphere}[m["type"]]
+        prims.append(cls(id=k + 3, n_points=len(p), rms=0.0, seed=0, **m))
+        pts.append(p)
+        lab.append(np.full(len(p), k + 3))
+    pts, lab = np.concatenate(pts), np.concatenate(lab)
+    lab[::50] = -1 if np.issubdtype(dtype, np.signedinteger) else 0  # 0 names no primitive
+    if not np.issubdtype(dtype, np.signedinteger):
+        with pytest.raises(AttachmentInputError, match=r"^labels: \d+ points carry the id"):
+            attachment(prims, pts, lab.astype(dtype), Z)
+        lab[::50] = 3
+    base = attachment(prims, pts, lab.astype(np.int64), Z)
+    res = attachment(prims, pts, lab.astype(dtype), Z)
+    assert res.reason == base.reason and res.free.tolist() == base.free.tolist()
+    assert base.free.tolist() == [False, False, True, True, True, True]
+    if np.issubdtype(dtype, np.signedinteger):
+        lab[::70] = -7  # any negative label means none
+        assert attachment(prims, pts, lab.astype(dtype), Z).free.tolist() == base.free.tolist()
+
+
+def test_contacts_are_the_samples_within_tolerance_of_the_other():
+    from afford.geometry import attachment as att
+    from scipy.spatial import cKDTree
+
+    a = add_pipe_on_posts(add_chair(add_box(kitchen(), 0.7, 0.4), -0.9, 0.4))
+    prims, pts, lab = [], [], []
+    for k, (p, m) in enumerate(a.parts.values()):
+        cls = {"plane": Plane, "cylinder": Cylinder, "sphere": Sphere}[m["type"]]
+        prims.append(cls(id=k, n_points=len(p), rms=0.0, seed=0, **m))
+        pts.append(p)
+        lab.append(np.full(len(p), k))
+    pts, pos = att._check_points_labels(np.concatenate(pts), np.concatenate(lab), prims)
+    w = att._world(prims, pts, pos, Z, None, AttachmentParams())
+    assert max(len(s) for s in w.own) > 4096  # the floor takes the sorted-slab path
+    got = {(c.i, c.j): (c.si.tolist(), c.sj.tolist()) for c in att._contacts(w)}
+    want, trees = {}, [cKDTree(w.samples[s]) for s in w.own]
+    for i in range(len(prims)):
+        for j in range(i + 1, len(prims)):
+            di = trees[j].query(w.samples[w.own[i]])[0]
+            dj = trees[i].query(w.samples[w.own[j]])[0]
+            ci, cj = w.own[i][di <= w.tol[w.own[i]]], w.own[j][dj <= w.tol[w.own[j]]]
+            if len(ci) and len(cj) and len(ci) + len(cj) >= 3:
+                want[(i, j)] = (ci.tolist(), cj.tolist())
+    assert got == want
+    assert len(want) >= 15
+
+
+# ------------------------------------------------------------------------------------------
 # bad input
 
 
@@ -344,6 +492,18 @@ def test_bad_input_names_the_field(small, change, field):
     prims, pts, lab = change(*small)
     with pytest.raises(AttachmentInputError, match=rf"^{field}:"):
         attachment(prims, pts, lab, Z)
+
+
+def test_far_flung_points_and_points_too_far_apart(small):
+    prims, pts, lab = small
+    base = attachment(prims, pts, lab, Z)
+    far = pts.copy()
+    far[0] = (1e11, -1e11, 1e11)  # a labelled stray far away: no code per cell of the box;
+    res = attachment(prims, far, lab, Z)  # the gaps between occupied cells are closed instead
+    assert res.reason == base.reason and res.free.tolist() == base.free.tolist()
+    far[0] = (1e15, 0.0, 0.0)
+    with pytest.raises(AttachmentInputError, match=r"^points: labelled points too far apart"):
+        attachment(prims, far, lab, Z)
 
 
 def test_bad_up_cameras_and_params(small):
