@@ -788,9 +788,47 @@ def _plane_support(f: _Found, raw, free, eps_raw) -> np.ndarray:
     return np.concatenate([f.raw, near])
 
 
+#: A thin refit may turn the axis this far from the starting fit (`_thin_refit`) ...
+THIN_REFIT_MAX_TURN_DEG = 10.0
+#: ... or further, onto the fit's points' principal direction: to within this angle, when
+#: the points are at least THIN_REFIT_MIN_ELONGATION times longer than wide (RMS spread).
+THIN_REFIT_PRINCIPAL_TOL_DEG = 5.0
+THIN_REFIT_MIN_ELONGATION = 3.0
+
+
+def _principal_direction(points: np.ndarray) -> tuple[np.ndarray, float]:
+    """Unit direction of largest spread of (N, 3) ``points`` and the ratio of the RMS
+    spreads along it and along the next direction (the elongation, >= 1)."""
+    centred = points - points.mean(axis=0)
+    w, v = np.linalg.eigh(centred.T @ centred)
+    return v[:, -1], float(np.sqrt(w[-1] / max(w[-2], 1e-18)))
+
+
+def _axis_plausible(own: np.ndarray, start_axis, new_axis) -> bool:
+    """Is a thin refit's axis a correction of ``start_axis``, not a runaway?
+
+    Within `THIN_REFIT_MAX_TURN_DEG` of the start; or, for an elongated fit, within
+    `THIN_REFIT_PRINCIPAL_TOL_DEG` of its points' principal direction and nearer to it than
+    the start: the extent of the points is evidence of the axis independent of both fits. A
+    chair leg whose RANSAC axis came out 13° off (radius 2.5 cm for 1.5 cm) is refitted to
+    2.4° from the truth, 2° from its points' direction: an 11° turn the bare angle rejected.
+    """
+    turn = abs(float(np.dot(new_axis, start_axis)))
+    if turn >= np.cos(np.deg2rad(THIN_REFIT_MAX_TURN_DEG)):
+        return True
+    direction, elongation = _principal_direction(own[:: max(1, len(own) // 5000)])
+    to_new = abs(float(np.dot(direction, new_axis)))
+    return (
+        elongation >= THIN_REFIT_MIN_ELONGATION
+        and to_new >= np.cos(np.deg2rad(THIN_REFIT_PRINCIPAL_TOL_DEG))
+        and to_new > abs(float(np.dot(direction, start_axis)))
+    )
+
+
 def _thin_refit(f: _Found, raw, origins, free, start: dict, params: ExtractParams) -> dict | None:
     """`cylinder.refine_thin_along_rays` of a thin cylinder, or None (not thin, or the result
-    is implausible: radius beyond half or twice the starting one, axis turned over 10°).
+    is implausible: radius beyond half or twice the starting one, or an axis turn that
+    `_axis_plausible` rejects).
 
     Candidates are the fit's raw points and the unlabelled ones (``free``) in its bounding box
     grown by 5 cm: the silhouette points an inlier test against a too-thin fit dropped are
@@ -814,8 +852,9 @@ def _thin_refit(f: _Found, raw, origins, free, start: dict, params: ExtractParam
     members = np.zeros(len(idx), dtype=bool)
     members[: len(f.raw)] = True
     fit, _ = cylinder_fit.refine_thin_along_rays(pts, org, sigma, start, members=members)
-    turn = abs(float(np.dot(fit["axis"], start["axis"])))
-    if not 0.5 * radius <= fit["radius"] <= 2.0 * radius or turn < np.cos(np.deg2rad(10.0)):
+    if not 0.5 * radius <= fit["radius"] <= 2.0 * radius:
+        return None
+    if not _axis_plausible(own, np.asarray(start["axis"]), np.asarray(fit["axis"])):
         return None
     return fit
 

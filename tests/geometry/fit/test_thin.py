@@ -3,6 +3,7 @@ depth pixels with range noise, grazing dropout, mixed pixels and a noise-selecte
 
 import numpy as np
 import pytest
+from afford.geometry import extract
 from afford.geometry.fit import cylinder
 from afford.geometry.noise import NOISE_MODELS
 
@@ -196,3 +197,59 @@ def test_members_must_name_some_point():
         cylinder.refine_thin_along_rays(
             pts, pts + 1.0, np.full(3, 0.005), start, members=np.zeros(3, bool)
         )
+
+
+# The final refit's plausibility guard on a thin refit's axis (`extract._axis_plausible`): a turn
+# onto the points' own direction is a correction, a turn away from it a runaway.
+
+
+def _tilted(deg: float, azimuth_deg: float = 30.0) -> np.ndarray:
+    t, a = np.deg2rad(deg), np.deg2rad(azimuth_deg)
+    return np.array([np.sin(t) * np.cos(a), np.sin(t) * np.sin(a), np.cos(t)])
+
+
+def test_a_leg_whose_ransac_axis_is_13_deg_off_gets_the_refit_axis():
+    """The chair leg of obstacle seed 2: the start (RANSAC) axis 13° off and its radius 2.5 cm
+    for 1.5 cm; the thin refit turns the axis 11-13° onto the leg. The former bare 10° guard
+    threw that refit away (returned None) and kept a fit 5.6 % thin; measured here: turn 13.1°,
+    axis 0.2° off, radius -2.1 %."""
+    radius = 0.015
+    pts, origins, label = _scene(radius, LEG_2_VIEWS, roll_deg=10.0)
+    members, free = np.flatnonzero(label == 1), np.flatnonzero(label != 1)
+    start = {"axis": _tilted(13.0), "point": np.array([0.0, 0.0, 0.5]), "radius": 0.025}
+    f = extract._Found("cylinder", dict(start), members, None, 0, 0)
+    fit = extract._thin_refit(f, pts, origins, free, start, extract.ExtractParams())
+    assert fit is not None
+    assert abs(fit["axis"] @ [0.0, 0.0, 1.0]) > np.cos(np.deg2rad(3.0))
+    assert abs(fit["radius"] / radius - 1) < 0.05
+
+
+@pytest.fixture
+def rod():
+    """2000 points of a 1.5 cm rod 0.5 m long along z."""
+    rng = np.random.default_rng(0)
+    phi = rng.uniform(0, 2 * np.pi, 2000)
+    return np.c_[0.015 * np.cos(phi), 0.015 * np.sin(phi), rng.uniform(0.0, 0.5, 2000)]
+
+
+def test_a_turn_onto_the_points_direction_is_kept(rod):
+    assert extract._axis_plausible(rod, _tilted(13.0), _tilted(1.0, 200.0))
+
+
+def test_a_turn_away_from_the_points_direction_is_refused(rod):
+    # 12° from the start and 20° off the rod: a runaway
+    assert not extract._axis_plausible(rod, _tilted(8.0), _tilted(20.0))
+    # onto a direction 6° off the rod (beyond the 5° tolerance), 23° from the start
+    assert extract.THIN_REFIT_PRINCIPAL_TOL_DEG < 6.0
+    assert not extract._axis_plausible(rod, _tilted(17.0, 210.0), _tilted(6.0))
+
+
+def test_small_turns_pass_and_a_stub_has_no_direction_to_turn_to():
+    rng = np.random.default_rng(1)
+    stub = rng.normal(size=(500, 3)) * [0.015, 0.015, 0.012]  # as wide as it is long
+    assert extract._axis_plausible(stub, _tilted(0.0), _tilted(8.0))
+    principal, elongation = extract._principal_direction(stub)
+    assert elongation < extract.THIN_REFIT_MIN_ELONGATION
+    u, _ = cylinder.orthonormal(principal)
+    turned = np.cos(np.deg2rad(12.0)) * principal + np.sin(np.deg2rad(12.0)) * u
+    assert not extract._axis_plausible(stub, principal, turned)
