@@ -12,7 +12,10 @@ one: compare minima). ``load`` is cold: the parse cache is cleared (untimed) bef
 ``parse_`` is `parse_rules` alone and ``lex_`` its tokenizer; ``lark_parse_`` is lark's own
 LALR parser building its tree for the same text, a yardstick of the machine's speed at the time
 (``load_over_lark_parse``, of the minima, compares across machines and days);
-``reload_unchanged_text`` (parse cached) is check + compile.
+``reload_unchanged_text`` (parse cached) is check + compile. ``after_load``: the worst pause
+the program then meets in its next 20 000 small allocations, with the load's objects handed to
+the oldest GC generation (``gc_promotion``, the default) and without (a middle-generation
+collection then scans them all).
 """
 
 from __future__ import annotations
@@ -23,7 +26,13 @@ import statistics
 import time
 
 import numpy as np
-from afford.engine import evaluate, evaluate_masks, load_rules_text, parse_rules
+from afford.engine import (
+    evaluate,
+    evaluate_masks,
+    load_rules_text,
+    parse_rules,
+    set_gc_promotion,
+)
 from afford.engine._check import _PARSED
 from afford.engine._eval import build_columns
 from afford.engine._fastparse import tokenize
@@ -120,6 +129,20 @@ def timed(fn, repeat: int, setup=None) -> tuple[float, float]:
     return min(times), statistics.median(times)
 
 
+def _worst_allocation_s() -> float:
+    """Seconds of the slowest of 200 batches of 100 small GC-tracked allocations."""
+    keep, worst = [], 0.0
+    for _ in range(200):
+        t0 = time.perf_counter()
+        keep.append([[j] for j in range(100)])
+        worst = max(worst, time.perf_counter() - t0)
+    return worst
+
+
+def _min_med(times: list[float]) -> tuple[float, float]:
+    return min(times), statistics.median(times)
+
+
 def figures(t: tuple[float, float], prefix: str = "") -> dict[str, float]:
     return {f"{prefix}seconds": round(t[1], 4), f"{prefix}min_seconds": round(t[0], 4)}
 
@@ -163,6 +186,21 @@ def main() -> None:
     # reload: the big file is unchanged (parse cached by content), only check + compile run
     t_re = timed(lambda: load_rules_text(text500, "bench500.aff"), args.repeat)
     print(json.dumps({"bench": "reload_unchanged_text", "affordances": 500, **figures(t_re)}))
+
+    # what the program pays after a load: the worst of 200 batches of 100 small allocations,
+    # with the load's objects handed to the oldest GC generation (the default) and without
+    for promote in (True, False):
+        set_gc_promotion(promote)
+        worst = []
+        for _ in range(args.repeat):
+            _PARSED.clear()
+            rs = load_rules_text(text500, "bench500.aff")
+            worst.append(_worst_allocation_s())
+            del rs
+        print(
+            json.dumps({"bench": "after_load", "gc_promotion": promote, **figures(_min_med(worst))})
+        )
+    set_gc_promotion(True)
 
     rs50 = load_rules_text(rule_file(50), "bench50.aff")
     prims = random_primitives(10_000)

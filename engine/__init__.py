@@ -15,7 +15,7 @@ from ._diagnostics import CODES, Diagnostic, EngineInputError, RuleError
 from ._eval import Explanation, Hypothesis, evaluate, evaluate_masks, explain
 from ._format import format_file
 from ._ontology import Ontology
-from ._parser import parse_rules
+from ._parser import parse_rules, set_gc_promotion
 
 PathLike = str | os.PathLike[str]
 
@@ -117,4 +117,5 @@ __all__ = [
     "load_rules",
     "load_rules_text",
     "parse_rules",
+    "set_gc_promotion",
 ]

@@ -301,9 +301,9 @@ _KEYWORDS = {w: w.upper() for w in KEYWORDS}
 _PUNCT = PUNCT
 
 
-#: Opt-in (process-wide GC side effect, ~7 ms on a 500-affordance load): `no_gc` hands what a
-#: large load allocated straight to the oldest GC generation (see there)
-PROMOTE_TO_OLDEST = False
+#: `no_gc` hands what a large load allocated straight to the oldest GC generation (see there);
+#: `afford.engine.set_gc_promotion(False)` turns it off
+PROMOTE_TO_OLDEST = True
 _PROMOTE_MIN_OBJECTS = 20_000
 
 
@@ -311,18 +311,22 @@ _PROMOTE_MIN_OBJECTS = 20_000
 def no_gc() -> Iterator[None]:
     """Pause the cyclic garbage collector while a rule file is parsed and compiled.
 
-    Parsing allocates ~10^5 small objects that all stay alive (tokens, nodes, closures); the
-    collector would scan them over and over for nothing. The previous state is restored, and
-    nothing collectable is lost: it is collected later.
+    Parsing allocates ~10^5 small objects that all stay alive (tokens, nodes, compiled
+    conditions); the collector would scan them over and over for nothing. The previous state is
+    restored, and nothing collectable is lost: it is collected later.
 
-    With `PROMOTE_TO_OLDEST`, a load that allocated more than `_PROMOTE_MIN_OBJECTS` objects
-    hands them to the oldest generation when it ends (``gc.freeze()`` then ``gc.unfreeze()``: two
-    list splices) instead of leaving them to a young and then a middle collection that would
-    scan them all on their way there (~7 ms for a 500-affordance file). Only the load's own
-    objects are moved: the young generations are collected (`gc.collect(1)`, the program's young
-    objects only) before the load starts. A load leaves no reference cycles, so nothing it drops
-    waits in the oldest generation (``tests/engine/test_no_gc.py``). Skipped when the program
-    froze objects of its own (``gc.get_freeze_count()``): ``unfreeze`` would release them.
+    A rule set lives as long as the program uses it, so its objects belong in the oldest
+    generation. Left to the collector they get there through a young and then a middle
+    collection that each scan all of them: for a 500-affordance file ~13 ms at the end of the
+    load and a ~20 ms pause within the program's next few thousand allocations (say, the
+    first queries after a reload). With `PROMOTE_TO_OLDEST` (the default), a load that
+    allocated more than `_PROMOTE_MIN_OBJECTS` objects hands them to the oldest generation when
+    it ends instead (``gc.freeze()`` then ``gc.unfreeze()``: two list splices). Only the load's
+    own objects move: the young generations are collected first (`gc.collect(1)`, the program's
+    young objects only, which a collection would reach soon anyway). A load leaves no reference
+    cycles, so nothing it drops waits in the oldest generation (``tests/engine/test_no_gc.py``).
+    Skipped when the program froze objects of its own (``gc.get_freeze_count()``: ``unfreeze``
+    would release them) or had the collector disabled.
     """
     was = gc.isenabled()
     promote = was and PROMOTE_TO_OLDEST and gc.get_freeze_count() == 0
@@ -337,6 +341,15 @@ def no_gc() -> Iterator[None]:
                 gc.freeze()
                 gc.unfreeze()
             gc.enable()
+
+
+def set_gc_promotion(enabled: bool) -> None:
+    """Whether large rule loads hand their objects to the oldest GC generation (default: yes).
+
+    See `no_gc`. Turn it off if the program manages the collector's generations itself.
+    """
+    global PROMOTE_TO_OLDEST
+    PROMOTE_TO_OLDEST = bool(enabled)
 
 
 @lru_cache(maxsize=1)

@@ -53,18 +53,32 @@ def test_a_load_leaves_no_cyclic_garbage():
         gc.enable()
 
 
-def test_a_large_load_goes_to_the_oldest_generation_and_nothing_else_does(monkeypatch):
-    from afford.engine import _parser
+def test_a_large_load_goes_to_the_oldest_generation_and_nothing_else_does():
+    from afford.engine._check import _PARSED
 
-    monkeypatch.setattr(_parser, "PROMOTE_TO_OLDEST", True)  # opt-in; off by default
+    _PARSED.clear()  # a cold load (an earlier test parsed this text)
     node = _Node()  # the program's garbage from before the load: collected, not promoted
     ref = weakref.ref(node)
     del node
-    ruleset = load_rules_text(_rules(400), "big.aff")
+    ruleset = load_rules_text(_rules(400), "big.aff")  # promotion is the default
     assert ref() is None  # found by the young collection run before the load
     assert any(o is ruleset for o in gc.get_objects(generation=2))
     small = load_rules_text(_rules(2), "small.aff")  # below the threshold: left to the collector
     assert not any(o is small for o in gc.get_objects(generation=2))
+
+
+def test_promotion_can_be_turned_off():
+    from afford.engine import set_gc_promotion
+    from afford.engine._check import _PARSED
+
+    _PARSED.clear()
+    set_gc_promotion(False)
+    try:
+        ruleset = load_rules_text(_rules(400), "big.aff")
+        assert not any(o is ruleset for o in gc.get_objects(generation=2))
+        assert gc.get_freeze_count() == 0
+    finally:
+        set_gc_promotion(True)
 
 
 def test_collector_is_restored_after_an_error():
