@@ -263,12 +263,16 @@ def _manifest_camera_origins(folder: Path, man: dict[str, Any]) -> npt.NDArray[n
         try:
             origins = np.asarray(listed, dtype=np.float64).reshape(-1, 3)
         except (TypeError, ValueError):
-            raise SceneReadError(man["path"], "sensor.camera_origins_world must be a list of "
-                                 "[x, y, z] triples", field="sensor.camera_origins_world") from None
+            raise SceneReadError(
+                man["path"],
+                "sensor.camera_origins_world must be a list of [x, y, z] triples",
+                field="sensor.camera_origins_world",
+            ) from None
         if np.isfinite(origins).all():
             return origins
-        raise SceneReadError(man["path"], "non-finite camera origin",
-                             field="sensor.camera_origins_world")
+        raise SceneReadError(
+            man["path"], "non-finite camera origin", field="sensor.camera_origins_world"
+        )
     poses = man["by_role"]("pose")
     if poses:
         return np.stack([read_pose(folder / f["path"])[:3, 3] for f in poses])
