@@ -33,3 +33,10 @@ def unit(v: npt.ArrayLike, *, name: str = "vector") -> Vec3:
     if not np.isfinite(n) or n < 1e-12:
         raise ValueError(f"{name}: cannot normalise {arr.tolist()}")
     return arr / n
+
+
+def row_dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise dot products (M,) of two (M, 3) arrays, summed in the order of
+    ``(a * b).sum(axis=1)`` (same bits) but column by column: a reduction along a length-3
+    axis is several times slower."""
+    return a[:, 0] * b[:, 0] + a[:, 1] * b[:, 1] + a[:, 2] * b[:, 2]

@@ -445,10 +445,17 @@ def _algorithm1(
         it_seed = _seed_for(seed, segment, iteration)
         rng = np.random.default_rng(it_seed)
         p, e, c = pts[remaining], eps[remaining], cos_min[remaining]
-        n_of = {shape: nrm[shape][remaining] for shape in shapes}
+        # one gather per distinct normals array (curved shapes share theirs; the fine pass
+        # has one for all): read-only below, so sharing the copy is safe
+        gathered = {id(nrm[shape]): nrm[shape] for shape in shapes}
+        gathered = {key: arr[remaining] for key, arr in gathered.items()}
+        n_of = {shape: gathered[id(nrm[shape])] for shape in shapes}
         m = len(remaining)
         sub = rng.choice(m, params.tau_max, replace=False) if m > params.tau_max else np.arange(m)
-        tree = cKDTree(p)
+        # sliding-midpoint splits (no median balancing, no node shrinking) build 2x faster on
+        # 250 k points and query as fast; the k nearest of a seed are the same points (only
+        # exact distance ties could order differently, and noisy centroids have none)
+        tree = cKDTree(p, balanced_tree=False, compact_nodes=False)
         fits = {}
         for shape in shapes:
             fit = ransac.best_fit(
@@ -1173,7 +1180,10 @@ def _distance_to(found: _Found, points: np.ndarray) -> np.ndarray:
 
 def _members(labels: np.ndarray, n: int):
     """``(label, indices)`` for each label 0..n-1 that occurs: one sort, not n scans."""
-    order = np.argsort(labels, kind="stable")
+    # a stable sort of 16-bit keys is a radix sort: 12 ms instead of 16 on the bench scene's
+    # 1.5 M labels (19 instead of 70 shuffled); a stable order is unique, the indices the same
+    keys = labels.astype(np.int16) if n < np.iinfo(np.int16).max else labels
+    order = np.argsort(keys, kind="stable")
     sorted_labels = labels[order]
     starts = np.searchsorted(sorted_labels, np.arange(n))
     ends = np.searchsorted(sorted_labels, np.arange(n), side="right")

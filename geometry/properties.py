@@ -8,6 +8,7 @@ from scipy.spatial import cKDTree
 
 from .fit import ransac
 from .primitives import Cylinder, Plane, Sphere
+from .voxel import column_max, column_min
 
 #: Cell of the occupancy raster that measures a plane's area, m.
 AREA_CELL_M = 0.02
@@ -32,8 +33,8 @@ def plane_region(points: np.ndarray, normal: np.ndarray) -> tuple[float, tuple, 
     uv = np.stack([q @ a1, q @ a2], axis=1)
     lo, hi = np.percentile(uv[:: max(1, len(uv) // 50000)], [0.5, 99.5], axis=0)
     extent = (float(hi[0] - lo[0]), float(hi[1] - lo[1]))
-    cells = np.floor((uv - uv.min(axis=0)) / AREA_CELL_M).astype(np.int64)
-    shape = cells.max(axis=0) + 3
+    cells = np.floor((uv - column_min(uv)) / AREA_CELL_M).astype(np.int64)
+    shape = column_max(cells) + 3
     grid = np.zeros(shape, dtype=bool)
     grid[cells[:, 0] + 1, cells[:, 1] + 1] = True
     grid = ndimage.binary_closing(grid, structure=np.ones((3, 3), bool))

@@ -19,12 +19,26 @@ def voxel_keys(
     """
     if not voxel_m > 0:
         raise ValueError(f"voxel_m must be > 0, got {voxel_m}")
-    ijk = np.floor((points - points.min(axis=0)) / voxel_m).astype(np.int64) + pad
-    dims = ijk.max(axis=0) + 1 + pad
+    q = points - column_min(points)
+    q /= voxel_m
+    ijk = np.floor(q, out=q).astype(np.int64)
+    ijk += pad
+    dims = column_max(ijk) + 1 + pad
     if float(dims[0]) * float(dims[1]) * float(dims[2]) > 2.0**62:
         span = (points.max(axis=0) - points.min(axis=0)).round(3).tolist()
         raise ValueError(f"voxel size {voxel_m} m is too small for a cloud spanning {span} m")
     return (ijk[:, 0] * dims[1] + ijk[:, 1]) * dims[2] + ijk[:, 2], dims
+
+
+def column_min(a: np.ndarray) -> np.ndarray:
+    """``a.min(axis=0)`` of an (N, D) array, column by column: the same values (a minimum is
+    exact), and several times faster than numpy's reduction over the long axis of a C array."""
+    return np.array([a[:, j].min() for j in range(a.shape[1])])
+
+
+def column_max(a: np.ndarray) -> np.ndarray:
+    """``a.max(axis=0)`` of an (N, D) array, column by column (see `column_min`)."""
+    return np.array([a[:, j].max() for j in range(a.shape[1])])
 
 
 def voxel_downsample(

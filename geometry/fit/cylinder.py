@@ -11,6 +11,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import least_squares
 
+from .._types import row_dot as _row_dot
+
 N_SAMPLES = 2
 NAME = "cylinder"
 
@@ -54,25 +56,55 @@ def from_samples(
     return {"axis": axis, "point": point, "radius": radius}, ok
 
 
+def point_terms(points: np.ndarray, normals: np.ndarray) -> dict:
+    """The terms of `residuals` that no hypothesis changes, |p|² and p·n (M,): scoring many
+    batches on the same points computes them once."""
+    return {"pp": _row_dot(points, points), "pn": _row_dot(normals, points)}
+
+
+def _along_rho(
+    params: dict, points: np.ndarray, pp: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """(K, M) offsets along the axes, v·a with v = p − c, and distances from the axes
+    (``pp``: the points' |p|², computed when not given)."""
+    axis, point = params["axis"], params["point"]
+    # In-place on the (K, M) temporaries, and per-point dot products by columns (a reduction
+    # along a length-3 axis is several times slower): same operations, same order, same bits.
+    along = axis @ points.T  # (K, M) p·a
+    along -= np.einsum("kj,kj->k", point, axis)[:, None]  # v·a = p·a − c·a
+    sq = point @ points.T
+    sq *= -2.0
+    sq += (_row_dot(points, points) if pp is None else pp)[None, :]
+    sq += (point * point).sum(axis=1)[:, None]  # |v|²
+    sq -= along * along
+    return along, np.sqrt(np.maximum(sq, 0.0, out=sq), out=sq)
+
+
+def distance(params: dict, points: np.ndarray) -> np.ndarray:
+    """Distances (K, M) to the cylinder surfaces (the first output of `residuals`)."""
+    _, rho = _along_rho(params, points)
+    return np.abs(np.subtract(rho, params["radius"][:, None], out=rho), out=rho)
+
+
 def residuals(
-    params: dict, points: np.ndarray, normals: np.ndarray
+    params: dict, points: np.ndarray, normals: np.ndarray, terms: dict | None = None
 ) -> tuple[np.ndarray, np.ndarray]:
     """Distances (K, M) to the cylinder surfaces and |cos| of normal vs radial direction.
 
     Expanded into matrix products (|v|² − (v·a)² with v = p − c, and the radial·normal term
     likewise), so K hypotheses over M points cost a few BLAS calls and no (K, M, 3) array.
+    ``terms``: `point_terms` of these points, computed when not given.
     """
-    axis, point, radius = params["axis"], params["point"], params["radius"]
-    pa = axis @ points.T  # (K, M) p·a
-    ca = np.einsum("kj,kj->k", point, axis)[:, None]  # (K, 1) c·a
-    along = pa - ca  # v·a
-    sq = (points * points).sum(axis=1)[None, :] - 2.0 * (point @ points.T)
-    sq += (point * point).sum(axis=1)[:, None]  # |v|²
-    rho = np.sqrt(np.maximum(sq - along**2, 0.0))
-    dist = np.abs(rho - radius[:, None])
-    vn = (normals * points).sum(axis=1)[None, :] - point @ normals.T  # v·n
+    terms = point_terms(points, normals) if terms is None else terms
+    axis, point = params["axis"], params["point"]
+    along, rho = _along_rho(params, points, terms["pp"])
+    dist = np.abs(rho - params["radius"][:, None])
+    vn = np.subtract(terms["pn"][None, :], point @ normals.T)  # v·n
     an = axis @ normals.T  # a·n
-    cos = np.abs(vn - along * an) / np.maximum(rho, 1e-12)
+    an *= along
+    vn -= an
+    cos = np.abs(vn, out=vn)
+    cos /= np.maximum(rho, 1e-12, out=an)
     return dist, cos
 
 

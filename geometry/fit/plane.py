@@ -24,14 +24,25 @@ def from_samples(p: np.ndarray, n: np.ndarray, cos_tol: float) -> tuple[dict, np
     return {"normal": normal, "offset": offset}, ok
 
 
+def distance(params: dict, points: np.ndarray) -> np.ndarray:
+    """Distances (K, M) to the planes (the first output of `residuals`)."""
+    dist = points @ params["normal"].T
+    dist += params["offset"]
+    return np.abs(dist, out=dist).T  # in place: no (M, K) temporaries
+
+
+def point_terms(points: np.ndarray, normals: np.ndarray) -> dict:
+    """No per-point term of `residuals` is worth keeping for a plane (see cylinder's)."""
+    return {}
+
+
 def residuals(
-    params: dict, points: np.ndarray, normals: np.ndarray
+    params: dict, points: np.ndarray, normals: np.ndarray, terms: dict | None = None
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Distances (K, M) and |cos| between point normals and the model normal (K, M)."""
-    normal = params["normal"]
-    dist = np.abs(points @ normal.T + params["offset"]).T
-    cos = np.abs(normals @ normal.T).T
-    return dist, cos
+    """Distances (K, M) and |cos| between point normals and the model normal (K, M);
+    ``terms`` is unused (the same signature as the curved shapes')."""
+    cos = normals @ params["normal"].T
+    return distance(params, points), np.abs(cos, out=cos).T
 
 
 def refine(points: np.ndarray, normals: np.ndarray, params: dict) -> dict:

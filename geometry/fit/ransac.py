@@ -43,8 +43,7 @@ def batch_of(params: dict) -> dict:
 
 def distance(shape: str, params: dict, points: np.ndarray) -> np.ndarray:
     """(M,) point-to-surface distances of one hypothesis, m."""
-    dist, _ = SHAPES[shape].residuals(batch_of(params), points, np.zeros_like(points))
-    return dist[0]
+    return SHAPES[shape].distance(batch_of(params), points)[0]
 
 
 def inlier_mask(shape: str, params: dict, points, normals, eps, cos_min) -> np.ndarray:
@@ -59,15 +58,20 @@ def msac(dist: np.ndarray, cos: np.ndarray, eps: np.ndarray, cos_min: np.ndarray
     thresholds are as loose as far-range depth noise needs; the truncated quadratic cost
     (Torr & Zisserman, "MLESAC", CVIU 2000) can.
     """
-    inl = (dist <= eps) & (cos >= cos_min)
-    gain = np.where(inl, 1.0 - (dist / eps) ** 2, 0.0)
+    inl = dist <= eps
+    inl &= cos >= cos_min
+    gain = np.divide(dist, eps)  # then 1 − gain² in place, 0 outside: no more (K, M) arrays
+    gain *= gain
+    np.subtract(1.0, gain, out=gain)
+    np.copyto(gain, 0.0, where=~inl)
     return inl, gain.sum(axis=-1)
 
 
-def score_single(shape: str, params: dict, points, normals, eps, cos_min):
-    """Inlier mask (M,) and MSAC score of one hypothesis."""
+def score_single(shape: str, params: dict, points, normals, eps, cos_min, terms=None):
+    """Inlier mask (M,) and MSAC score of one hypothesis (``terms``: the shape's
+    ``point_terms`` of these points, computed when not given)."""
     mod = SHAPES[shape]
-    dist, cos = mod.residuals(batch_of(params), points, normals)
+    dist, cos = mod.residuals(batch_of(params), points, normals, terms)
     inl, score = msac(dist[0], cos[0], eps, cos_min)
     return inl, float(score)
 
@@ -118,6 +122,7 @@ def best_fit(
     mod = SHAPES[shape]
     sp, sn, se, sc = points[sub], normals[sub], eps[sub], cos_min[sub]
     cos_tol = float(np.median(sc))
+    terms = mod.point_terms(sp, sn)  # the same subset scores every batch
     best_scores = np.zeros(0)
     best_params: list[dict] = []
     tried = 0
@@ -126,7 +131,7 @@ def best_fit(
         tried += batch
         if ok.any():
             hyp = {key: value[ok] for key, value in hyp.items()}
-            dist, cos = mod.residuals(hyp, sp, sn)
+            dist, cos = mod.residuals(hyp, sp, sn, terms)
             scores = msac(dist, cos, se, sc)[1]
             top = np.argsort(-scores)[:3]
             best_scores = np.r_[best_scores, scores[top]]
@@ -139,10 +144,11 @@ def best_fit(
     if not best_params:
         return None
     order = np.argsort(-best_scores)[:3]
+    terms = mod.point_terms(points, normals)  # for the 3 to 5 scorings on all points
     fits = []
     for k in order:
         params = best_params[int(k)]
-        mask, score = score_single(shape, params, points, normals, eps, cos_min)
+        mask, score = score_single(shape, params, points, normals, eps, cos_min, terms)
         fits.append((score, params, mask))
     score, params, mask = max(fits, key=lambda f: f[0])
     for _ in range(refine_rounds):
@@ -151,7 +157,7 @@ def best_fit(
         new = mod.refine(points[mask], normals[mask], params)
         if shape != "plane" and not radius_range[0] <= new["radius"] <= radius_range[1]:
             break
-        new_mask, new_score = score_single(shape, new, points, normals, eps, cos_min)
+        new_mask, new_score = score_single(shape, new, points, normals, eps, cos_min, terms)
         if new_score < score:
             break
         params, mask, score = new, new_mask, new_score

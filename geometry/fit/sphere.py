@@ -9,6 +9,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import least_squares
 
+from .._types import row_dot as _row_dot
+
 N_SAMPLES = 2
 NAME = "sphere"
 
@@ -40,18 +42,41 @@ def from_samples(
     return {"center": centre, "radius": radius}, ok
 
 
+def point_terms(points: np.ndarray, normals: np.ndarray) -> dict:
+    """The terms of `residuals` that no hypothesis changes, |p|² and p·n (M,): scoring many
+    batches on the same points computes them once."""
+    return {"pp": _row_dot(points, points), "pn": _row_dot(normals, points)}
+
+
+def _rho(centre: np.ndarray, points: np.ndarray, pp: np.ndarray | None = None) -> np.ndarray:
+    """(K, M) distances of the points from the centres (``pp``: the points' |p|²)."""
+    # in place on the (K, M) temporaries, per-point dot products by columns: same bits
+    sq = centre @ points.T
+    sq *= -2.0
+    sq += (_row_dot(points, points) if pp is None else pp)[None, :]
+    sq += (centre * centre).sum(axis=1)[:, None]
+    return np.sqrt(np.maximum(sq, 0.0, out=sq), out=sq)
+
+
+def distance(params: dict, points: np.ndarray) -> np.ndarray:
+    """Distances (K, M) to the spheres (the first output of `residuals`)."""
+    rho = _rho(params["center"], points)
+    return np.abs(np.subtract(rho, params["radius"][:, None], out=rho), out=rho)
+
+
 def residuals(
-    params: dict, points: np.ndarray, normals: np.ndarray
+    params: dict, points: np.ndarray, normals: np.ndarray, terms: dict | None = None
 ) -> tuple[np.ndarray, np.ndarray]:
     """Distances (K, M) to the spheres and |cos| of normal vs radial direction (as matrix
-    products: |p − c|² = |p|² − 2 p·c + |c|², (p − c)·n = p·n − c·n)."""
+    products: |p − c|² = |p|² − 2 p·c + |c|², (p − c)·n = p·n − c·n). ``terms``:
+    `point_terms` of these points, computed when not given."""
+    terms = point_terms(points, normals) if terms is None else terms
     centre = params["center"]
-    sq = (points * points).sum(axis=1)[None, :] - 2.0 * (centre @ points.T)
-    sq += (centre * centre).sum(axis=1)[:, None]
-    rho = np.sqrt(np.maximum(sq, 0.0))
+    rho = _rho(centre, points, terms["pp"])
     dist = np.abs(rho - params["radius"][:, None])
-    vn = (normals * points).sum(axis=1)[None, :] - centre @ normals.T
-    cos = np.abs(vn) / np.maximum(rho, 1e-12)
+    vn = np.subtract(terms["pn"][None, :], centre @ normals.T)
+    cos = np.abs(vn, out=vn)
+    cos /= np.maximum(rho, 1e-12, out=rho)
     return dist, cos
 
 
