@@ -226,14 +226,20 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--primitive", required=True, type=int, metavar="ID", help="primitive id")
     p.add_argument(
-        "--seed", type=int, default=0, metavar="N",
+        "--seed",
+        type=int,
+        default=0,
+        metavar="N",
         help="with a cloud SCENE: the extraction seed (use the one of your `afford extract` run)",
     )
     p.add_argument(
         "--up", default=None, metavar="X,Y,Z|auto", help="with a cloud SCENE: up direction"
     )
     p.add_argument(
-        "--scale", type=float, default=None, metavar="S",
+        "--scale",
+        type=float,
+        default=None,
+        metavar="S",
         help="with a cloud SCENE: file units to metres (0.001 for millimetres)",
     )
     p.add_argument("--json", action="store_true", help="print JSON instead of text")
