@@ -126,7 +126,7 @@ def timed(fn, repeat: int, setup=None) -> tuple[float, float]:
         result = fn()
         times.append(time.perf_counter() - t0)
         del result
-    return min(times), statistics.median(times)
+    return _min_med(times)
 
 
 def _worst_allocation_s() -> float:

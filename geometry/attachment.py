@@ -58,8 +58,9 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import ConvexHull, QhullError, cKDTree
 
 from ._types import unit
-from .noise import NOISE_MODELS
+from .noise import NOISE_MODELS, nearest_sensor_distance
 from .primitives import Cylinder, Plane, Sphere
+from .voxel import column_max, column_min
 
 Primitive = Plane | Cylinder | Sphere
 
@@ -714,24 +715,12 @@ def _tolerance(samples, owner, prims, camera_origins, params: AttachmentParams):
             raise AttachmentInputError(
                 f"camera_origins: expected finite (F, 3) positions, F >= 1, got shape {cams.shape}"
             )
-        z = _nearest_distance(samples, cams)
+        z = nearest_sensor_distance(samples, cams)
     else:
         dist = np.array([p.camera_distance for p in prims], dtype=np.float64)
         dist = np.where(np.isfinite(dist) & (dist > 0), dist, UNKNOWN_RANGE_M)
         z = dist[owner]
     return params.contact_gap_m + params.contact_sigmas * NOISE_MODELS[params.sensor].sigma(z)
-
-
-def _nearest_distance(samples, cams):
-    """Distance (m) of each sample to the nearest of a few sensors: one pass per sensor (the
-    same sums as a KD-tree's), or a KD-tree for many."""
-    if len(cams) > 16 or not len(samples):
-        return cKDTree(cams).query(samples, workers=-1)[0] if len(samples) else np.zeros(0)
-    best = np.full(len(samples), np.inf)
-    for c in cams:
-        d = samples - c
-        np.minimum(best, d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] + d[:, 2] * d[:, 2], out=best)
-    return np.sqrt(best)
 
 
 def _largest_dimension(prims, params: AttachmentParams):
@@ -814,9 +803,8 @@ def _contacts(w: _World) -> list[_Contact]:
         return []
     reach = float(tol.max())
     part = [s[own[k][0] : own[k][-1] + 1] for k in present]  # own[k]: a run of samples
-    # column by column: a reduction along the columns of an (N, 3) array is much slower
-    lo = np.array([[q[:, c].min() for c in range(3)] for q in part]) - reach
-    hi = np.array([[q[:, c].max() for c in range(3)] for q in part]) + reach
+    lo = np.array([column_min(q) for q in part]) - reach
+    hi = np.array([column_max(q) for q in part]) + reach
     near = np.all((lo[:, None] <= hi[None]) & (lo[None] <= hi[:, None]), axis=2)
     by_x = {}
 

@@ -34,7 +34,7 @@ from .cluster import euclidean_clusters, grid_components
 from .fit import cylinder as cylinder_fit
 from .fit import plane as plane_fit
 from .fit import ransac
-from .noise import NOISE_MODELS
+from .noise import NOISE_MODELS, nearest_sensor_distance
 from .normals import estimate_normals
 from .primitives import Cylinder, Plane, Sphere
 from .properties import build_primitive, floor_height
@@ -191,9 +191,7 @@ def _ranges(points, cams):
     UNKNOWN_RANGE_M everywhere, so thresholds stay at a mid-range noise level."""
     if cams is None:
         return np.full(len(points), UNKNOWN_RANGE_M)
-    if len(cams) == 1:
-        return np.linalg.norm(points - cams[0], axis=1)
-    return cKDTree(cams).query(points, workers=-1)[0]
+    return nearest_sensor_distance(points, cams)
 
 
 def _at_most(idx: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:

@@ -13,6 +13,9 @@ from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
+from scipy.spatial import cKDTree
+
+from ._types import row_dot
 
 
 @dataclass(frozen=True, slots=True)
@@ -48,3 +51,19 @@ NOISE_MODELS: dict[str, NoiseModel] = {
     "laser": NoiseModel(sigma0_m=0.004, sigma2_per_m=0.0, z0_m=0.0, quant_per_m=0.0),
     "stereo": NoiseModel(sigma0_m=0.0015, sigma2_per_m=0.003, z0_m=0.3, quant_per_m=1.0 / 300.0),
 }
+
+
+def nearest_sensor_distance(points: np.ndarray, sensors: np.ndarray) -> np.ndarray:
+    """Distance (N,) of each point to the nearest of the (F, 3) ``sensors``, m: the range whose
+    noise `NoiseModel.sigma` gives. One pass per sensor for a few (the sums a KD-tree would
+    form, so the same bits), a KD-tree for many."""
+    points = np.asarray(points, dtype=np.float64)
+    if not len(points):
+        return np.zeros(0)
+    if len(sensors) > 16:
+        return cKDTree(sensors).query(points, workers=-1)[0]
+    best = np.full(len(points), np.inf)
+    for c in sensors:
+        d = points - c
+        np.minimum(best, row_dot(d, d), out=best)
+    return np.sqrt(best)

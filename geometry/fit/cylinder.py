@@ -172,6 +172,24 @@ def refine(
     return _solution(sol.x, a0, u0, v0, centre, params)
 
 
+def _ray_crossing(ray, w, axis, radius):
+    """Where unit rays ``ray`` (N, 3) from sensors at ``w`` (relative to a point on the unit
+    ``axis``) pass a cylinder of ``radius``: the squared distance of closest approach to the
+    axis (N,), the range of that approach, the range of the first crossing in front of the
+    sensor (the near wall of a pipe, the far one of a tunnel) and whether the ray hits."""
+    dp = ray - np.outer(ray @ axis, axis)  # components across the axis
+    wp = w - np.outer(w @ axis, axis)
+    a = np.maximum(np.einsum("ij,ij->i", dp, dp), 1e-12)
+    b = np.einsum("ij,ij->i", dp, wp)
+    t_close = -b / a
+    miss2 = np.einsum("ij,ij->i", wp, wp) - b * b / a
+    disc = radius * radius - miss2
+    half = np.sqrt(np.maximum(disc, 0.0) / a)
+    t_hit = t_close - half
+    t_hit = np.where(t_hit > 0.0, t_hit, t_close + half)
+    return miss2, t_close, t_hit, disc >= 0.0
+
+
 def _ray_residuals(ray, measured, rel, inv_sigma, a0, u0, v0):
     """The residual function of `refine_along_rays` for unit rays ``ray`` from sensors at
     ``rel`` (relative to the reference axis point) with measured ranges ``measured``."""
@@ -180,17 +198,7 @@ def _ray_residuals(ray, measured, rel, inv_sigma, a0, u0, v0):
         axis = a0 + x[0] * u0 + x[1] * v0
         axis = axis / np.sqrt(axis @ axis)
         w = rel - (x[2] * u0 + x[3] * v0)  # sensor relative to the axis point
-        dp = ray - np.outer(ray @ axis, axis)  # components across the axis
-        wp = w - np.outer(w @ axis, axis)
-        a = np.maximum(np.einsum("ij,ij->i", dp, dp), 1e-12)
-        b = np.einsum("ij,ij->i", dp, wp)
-        t_close = -b / a  # range of the ray's closest approach to the axis
-        miss2 = np.einsum("ij,ij->i", wp, wp) - b * b / a  # squared closest distance
-        disc = x[4] ** 2 - miss2
-        hit = disc >= 0.0
-        half = np.sqrt(np.maximum(disc, 0.0) / a)
-        t_hit = t_close - half  # the first crossing in front of the sensor: the near wall of
-        t_hit = np.where(t_hit > 0.0, t_hit, t_close + half)  # a pipe, the far one of a tunnel
+        miss2, t_close, t_hit, hit = _ray_crossing(ray, w, axis, x[4])
         along = np.where(hit, measured - t_hit, measured - t_close) * inv_sigma
         off = np.where(hit, 0.0, np.sqrt(np.maximum(miss2, 0.0)) - x[4]) * 3.0 * inv_sigma
         return np.concatenate([along, off])
@@ -368,18 +376,8 @@ def ray_offsets(
     ray = points - origins
     measured = np.linalg.norm(ray, axis=1)
     ray = ray / np.maximum(measured, 1e-12)[:, None]
-    w = origins - params["point"]
-    dp = ray - np.outer(ray @ axis, axis)
-    wp = w - np.outer(w @ axis, axis)
-    a = np.maximum(np.einsum("ij,ij->i", dp, dp), 1e-12)
-    b = np.einsum("ij,ij->i", dp, wp)
-    t_close = -b / a
-    miss2 = np.maximum(np.einsum("ij,ij->i", wp, wp) - b * b / a, 0.0)
-    disc = radius * radius - miss2
-    half = np.sqrt(np.maximum(disc, 0.0) / a)
-    t_hit = t_close - half
-    t_hit = np.where(t_hit > 0.0, t_hit, t_close + half)
-    return np.sqrt(miss2), measured - np.where(disc >= 0.0, t_hit, t_close)
+    miss2, t_close, t_hit, hit = _ray_crossing(ray, origins - params["point"], axis, radius)
+    return np.sqrt(np.maximum(miss2, 0.0)), measured - np.where(hit, t_hit, t_close)
 
 
 def refine_thin_along_rays(

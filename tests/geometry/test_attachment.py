@@ -403,14 +403,14 @@ def test_parts_join_neither_across_primitives_nor_across_the_grid_edge():
 
 @pytest.mark.parametrize("n_cams", [1, 6, 40])
 def test_range_to_the_nearest_sensor_is_the_kd_tree_one(n_cams):
-    from afford.geometry import attachment as att
+    from afford.geometry.noise import nearest_sensor_distance
     from scipy.spatial import cKDTree
 
     rng = np.random.default_rng(n_cams)
     samples, cams = rng.uniform(-3, 3, (5000, 3)), rng.uniform(-3, 3, (n_cams, 3))
     want = cKDTree(cams).query(samples)[0]
-    np.testing.assert_allclose(att._nearest_distance(samples, cams), want, rtol=1e-14)
-    assert att._nearest_distance(samples[:0], cams).shape == (0,)
+    np.testing.assert_allclose(nearest_sensor_distance(samples, cams), want, rtol=1e-14)
+    assert nearest_sensor_distance(samples[:0], cams).shape == (0,)
 
 
 @pytest.mark.parametrize("dtype", [np.int8, np.uint16, np.int32, np.int64])
