@@ -5,6 +5,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Literal
 
+from afford.errors import AffordError
+
 from ._ast import Span
 
 Severity = Literal["error", "warning"]
@@ -87,7 +89,7 @@ def make_diagnostic(
     return Diagnostic(span.file, span.line, span.col, severity, code, message, source_line, end_col)
 
 
-class RuleError(ValueError):
+class RuleError(AffordError):
     """A rule file that cannot be loaded: carries every `Diagnostic` found (errors first)."""
 
     def __init__(self, diagnostics: list[Diagnostic]) -> None:
@@ -102,5 +104,5 @@ class RuleError(ValueError):
         return "\n".join(str(d) for d in self.diagnostics)
 
 
-class EngineInputError(ValueError):
+class EngineInputError(AffordError):
     """Bad input to `evaluate` / `explain` (unknown primitive id, wrong `extra` column...)."""

@@ -53,6 +53,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
+from afford.errors import AffordError
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import ConvexHull, QhullError, cKDTree
@@ -70,7 +71,7 @@ UNKNOWN_RANGE_M = 1.5
 _UNDECIDED, _ATTACHED, _FREE = 0, 1, 2
 
 
-class AttachmentInputError(ValueError):
+class AttachmentInputError(AffordError):
     """Bad input to :func:`attachment` (names the argument and what is wrong with it)."""
 
 

@@ -4,10 +4,12 @@ from __future__ import annotations
 
 from os import PathLike
 
+from afford.errors import AffordError
+
 __all__ = ["SceneReadError", "UnitsError"]
 
 
-class SceneReadError(ValueError):
+class SceneReadError(AffordError):
     """An input that cannot be read as a scene.
 
     ``str(err)`` is one line, ``"<path>:<line>: <message>"`` (``"<path>: <message>"`` when the

@@ -18,10 +18,12 @@ References
 
 from __future__ import annotations
 
+from afford.errors import AffordError
+
 __all__ = ["LZFError", "lzf_decompress"]
 
 
-class LZFError(ValueError):
+class LZFError(AffordError):
     """A corrupt or truncated LZF stream; the message says where it broke."""
 
 

@@ -5,13 +5,14 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 import open3d as o3d
+from afford.errors import AffordError
 
 from ..io.rgbd import Intrinsics as CameraModel  # the one pinhole model of the package
 
 __all__ = ["CameraModel", "RegisterInputError", "depth_points", "to_o3d"]
 
 
-class RegisterInputError(ValueError):
+class RegisterInputError(AffordError):
     """Bad input to registration (frame size, intrinsics, cloud file); one line naming what."""
 
 

@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 import numpy.typing as npt
+from afford.errors import AffordError
 from scipy.spatial.transform import Rotation
 
 __all__ = [
@@ -38,7 +39,7 @@ __all__ = [
 Poses = npt.NDArray[np.float64]  # (N, 4, 4) camera-to-world
 
 
-class TrajectoryFormatError(ValueError):
+class TrajectoryFormatError(AffordError):
     """A trajectory file or array is malformed; the message names the file and line."""
 
 

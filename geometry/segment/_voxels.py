@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
+from afford.errors import AffordError
 from scipy.sparse import coo_matrix
 from scipy.spatial import cKDTree
 
@@ -20,7 +21,7 @@ from .._types import Mask, Points
 from ..voxel import group_keys
 
 
-class SegmentInputError(ValueError):
+class SegmentInputError(AffordError):
     """Bad input to a segmentation function; the message names the argument and the problem."""
 
 

@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
+from afford.errors import AffordError
 
 from .._types import Mask, Points
 from ..primitives import Cylinder, Plane, Sphere
@@ -19,7 +20,7 @@ SCENES: tuple[str, ...] = tuple(BUILDERS)
 GroundTruth = Plane | Cylinder | Sphere
 
 
-class SyntheticSceneError(ValueError):
+class SyntheticSceneError(AffordError):
     """A bad argument to the synthetic scene generator (names the argument)."""
 
 

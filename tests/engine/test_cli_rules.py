@@ -1,4 +1,4 @@
-"""`afford rules ...` / `afford ontology export` through `afford.cli_rules.register`."""
+"""`afford rules ...` / `afford ontology export` through `afford.cli.rules.register`."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import argparse
 import json
 
 import pytest
-from afford.cli_rules import register
+from afford.cli.rules import register
 from engine_helpers import PRELUDE, RULES
 
 

@@ -29,6 +29,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from afford.errors import AffordError
 
 if TYPE_CHECKING:  # heavy modules are imported when used
     from afford.geometry.extract import Extraction, ExtractParams
@@ -152,11 +153,11 @@ def _parse_up(up: UpArg) -> str | tuple[float, float, float] | None:
     try:
         vec = tuple(float(p) for p in parts)
     except (TypeError, ValueError):
-        raise ValueError(f"up: expected 'auto' or three numbers x,y,z, got {up!r}") from None
+        raise AffordError(f"up: expected 'auto' or three numbers x,y,z, got {up!r}") from None
     if len(vec) != 3 or not all(math.isfinite(v) for v in vec):
-        raise ValueError(f"up: expected 'auto' or three finite numbers x,y,z, got {up!r}")
+        raise AffordError(f"up: expected 'auto' or three finite numbers x,y,z, got {up!r}")
     if math.hypot(*vec) < 1e-12:
-        raise ValueError(f"up: the zero vector has no direction ({up!r})")
+        raise AffordError(f"up: the zero vector has no direction ({up!r})")
     return vec  # type: ignore[return-value]
 
 
@@ -205,7 +206,7 @@ def _make_params(params: ExtractParams | Mapping[str, Any] | None) -> ExtractPar
     names = {f.name for f in dataclasses.fields(ExtractParams)}
     unknown = sorted(set(params) - names)
     if unknown:
-        raise ValueError(f"unknown extraction parameter(s): {', '.join(unknown)}")
+        raise AffordError(f"unknown extraction parameter(s): {', '.join(unknown)}")
     return ExtractParams(**dict(params))
 
 
@@ -257,8 +258,8 @@ def run_extract(
         The scene cannot be read (names the file, line and field).
     afford.engine.RuleError
         The rule file does not parse or check.
-    ValueError
-        Bad parameters (``up``, ``scale``, ``params``).
+    afford.errors.AffordError
+        Bad parameters (``up``, ``scale``, ``params``); every error above derives from it.
     """
     t_start = time.perf_counter()
     report = progress if progress is not None else (lambda stage, done: None)
@@ -266,12 +267,12 @@ def run_extract(
     if scale is not None and not (
         isinstance(scale, (int, float)) and math.isfinite(scale) and scale > 0
     ):
-        raise ValueError(f"scale: expected a positive number, got {scale!r}")
+        raise AffordError(f"scale: expected a positive number, got {scale!r}")
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
-        raise ValueError(f"seed: expected an integer, got {seed!r}")
+        raise AffordError(f"seed: expected an integer, got {seed!r}")
     extract_params = _make_params(params)
     if segmentation not in ("euclidean", "lccp"):
-        raise ValueError(f"segmentation: expected 'euclidean' or 'lccp', got {segmentation!r}")
+        raise AffordError(f"segmentation: expected 'euclidean' or 'lccp', got {segmentation!r}")
 
     # Rules first: a typo in the rule file should not cost a whole extraction.
     ruleset, rules_path = None, None
@@ -296,7 +297,7 @@ def run_extract(
         loaded = _load(Path(scene), up=up_arg, scale=scale, progress=report)
     else:
         if scale is not None:
-            raise ValueError("scale applies when reading a file; this scene is already loaded")
+            raise AffordError("scale applies when reading a file; this scene is already loaded")
         loaded = _with_up(scene, up_arg)
     timings["load"] = time.perf_counter() - t0
     report("load", 1.0)
@@ -322,7 +323,7 @@ def run_extract(
         # Algorithm 1 rejects the scene itself (too few valid points, ...): name the input.
         where = loaded.source.get("path") if loaded.source else None
         if type(exc) is ValueError and where and str(where) not in str(exc):
-            raise ValueError(f"{where}: {exc}") from exc
+            raise AffordError(f"{where}: {exc}") from exc
         raise
     for stage, seconds in dict(getattr(extraction, "timings_s", {}) or {}).items():
         if stage in ("load", "total", "rules"):

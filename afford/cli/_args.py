@@ -6,8 +6,10 @@ import argparse
 import math
 from pathlib import Path
 
+from afford.errors import AffordError
 
-class CliError(ValueError):
+
+class CliError(AffordError):
     """A usage problem found by the CLI itself (an output folder that does not exist, ...)."""
 
 

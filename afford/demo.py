@@ -23,6 +23,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from afford.errors import AffordError
 from afford.extract import ExtractResult, jsonable, run_extract
 
 DEFAULT_SCENE = "obstacle"
@@ -117,12 +118,12 @@ def run_demo(
 
     names = list(getattr(synthetic, "SCENES", []))
     if names and scene not in names:
-        raise ValueError(f"--scene: unknown scene {scene!r}; choose from {', '.join(names)}")
+        raise AffordError(f"--scene: unknown scene {scene!r}; choose from {', '.join(names)}")
     if isinstance(views, bool) or not isinstance(views, int) or views < 1:
-        raise ValueError(f"--views: expected a positive integer, got {views!r}")
+        raise AffordError(f"--views: expected a positive integer, got {views!r}")
     out = Path(out)
     if not out.parent.is_dir():
-        raise ValueError(f"--out {out}: folder {out.parent} does not exist")
+        raise AffordError(f"--out {out}: folder {out.parent} does not exist")
     out.mkdir(exist_ok=True)
 
     report = progress if progress is not None else (lambda stage, done: None)

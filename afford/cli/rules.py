@@ -13,6 +13,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from afford.errors import AffordError
+
 DEFAULT_RULES = "table1.aff"  # built-in, see afford.resources.builtin_rules
 
 
@@ -89,9 +91,9 @@ def _primitives_from_json(path: str) -> tuple[list[Any], tuple[float, float, flo
     try:
         data = json.loads(Path(path).read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise ValueError(f"{path}: cannot read extract JSON: {exc}") from None
+        raise AffordError(f"{path}: cannot read extract JSON: {exc}") from None
     if not isinstance(data, dict) or not str(data.get("schema", "")).startswith("afford.extract/"):
-        raise ValueError(f"{path}: not an afford.extract JSON (field `schema`)")
+        raise AffordError(f"{path}: not an afford.extract JSON (field `schema`)")
     kinds = {"plane": Plane, "cylinder": Cylinder, "sphere": Sphere}
     prims = []
     for k, item in enumerate(data.get("primitives", [])):
@@ -101,10 +103,10 @@ def _primitives_from_json(path: str) -> tuple[list[Any], tuple[float, float, flo
             params = {k: float("nan") if v is None else v for k, v in item["params"].items()}
             prims.append(cls(id=item["id"], n_points=item["n_points"], **params))
         except KeyError as exc:
-            raise ValueError(f"{path}: primitives[{k}]: missing or unknown field {exc}") from None
+            raise AffordError(f"{path}: primitives[{k}]: missing or unknown field {exc}") from None
         except (TypeError, ValueError) as exc:
             first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-            raise ValueError(f"{path}: primitives[{k}]: {first}") from None
+            raise AffordError(f"{path}: primitives[{k}]: {first}") from None
     up = tuple(float(x) for x in data.get("up", (0.0, 0.0, 1.0)))
     return prims, up  # type: ignore[return-value]
 

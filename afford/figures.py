@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import numpy.typing as npt
+from afford.errors import AffordError
 
 if TYPE_CHECKING:
     from afford.geometry.scene import Scene
@@ -165,7 +166,7 @@ def render_views(
     if point_index is not None:
         idx = np.intersect1d(idx, point_index)
     if idx.size == 0:
-        raise ValueError("nothing to draw: the scene has no valid points")
+        raise AffordError("nothing to draw: the scene has no valid points")
     if idx.size > max_points:
         idx = np.sort(np.random.default_rng(seed).choice(idx, size=max_points, replace=False))
     pts = pts_all[idx]
@@ -223,7 +224,7 @@ def _figure(
 def _check_labels(scene: Scene, labels: npt.ArrayLike, what: str) -> np.ndarray:
     arr = np.asarray(labels)
     if arr.shape != (scene.n_points,):
-        raise ValueError(
+        raise AffordError(
             f"{what}: expected one entry per input point ({scene.n_points}), got shape {arr.shape}"
         )
     return arr.astype(np.int64, copy=False)

@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from afford._args import check_output, positive_float, positive_int
+from afford.cli._args import check_output, positive_float, positive_int
 
 PROG = "afford register"
 
@@ -288,23 +288,3 @@ def _run_pair(a: Path, b: Path, args: argparse.Namespace) -> int:
             + "\n"
         )
     return 0
-
-
-def main(argv: list[str] | None = None) -> int:
-    """Stand-alone entry (``python -m afford.cli_register``), same exit codes as ``afford``."""
-    parser = argparse.ArgumentParser(prog="afford")
-    register(parser.add_subparsers(dest="command"))
-    try:
-        args = parser.parse_args(["register", *(sys.argv[1:] if argv is None else argv)])
-    except SystemExit as exc:
-        return int(exc.code) if isinstance(exc.code, int) else 2
-    try:
-        return int(args.func(args) or 0)
-    except (ValueError, OSError) as exc:
-        _say(f"afford: error: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}",
-             sys.stderr)  # fmt: skip
-        return 2
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

@@ -1,0 +1,97 @@
+"""The ``afford`` command line (argparse), one module per command.
+
+Each module in this package adds its command with ``register(subparsers)`` and sets ``func``
+(``args -> exit status``); :data:`COMMANDS` lists them in the order ``afford --help`` shows.
+
+Exit status: 0 on success, 1 when a command's answer is "no" (``rules check`` found errors, ...),
+2 for bad input or usage (one line ``afford: error: ...`` on stderr, no traceback; set
+``AFFORD_DEBUG=1`` for the traceback), 130 when interrupted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import importlib
+import os
+import sys
+from collections.abc import Sequence
+
+from afford import __version__
+from afford.cli._common import PROG
+from afford.errors import AffordError
+
+COMMANDS = ("extract", "demo", "rules", "register")
+"""Modules of :mod:`afford.cli` that each add one command (or a group of them)."""
+
+__all__ = ["COMMANDS", "build_parser", "main"]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The ``afford`` argument parser with every sub-command registered."""
+    parser = argparse.ArgumentParser(
+        prog=PROG,
+        description="Whole-body loco-manipulation affordances from depth data "
+        "(Kaiser et al., Humanoids 2015).",
+        epilog="Run 'afford COMMAND --help' for a command's options.",
+    )
+    parser.add_argument("--version", action="version", version=f"{PROG} {__version__}")
+    subparsers = parser.add_subparsers(title="commands", dest="command", metavar="COMMAND")
+    for name in COMMANDS:
+        importlib.import_module(f"afford.cli.{name}").register(subparsers)
+    return parser
+
+
+def _one_line(exc: BaseException) -> str:
+    if isinstance(exc, OSError) and exc.strerror:
+        where = exc.filename if exc.filename is not None else ""
+        text = f"{where}: {exc.strerror}" if where else exc.strerror
+    else:
+        text = str(exc) or type(exc).__name__
+    lines = [line.strip() for line in text.splitlines() if line.strip()]
+    return lines[0] if lines else type(exc).__name__
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the ``afford`` command line; returns the exit status."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # --help, --version, usage errors
+        return int(exc.code) if isinstance(exc.code, int) else (0 if exc.code is None else 2)
+    func = getattr(args, "func", None)
+    if func is None:  # a command group without its sub-command: show that group's help
+        target = parser
+        for action in parser._actions:
+            if isinstance(action, argparse._SubParsersAction) and args.command in action.choices:
+                target = action.choices[args.command]
+        target.print_help(sys.stderr)
+        return 2
+    try:
+        return int(func(args) or 0)
+    except KeyboardInterrupt:
+        print(f"\n{PROG}: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:  # `afford extract x --json - | head`
+        with contextlib.suppress(OSError):
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, sys.stdout.fileno())
+        return 1
+    except (AffordError, OSError) as exc:
+        if os.environ.get("AFFORD_DEBUG"):
+            raise
+        print(f"{PROG}: error: {_one_line(exc)}", file=sys.stderr)
+        return 2
+    except Exception as exc:  # a bug in afford: say so in one line, keep the traceback opt-in
+        if os.environ.get("AFFORD_DEBUG"):
+            raise
+        print(
+            f"{PROG}: internal error: {type(exc).__name__}: {_one_line(exc)} "
+            "(a bug in afford; AFFORD_DEBUG=1 shows the traceback)",
+            file=sys.stderr,
+        )
+        return 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

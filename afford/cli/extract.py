@@ -1,0 +1,247 @@
+"""``afford extract SCENE``: primitives (and, with ``--rules``, hypotheses) of one scene."""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import json
+import sys
+from collections import Counter
+from collections.abc import Sequence
+from typing import Any
+
+from afford.cli._args import CliError, check_output, count, positive_float, up
+from afford.cli._common import PROG, HelpFormatter, add_quiet, save_npy, stdout_to_stderr
+from afford.progress import Progress
+
+__all__ = ["format_summary", "register", "run"]
+
+
+def register(subparsers: Any) -> None:
+    """Add ``afford extract``."""
+    p = subparsers.add_parser(
+        "extract",
+        help="find planes, cylinders and spheres in a scene (Algorithm 1)",
+        description=(
+            "Load SCENE, extract typed primitives (planes, cylinders, spheres) with Algorithm 1 "
+            "and write the afford.extract/1 JSON, per-point labels and a figure. SCENE is a cloud "
+            "file (.ply, .pcd, .xyz/.txt, .npy with N x 3 or N x 6) or a folder with a scene.yaml "
+            "manifest (also for RGB-D frames). Without --json a summary table is printed."
+        ),
+        formatter_class=HelpFormatter,
+    )
+    p.add_argument("scene", metavar="SCENE", help="cloud file or folder with scene.yaml")
+    p.add_argument(
+        "--json",
+        metavar="OUT",
+        default=None,
+        help="write the afford.extract/1 JSON to OUT; '-' prints only the JSON on stdout",
+    )
+    p.add_argument(
+        "--labels",
+        metavar="OUT.npy",
+        default=None,
+        help="write int32 primitive id per input point (file order, invalid points -1)",
+    )
+    p.add_argument(
+        "--segments",
+        metavar="OUT.npy",
+        default=None,
+        help="write int32 segment id per input point (-1 for none), when segmentation ran",
+    )
+    p.add_argument("--figure", metavar="OUT.png", default=None, help="write a Fig. 3c-style PNG")
+    p.add_argument(
+        "--segments-figure",
+        metavar="OUT.png",
+        default=None,
+        help="write a Fig. 3b-style PNG of the segmentation",
+    )
+    p.add_argument(
+        "--segmentation",
+        choices=("euclidean", "lccp"),
+        default="euclidean",
+        help="segments Algorithm 1 runs on: Euclidean connected components of the voxel cloud, "
+        "or locally convex connected patches (LCCP, Stein et al. 2014)",
+    )
+    p.add_argument(
+        "--sensor",
+        choices=("kinect", "realsense", "stereo", "laser"),
+        default=None,
+        help="depth noise model that scales the fit thresholds (default: kinect)",
+    )
+    p.add_argument(
+        "--seed", type=int, default=0, metavar="N", help="RANSAC seed; same seed, same output"
+    )
+    p.add_argument(
+        "--up",
+        type=up,
+        default=None,
+        metavar="X,Y,Z|auto",
+        help="up direction (opposite to gravity); default: manifest or camera poses; "
+        "'auto' estimates it from the dominant horizontal support plane",
+    )
+    p.add_argument(
+        "--scale",
+        type=positive_float,
+        default=None,
+        metavar="S",
+        help="file units to metres, e.g. 0.001 for a cloud in millimetres",
+    )
+    p.add_argument(
+        "--rules", metavar="FILE", default=None, help="affordance rules (.aff) to evaluate"
+    )
+    p.add_argument(
+        "--voxel",
+        type=positive_float,
+        default=None,
+        metavar="M",
+        help="voxel size of the working cloud, m (default: ExtractParams.voxel_m)",
+    )
+    p.add_argument(
+        "--tau-min",
+        type=count,
+        default=None,
+        metavar="N",
+        help="Algorithm 1's tau_min: smallest segment (points) still fitted",
+    )
+    p.add_argument(
+        "--tau-max",
+        type=count,
+        default=None,
+        metavar="N",
+        help="Algorithm 1's tau_max: largest segment (points) fitted as a whole",
+    )
+    p.add_argument(
+        "--no-attachment",
+        action="store_true",
+        help="skip the contact analysis that decides each primitive's free_standing (faster; "
+        "every primitive then counts as free-standing)",
+    )
+    add_quiet(p)
+    p.set_defaults(func=run)
+
+
+def _fmt_vec(v: Sequence[float]) -> str:
+    return "(" + ", ".join(f"{float(x):+.2f}" for x in v) + ")"
+
+
+def _describe(p: Any) -> str:
+    kind = p.type
+    if kind == "plane":
+        ext = getattr(p, "extent", (0.0, 0.0))
+        return (
+            f"normal {_fmt_vec(p.normal)}  area {p.area:.3f} m²  "
+            f"extent {ext[0]:.2f} x {ext[1]:.2f} m"
+        )
+    if kind == "cylinder":
+        return f"radius {p.radius:.3f} m  length {p.length:.2f} m  axis {_fmt_vec(p.axis)}"
+    if kind == "sphere":
+        return f"radius {p.radius:.3f} m  center {_fmt_vec(p.center)}"
+    return ""
+
+
+def format_summary(result: Any, *, max_rows: int = 30) -> str:
+    """A short human-readable table of an :class:`~afford.extract.ExtractResult`."""
+    doc_input = result.to_json()["input"]
+    scene = result.scene
+    prims = list(result.primitives)
+    labels = result.labels
+    valid = scene.valid
+    assigned = int(((labels >= 0) & valid).sum())
+    lines = [
+        f"{doc_input.get('path')} ({doc_input.get('format')}): {scene.n_points} points, "
+        f"{scene.n_valid} valid; up {_fmt_vec(scene.up)} ({scene.up_source})",
+    ]
+    if prims:
+        lines.append(f"{'id':>4}  {'type':<8}  {'points':>8}  {'rms mm':>6}  parameters")
+        for p in sorted(prims, key=lambda q: -q.n_points)[:max_rows]:
+            lines.append(
+                f"{p.id:>4}  {p.type:<8}  {p.n_points:>8}  {1000 * p.rms:>6.1f}  {_describe(p)}"
+            )
+        if len(prims) > max_rows:
+            lines.append(f"   ... {len(prims) - max_rows} more (see --json)")
+    counts = Counter(p.type for p in prims)
+    kinds = (
+        ", ".join(f"{n} {k}{'' if n == 1 else 's'}" for k, n in sorted(counts.items())) or "none"
+    )
+    share = 100.0 * assigned / max(scene.n_valid, 1)
+    line = f"{len(prims)} primitives ({kinds}); {share:.1f} % of valid points assigned"
+    if result.hypotheses:
+        line += f"; {len(result.hypotheses)} affordance hypotheses"
+    line += f"; {result.timings_s.get('total', 0.0):.2f} s"
+    lines.append(line)
+    return "\n".join(lines)
+
+
+def run(args: argparse.Namespace) -> int:
+    """``afford extract``."""
+    from afford.extract import run_extract
+
+    json_out = check_output("--json", args.json)
+    labels_out = check_output("--labels", args.labels)
+    segments_out = check_output("--segments", args.segments)
+    figure_out = check_output("--figure", args.figure)
+    segments_figure_out = check_output("--segments-figure", args.segments_figure)
+    if args.tau_min is not None and args.tau_max is not None and args.tau_min >= args.tau_max:
+        raise CliError(f"--tau-min {args.tau_min} must be smaller than --tau-max {args.tau_max}")
+    overrides = {
+        name: value
+        for name, value in (
+            ("voxel_m", args.voxel),
+            ("tau_min", args.tau_min),
+            ("tau_max", args.tau_max),
+            ("sensor", args.sensor),
+            ("attachment", False if args.no_attachment else None),
+        )
+        if value is not None
+    }
+    to_stdout = args.json == "-"
+    guard = stdout_to_stderr() if to_stdout else contextlib.nullcontext()
+    progress = Progress(enabled=not args.quiet)
+    try:
+        with guard:
+            result = run_extract(
+                args.scene,
+                up=args.up,
+                scale=args.scale,
+                seed=args.seed,
+                rules=args.rules,
+                params=overrides or None,
+                segmentation=args.segmentation,
+                progress=progress,
+            )
+            if labels_out is not None:
+                save_npy(labels_out, result.labels)
+            if segments_out is not None:
+                segments = getattr(result.extraction, "segments", None)
+                if segments is None:
+                    print(
+                        f"{PROG}: warning: no segmentation ran; {args.segments} not written",
+                        file=sys.stderr,
+                    )
+                else:
+                    save_npy(segments_out, segments)
+            if segments_figure_out is not None:
+                from afford.figures import save_segment_figure
+
+                save_segment_figure(result.scene, result.extraction.segments, segments_figure_out)
+            if figure_out is not None:
+                from afford.figures import save_primitive_figure
+
+                progress("figure", 0.0)
+                save_primitive_figure(result.scene, result.labels, result.primitives, figure_out)
+                progress("figure", 1.0)
+            doc = result.to_json()
+            text = json.dumps(doc, indent=2, allow_nan=False) + "\n"
+            if json_out is not None:
+                json_out.write_text(text)
+    except BaseException:
+        progress.close()
+        raise
+    progress.close(final="done")
+    if to_stdout:
+        sys.stdout.write(text)
+        sys.stdout.flush()
+    else:
+        print(format_summary(result))
+    return 0
