@@ -147,7 +147,7 @@ def _parse_up(up: UpArg) -> str | tuple[float, float, float] | None:
         text = up.strip().lower()
         if text == "auto":
             return "auto"
-        parts = text.replace(" ", "").split(",")
+        parts: list[str] | list[float] = text.replace(" ", "").split(",")
     else:
         parts = list(up)
     try:
@@ -169,6 +169,7 @@ def _with_up(scene: Scene, up: str | tuple[float, float, float] | None) -> Scene
         from afford.geometry.up import resolve_up
 
         frame = scene.source.get("frame") if scene.source else None
+        frame = frame if isinstance(frame, str) else None
         vec, source = resolve_up(scene.points, scene.valid, up="auto", frame=frame)
         return dataclasses.replace(scene, up=np.asarray(vec, dtype=float), up_source=source)
     vec = np.asarray(up, dtype=float)

@@ -10,6 +10,7 @@
 # 2. .venv created if missing (or broken).
 # 3. pip install -e '.[test]', skipped when pyproject.toml is unchanged since the last run
 #    (a stamp file .venv/.afford-setup holds its hash). AFFORD_SETUP_FORCE=1 reinstalls.
+# 4. build/typing: the package laid out as links for mypy and editors (scripts/typing_tree.py).
 #
 # Environment: PYTHON (default python3), VENV (default .venv), AFFORD_SETUP_FORCE.
 set -euo pipefail
@@ -105,3 +106,8 @@ else
     printf '%s\n' "$want" > "$STAMP"
     say "done: $VENV/bin/afford"
 fi
+
+# -- editor and type-checker support ----------------------------------------------------------
+# build/typing/afford: links laying out the installed package for mypy and pyright/Pylance,
+# which cannot follow the editable install's import hook (scripts/typing_tree.py explains).
+"$VENV/bin/python" scripts/typing_tree.py || say "warning: could not write build/typing (editor support only)"

@@ -212,19 +212,21 @@ def run(args: argparse.Namespace) -> int:
             )
             if labels_out is not None:
                 save_npy(labels_out, result.labels)
-            if segments_out is not None:
-                segments = getattr(result.extraction, "segments", None)
-                if segments is None:
+            segments = result.extraction.segments
+            for out, path in (
+                (segments_out, args.segments),
+                (segments_figure_out, args.segments_figure),
+            ):
+                if out is not None and segments is None:
                     print(
-                        f"{PROG}: warning: no segmentation ran; {args.segments} not written",
-                        file=sys.stderr,
+                        f"{PROG}: warning: no segmentation ran; {path} not written", file=sys.stderr
                     )
-                else:
-                    save_npy(segments_out, segments)
-            if segments_figure_out is not None:
+            if segments_out is not None and segments is not None:
+                save_npy(segments_out, segments)
+            if segments_figure_out is not None and segments is not None:
                 from afford.figures import save_segment_figure
 
-                save_segment_figure(result.scene, result.extraction.segments, segments_figure_out)
+                save_segment_figure(result.scene, segments, segments_figure_out)
             if figure_out is not None:
                 from afford.figures import save_primitive_figure
 

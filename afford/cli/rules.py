@@ -135,7 +135,8 @@ def _cmd_explain(args: argparse.Namespace) -> int:
             up_attr = getattr(result, "up", None)
             if up_attr is None:  # ExtractResult keeps it on its scene
                 up_attr = result.scene.up
-            prims, up = list(result.primitives), tuple(float(x) for x in up_attr)
+            x, y, z = (float(v) for v in up_attr)
+            prims, up = list(result.primitives), (x, y, z)
         explanations = explain(ruleset, prims, args.primitive, up=up)
     except (ValueError, OSError, EngineInputError) as exc:
         _err(str(exc))
