@@ -1,0 +1,141 @@
+"""afford against CGAL's Efficient RANSAC (Schnabel et al. 2007) on the same recorded clouds.
+
+Issue 14's yardstick: on ~300 k-point indoor clouds, ``afford extract`` (a fresh process, the
+command a user runs, start-up included) should be no slower than CGAL's Efficient RANSAC on the
+same cloud in the same run (goal: a third of its time). CGAL is built here from Debian's
+``libcgal-dev`` when it is installed (``bench/peers/cgal_efficient_ransac.cpp``, compiled with
+g++ into ``build/peers/``); without it the script says so and times afford alone.
+
+CGAL gets the same cloud afford reads — every valid point (``--voxel M`` thins it to an M grid
+first) — with normals from open3d (radius 3 cm, oriented to the sensor), epsilon 1 cm, cluster
+epsilon 3 cm, normal threshold 0.9, at least 200 points a shape. Its time counts the normals and
+the detection, not reading or writing files.
+
+Prints one JSON line per scene (``afford_s``, ``cgal_s``, ``ratio`` = afford / CGAL, shapes found
+by each) and a summary line.
+Run: ``.venv/bin/python bench/peer_cgal.py [--scenes a,b] [--rules F]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENES = ROOT.parent / "shared" / "scenes"
+DEFAULT_SCENES = (
+    "pcl_office1", "pcl_table_scene_mug", "mosd_test24", "cape_tunnel",
+    "pcl_region_growing_rgb", "pcl_milk_cartoon_clorox",
+)  # fmt: skip
+SOURCE = ROOT / "bench" / "peers" / "cgal_efficient_ransac.cpp"
+BINARY = ROOT / "build" / "peers" / "cgal_efficient_ransac"
+
+
+def build_cgal() -> Path | None:
+    """Compile the CGAL peer once (None when libcgal-dev or g++ is missing)."""
+    if not Path("/usr/include/CGAL/Shape_detection/Efficient_RANSAC.h").is_file():
+        return None
+    compiler = shutil.which("g++")
+    if compiler is None:
+        return None
+    if BINARY.is_file() and BINARY.stat().st_mtime > SOURCE.stat().st_mtime:
+        return BINARY
+    BINARY.parent.mkdir(parents=True, exist_ok=True)
+    cmd = [compiler, "-O2", "-DNDEBUG", "-std=c++17", str(SOURCE), "-o", str(BINARY),
+           "-lgmp", "-lmpfr"]  # fmt: skip
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    if proc.returncode != 0:
+        print(json.dumps({"cgal_build_error": proc.stderr[-2000:]}), file=sys.stderr)
+        return None
+    return BINARY
+
+
+def run_cgal(binary: Path, points: np.ndarray, origin: np.ndarray, voxel_m: float) -> dict:
+    import open3d as o3d
+
+    t0 = time.perf_counter()
+    cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points.astype(np.float64)))
+    if voxel_m > 0:
+        cloud = cloud.voxel_down_sample(voxel_m)
+    cloud.estimate_normals(o3d.geometry.KDTreeSearchParamHybrid(radius=0.03, max_nn=30))
+    cloud.orient_normals_towards_camera_location(origin)
+    normals_s = time.perf_counter() - t0
+    rows = np.hstack([np.asarray(cloud.points), np.asarray(cloud.normals)]).astype(np.float32)
+    with tempfile.TemporaryDirectory() as tmp:
+        src, dst = Path(tmp) / "in.bin", Path(tmp) / "out.bin"
+        rows.tofile(src)
+        proc = subprocess.run(
+            [str(binary), str(src), str(dst), "0.01", "0.03", "200", "0.9"],
+            capture_output=True, text=True, check=True,
+        )  # fmt: skip
+    found = json.loads(proc.stdout)
+    found["normals_s"] = round(normals_s, 3)
+    found["cgal_s"] = round(normals_s + found["detect_s"], 3)
+    return found
+
+
+def run_afford(scene: Path, rules: Path) -> dict:
+    """``afford extract SCENE --rules RULES --json -`` in a fresh process, wall time."""
+    t0 = time.perf_counter()
+    proc = subprocess.run(
+        [sys.executable, "-m", "afford", "extract", str(scene), "--rules", str(rules), "--json",
+         "-", "-q"], capture_output=True, text=True,
+    )  # fmt: skip
+    wall = time.perf_counter() - t0
+    if proc.returncode != 0:
+        return {"afford_error": proc.stderr.strip()[-300:]}
+    doc = json.loads(proc.stdout)
+    kinds = [p["type"] for p in doc["primitives"]]
+    return {
+        "afford_s": round(wall, 3),
+        "afford_total_s": doc["timings_s"].get("total"),
+        "afford_primitives": {k: kinds.count(k) for k in sorted(set(kinds))},
+        "n_valid": doc["input"]["n_valid"],
+    }
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--scenes", default=",".join(DEFAULT_SCENES))
+    ap.add_argument("--rules", type=Path, default=ROOT / "rules" / "table1.aff")
+    ap.add_argument("--voxel", type=float, default=0.0, help="thin CGAL's input to a grid, m")
+    args = ap.parse_args()
+    if not SCENES.is_dir():
+        print(json.dumps({"skipped": f"no recorded scenes at {SCENES}"}))
+        return 0
+    from afford.geometry.io import load_scene
+
+    binary = build_cgal()
+    if binary is None:
+        print(json.dumps({"cgal": "not built: install Debian's libcgal-dev (and g++)"}))
+    ratios = []
+    for name in args.scenes.split(","):
+        folder = SCENES / name
+        line: dict = {"bench": "peer_cgal", "scene": name}
+        line.update(run_afford(folder, args.rules))
+        if binary is not None:
+            scene = load_scene(folder)
+            points = scene.points[scene.valid]
+            origins = scene.viewpoints()
+            origin = np.asarray(origins[0] if len(origins) else np.zeros(3), dtype=float)
+            line.update(run_cgal(binary, points, origin, args.voxel))
+            if "afford_s" in line:
+                line["ratio"] = round(line["afford_s"] / line["cgal_s"], 2)
+                ratios.append(line["ratio"])
+        print(json.dumps(line), flush=True)
+    if ratios:
+        print(json.dumps({"bench": "peer_cgal", "summary": True, "ratio_min": min(ratios),
+                          "ratio_max": max(ratios), "target": "<= 1 (goal 0.33)"}))  # fmt: skip
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
