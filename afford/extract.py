@@ -221,6 +221,7 @@ def run_extract(
     params: ExtractParams | Mapping[str, Any] | None = None,
     segmentation: str = "euclidean",
     progress: Callable[[str, float], None] | None = None,
+    startup_s: float | None = None,
 ) -> ExtractResult:
     """Load a scene, extract its primitives (Algorithm 1) and, with rules, its hypotheses.
 
@@ -247,6 +248,10 @@ def run_extract(
         (:func:`afford.geometry.segment.lccp`, Stein et al. 2014).
     progress : callable(stage, done), optional
         Called with a stage name and its completion in [0, 1].
+    startup_s : float, optional
+        Seconds the calling process spent before this call (interpreter start, imports); the
+        command line passes it so that ``timings_s["total"]`` is what the user waited. It is
+        recorded as ``timings_s["startup"]``.
 
     Returns
     -------
@@ -314,7 +319,10 @@ def run_extract(
         report("segment", 1.0)
 
     report("prepare", 0.0)  # importing the fitting stack (scipy, open3d) takes a moment
+    t0 = time.perf_counter()
     from afford.geometry.extract import extract_primitives
+
+    timings["prepare"] = time.perf_counter() - t0
 
     try:
         extraction = extract_primitives(
@@ -341,6 +349,9 @@ def run_extract(
         timings["rules"] = t_rules_load + time.perf_counter() - t0
         report("rules", 1.0)
     timings["total"] = time.perf_counter() - t_start
+    if startup_s is not None:
+        timings = {"startup": float(startup_s), **timings}
+        timings["total"] += float(startup_s)
     return ExtractResult(
         scene=loaded,
         extraction=extraction,

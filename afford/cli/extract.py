@@ -11,7 +11,14 @@ from collections.abc import Sequence
 from typing import Any
 
 from afford.cli._args import CliError, check_output, count, positive_float, up
-from afford.cli._common import PROG, HelpFormatter, add_quiet, save_npy, stdout_to_stderr
+from afford.cli._common import (
+    PROG,
+    HelpFormatter,
+    add_quiet,
+    process_age_s,
+    save_npy,
+    stdout_to_stderr,
+)
 from afford.progress import Progress
 
 __all__ = ["format_summary", "register", "run"]
@@ -209,6 +216,7 @@ def run(args: argparse.Namespace) -> int:
                 params=overrides or None,
                 segmentation=args.segmentation,
                 progress=progress,
+                startup_s=process_age_s(),
             )
             if labels_out is not None:
                 save_npy(labels_out, result.labels)
