@@ -20,7 +20,13 @@ from afford.errors import AffordError
 if TYPE_CHECKING:
     from afford.geometry.scene import Scene
 
-__all__ = ["palette", "render_views", "save_primitive_figure", "save_segment_figure"]
+__all__ = [
+    "palette",
+    "render_views",
+    "save_base_pose_figure",
+    "save_primitive_figure",
+    "save_segment_figure",
+]
 
 GREY = np.array([0.84, 0.84, 0.84])
 """Colour of unassigned points."""
@@ -111,9 +117,19 @@ def _views(scene: Scene, pts: np.ndarray) -> list[tuple[str, np.ndarray]]:
 
 
 def _splat(
-    xy: np.ndarray, depth: np.ndarray, rgb: np.ndarray, *, width: int, height: int, radius: int
+    xy: np.ndarray,
+    depth: np.ndarray,
+    rgb: np.ndarray,
+    *,
+    width: int,
+    height: int,
+    radius: int,
+    marks: np.ndarray | None = None,
 ) -> np.ndarray:
-    """Z-buffered orthographic rendering of coloured points into an RGBA image, white ground."""
+    """Z-buffered orthographic rendering of coloured points into an RGBA image, white ground.
+
+    ``marks`` ((M, 2), same projection) are drawn on top as black dots (grasp points, Fig. 3c).
+    """
     lo = np.percentile(xy, 0.2, axis=0)
     hi = np.percentile(xy, 99.8, axis=0)
     span = np.maximum(hi - lo, 1e-6)
@@ -143,6 +159,17 @@ def _splat(
     win = dep >= zbuf[flat]
     img = np.ones((height * width, 4))
     img[flat[win], :3] = col[idx[win]]
+    if marks is not None and len(marks):
+        mx = np.round((marks[:, 0] - lo[0]) * scale + off[0]).astype(np.int64)
+        my = np.round((height - 1) - ((marks[:, 1] - lo[1]) * scale + off[1])).astype(np.int64)
+        r = radius + 2
+        o = np.arange(-r, r + 1)
+        ddx, ddy = np.meshgrid(o, o)
+        disc = ddx**2 + ddy**2 <= r**2
+        bx = (mx[:, None] + ddx[disc][None, :]).ravel()
+        by = (my[:, None] + ddy[disc][None, :]).ravel()
+        ok = (bx >= 0) & (bx < width) & (by >= 0) & (by < height)
+        img[by[ok] * width + bx[ok], :3] = 0.0
     return img.reshape(height, width, 4)
 
 
@@ -155,11 +182,13 @@ def render_views(
     height: int = 480,
     seed: int = 0,
     point_index: np.ndarray | None = None,
+    markers: np.ndarray | None = None,
 ) -> list[tuple[str, np.ndarray]]:
     """Render the valid points of ``scene`` in ``rgb`` ((N, 3) in [0, 1]) from three views.
 
     Returns ``[(name, (height, width, 4) float image), ...]`` for the top, front and oblique views.
-    ``point_index`` restricts the drawing to those input indices (before subsampling).
+    ``point_index`` restricts the drawing to those input indices (before subsampling);
+    ``markers`` ((M, 3), world frame) are drawn on top as black dots.
     """
     pts_all = np.asarray(scene.points, dtype=float)
     idx = np.flatnonzero(np.asarray(scene.valid, dtype=bool) & np.isfinite(pts_all).all(axis=1))
@@ -174,10 +203,13 @@ def render_views(
     radius = 1 if idx.size > 40_000 else 2
     out = []
     for name, basis in _views(scene, pts):
-        proj = (pts - pts.mean(axis=0)) @ basis.T
-        out.append(
-            (name, _splat(proj[:, :2], proj[:, 2], col, width=width, height=height, radius=radius))
+        centre = pts.mean(axis=0)
+        proj = (pts - centre) @ basis.T
+        marks = None if markers is None else ((np.asarray(markers) - centre) @ basis.T)[:, :2]
+        img = _splat(
+            proj[:, :2], proj[:, 2], col, width=width, height=height, radius=radius, marks=marks
         )
+        out.append((name, img))
     return out
 
 
@@ -238,8 +270,11 @@ def save_primitive_figure(
     *,
     title: str | None = None,
     max_points: int = 150_000,
+    grasp_points: np.ndarray | None = None,
 ) -> None:
     """Write a Fig. 3c-style PNG: points coloured by primitive, unassigned points light grey.
+
+    ``grasp_points`` ((M, 3) positions, world frame) are drawn as black dots, as in the paper.
 
     Parameters
     ----------
@@ -265,7 +300,8 @@ def save_primitive_figure(
     rgb = np.tile(GREY, (scene.n_points, 1))
     has = lab >= 0
     rgb[has] = colors[lab[has] % len(colors)]
-    panels = render_views(scene, rgb, max_points=max_points)
+    marks = None if grasp_points is None else np.asarray(grasp_points, float).reshape(-1, 3)
+    panels = render_views(scene, rgb, max_points=max_points, markers=marks)
     counts = Counter(str(p.type) for p in primitives)
     valid = np.asarray(scene.valid, dtype=bool)
     frac_unassigned = float((~has & valid).sum()) / max(int(valid.sum()), 1)
@@ -296,10 +332,82 @@ def save_primitive_figure(
             label=f"unassigned ({100 * frac_unassigned:.0f} %)",
         )
     )
+    if marks is not None and len(marks):
+        handles.append(
+            Line2D([], [], ls="", marker="o", ms=6, color="k", label=f"{len(marks)} grasp points")
+        )
     if title is None:
         name = os.path.basename(str(scene.source.get("path", "") or "")) or "scene"
         title = f"{name}: {len(primitives)} primitives"
     _figure(panels, path, title=title, handles=handles)
+
+
+def save_base_pose_figure(
+    path: str | os.PathLike[str],
+    base_poses: Any,
+    grasp_positions: npt.ArrayLike,
+    *,
+    floor_m: float = 0.0,
+    top: int | None = 1500,
+    title: str | None = None,
+) -> None:
+    """Write a Fig. 7-style PNG: robot placements as fans on the floor, the grasp as a red ball.
+
+    Each floor cell of :class:`afford.geometry.robot.BasePoses` (the best ``top`` cells) is a fan
+    pointing along its best heading, coloured by score (hotter = better); the grasp points are
+    red balls with a drop line to the floor.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    from matplotlib import colormaps
+    from matplotlib.figure import Figure
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    g = np.asarray(grasp_positions, float).reshape(-1, 3)
+    fig = Figure(figsize=(7.0, 5.6), dpi=110)
+    ax = fig.add_subplot(projection="3d")
+    cmap = colormaps["YlOrRd"]
+    # one fan per floor cell: its best heading (poses come best first)
+    xy = np.column_stack([base_poses.x_m, base_poses.y_m]) if len(base_poses) else np.zeros((0, 2))
+    _, first = np.unique(np.round(xy / max(base_poses.cell_m, 1e-9)), axis=0, return_index=True)
+    first = np.sort(first)[: top if top is not None else None]
+    if len(first):
+        x, y = base_poses.x_m[first], base_poses.y_m[first]
+        yaw, score = base_poses.yaw_rad[first], base_poses.score[first]
+        r = 1.2 * base_poses.cell_m
+        half = max(0.5 * base_poses.yaw_step_rad, np.radians(15.0))
+        arc = np.linspace(-half, half, 7)
+        fans = []
+        for xi, yi, a in zip(x, y, yaw, strict=True):
+            rim = np.column_stack(
+                [xi + r * np.cos(a + arc), yi + r * np.sin(a + arc), np.full(len(arc), floor_m)]
+            )
+            fans.append(np.vstack([[xi, yi, floor_m], rim]))
+        s = score / max(float(score.max()), 1e-12)
+        order = np.argsort(s)  # the best drawn last, on top
+        coll = Poly3DCollection(
+            [fans[i] for i in order], facecolors=cmap(0.15 + 0.85 * s[order]), edgecolors="none"
+        )
+        ax.add_collection3d(coll)
+        pts = np.vstack([np.column_stack([x, y]), g[:, :2]])
+    else:
+        pts = g[:, :2]
+    ax.scatter(g[:, 0], g[:, 1], g[:, 2], s=120, c="red", depthshade=False, label="grasp")
+    for p in g:
+        ax.plot([p[0], p[0]], [p[1], p[1]], [floor_m, p[2]], color="red", lw=0.8)
+    lo, hi = pts.min(axis=0) - 0.3, pts.max(axis=0) + 0.3
+    span = float(max(hi - lo))
+    mid = (lo + hi) / 2
+    ax.set_xlim(mid[0] - span / 2, mid[0] + span / 2)
+    ax.set_ylim(mid[1] - span / 2, mid[1] + span / 2)
+    ax.set_zlim(floor_m, floor_m + max(span / 2, float(g[:, 2].max() - floor_m) + 0.2))
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_zlabel("z [m]")
+    ax.view_init(elev=35, azim=-60)
+    ax.set_title(title or f"robot placements: {len(base_poses)} floor poses reach", fontsize=10)
+    fig.savefig(os.fspath(path), format="png")
 
 
 def save_segment_figure(

@@ -8,7 +8,9 @@ binned on a floor grid (x, y, yaw of the footprint frame, its z on the floor) an
 Departure: instead of precomputing an inverse map, each yaw bin ψ of the floor grid turns the
 grasp into the footprint frame (``Rz(-ψ) · R_world_grasp``) and reads the one contiguous run of
 map cells with that orientation bin at the grasp's height above the floor; their voxel centres
-give the base positions. A cell's score is its hit count over the map's largest (0, 1]; several
+give the base positions. A cell's score is its hit count over the map's largest (0, 1]; for a
+position alone (``free_orientation``) the hits of every orientation bin that reaches the cell
+are summed and scaled by the best cell's sum (Reuleaux's reachability index in spirit); several
 grasps (a bimanual action, one map per hand) combine by the geometric mean over the floor cells
 that all of them reach.
 """
@@ -67,7 +69,13 @@ def _rz(yaw: np.ndarray) -> np.ndarray:
 
 
 def _one(
-    m: ReachMap, T_world_grasp: np.ndarray, *, floor_m: float, cell_m: float, n_yaw: int
+    m: ReachMap,
+    T_world_grasp: np.ndarray,
+    *,
+    floor_m: float,
+    cell_m: float,
+    n_yaw: int,
+    free_orientation: bool = False,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Floor-cell keys and scores (sorted by key, max over coinciding cells) for one grasp."""
     g = m.grid
@@ -78,17 +86,27 @@ def _one(
     if not 0 <= iz < nz or len(m.keys) == 0:
         return empty
     yaw = np.arange(n_yaw) * (2 * np.pi / n_yaw)
-    Rz = _rz(yaw)
-    o = g.orientation_index(np.transpose(Rz, (0, 2, 1)) @ T_world_grasp[:3, :3])
-    start = (o * nz + iz) * nx * ny
+    if free_orientation:  # every orientation bin at that height, seen from every yaw
+        start = (np.arange(g.n_orientations) * nz + iz) * nx * ny
+    else:
+        Rz = _rz(yaw)
+        start = (
+            (g.orientation_index(np.transpose(Rz, (0, 2, 1)) @ T_world_grasp[:3, :3]) * nz + iz)
+            * nx
+            * ny
+        )
     lo = np.searchsorted(m.keys, start)
-    hi = np.searchsorted(m.keys, start + nx * ny)
-    n = hi - lo
+    n = np.searchsorted(m.keys, start + nx * ny) - lo
     if n.sum() == 0:
         return empty
-    k_yaw = np.repeat(np.arange(n_yaw), n)
+    run = np.repeat(np.arange(len(start)), n)
     idx = np.repeat(lo - np.cumsum(n) + n, n) + np.arange(n.sum())
-    rem = m.keys[idx] - start[k_yaw]
+    rem = m.keys[idx] - start[run]
+    if free_orientation:
+        k_yaw = np.repeat(np.arange(n_yaw)[None, :], len(idx), axis=0).ravel()
+        idx, rem = np.repeat(idx, n_yaw), np.repeat(rem, n_yaw)
+    else:
+        k_yaw = run
     tcp_xy = np.asarray(g.lo_m[:2]) + (np.column_stack([rem // ny, rem % ny]) + 0.5) * g.voxel_m
     c, s = np.cos(yaw[k_yaw]), np.sin(yaw[k_yaw])
     bx = T_world_grasp[0, 3] - (c * tcp_xy[:, 0] - s * tcp_xy[:, 1])
@@ -96,7 +114,14 @@ def _one(
     fx = np.floor(bx / cell_m).astype(np.int64) + _OFF
     fy = np.floor(by / cell_m).astype(np.int64) + _OFF
     key = (fx * (2 * _OFF) + fy) * n_yaw + k_yaw
-    score = m.hits[idx] / float(m.hits.max())
+    hits = m.hits[idx].astype(np.float64)
+    if free_orientation:  # a floor cell's score: hits summed over the orientations it reaches
+        order = np.argsort(key, kind="stable")
+        key, hits = key[order], hits[order]
+        first = np.flatnonzero(np.r_[True, key[1:] != key[:-1]])
+        key, total = key[first], np.add.reduceat(hits, first)
+        return key, total / total.max()
+    score = hits / float(m.hits.max())
     order = np.lexsort((-score, key))  # per floor cell, the best map cell first
     key, score = key[order], score[order]
     first = np.r_[True, key[1:] != key[:-1]]
@@ -110,6 +135,7 @@ def query_base_poses(
     floor_m: float = 0.0,
     cell_m: float | None = None,
     n_yaw: int = 64,
+    free_orientation: bool = False,
 ) -> BasePoses:
     """Floor poses from which every grasp is reachable, best first.
 
@@ -127,6 +153,8 @@ def query_base_poses(
         Floor-grid cell, metres; default the first map's voxel.
     n_yaw : int
         Yaw bins over the full turn (64: 5.6°).
+    free_orientation : bool
+        Only the grasps' positions count (any hand orientation): the best orientation bin.
 
     Returns
     -------
@@ -139,10 +167,16 @@ def query_base_poses(
     if len(maps) != len(T):
         raise ValueError(f"{len(maps)} maps for {len(T)} grasps")
     cell = float(cell_m or maps[0].grid.voxel_m)
-    key, score = _one(maps[0], T[0], floor_m=floor_m, cell_m=cell, n_yaw=n_yaw)
+    opts = {
+        "floor_m": floor_m,
+        "cell_m": cell,
+        "n_yaw": n_yaw,
+        "free_orientation": free_orientation,
+    }
+    key, score = _one(maps[0], T[0], **opts)
     logsum = np.log(np.maximum(score, 1e-300))
     for m, Tg in zip(maps[1:], T[1:], strict=True):
-        k2, s2 = _one(m, Tg, floor_m=floor_m, cell_m=cell, n_yaw=n_yaw)
+        k2, s2 = _one(m, Tg, **opts)
         common, i1, i2 = np.intersect1d(key, k2, assume_unique=True, return_indices=True)
         key, logsum = common, logsum[i1] + np.log(s2[i2])
     score = np.exp(logsum / len(T)) if len(key) else np.zeros(0)
