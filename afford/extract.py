@@ -63,6 +63,11 @@ class ExtractResult:
         and ``total``.
     rules_path : str or None
         The rule file evaluated, if any.
+    grasp_points : dict of int to GraspPoints, optional
+        Per primitive id, with a robot (:func:`afford.geometry.grasp.grasp_points`).
+    placements : dict of str to list, optional
+        Per hypothesis id, with a robot and a map: the best floor placements
+        (:func:`afford.grasping.placements_of`).
     """
 
     scene: Scene
@@ -70,6 +75,8 @@ class ExtractResult:
     hypotheses: tuple[Any, ...] = ()
     timings_s: dict[str, float] = field(default_factory=dict)
     rules_path: str | None = None
+    grasp_points: dict[int, Any] | None = None
+    placements: dict[str, list[dict[str, Any]]] | None = None
 
     @property
     def primitives(self) -> tuple[Any, ...]:
@@ -104,10 +111,22 @@ class ExtractResult:
             "up": [float(v) for v in np.asarray(scene.up, dtype=float).reshape(3)],
             "up_source": scene.up_source,
             "timings_s": {k: round(float(v), 6) for k, v in self.timings_s.items()},
-            "primitives": [p.to_json() for p in self.extraction.primitives],
-            "hypotheses": [h.to_json() for h in self.hypotheses],
+            "primitives": [self._primitive_json(p) for p in self.extraction.primitives],
+            "hypotheses": [self._hypothesis_json(h) for h in self.hypotheses],
         }
         return jsonable(doc)
+
+    def _primitive_json(self, p: Any) -> dict[str, Any]:
+        doc = p.to_json()
+        if self.grasp_points is not None and p.id in self.grasp_points:
+            doc["grasp_points"] = self.grasp_points[p.id].to_json()
+        return doc
+
+    def _hypothesis_json(self, h: Any) -> dict[str, Any]:
+        doc = h.to_json()
+        if self.placements is not None:
+            doc["placements"] = self.placements.get(h.id, [])
+        return doc
 
 
 def jsonable(obj: Any) -> Any:
@@ -222,6 +241,8 @@ def run_extract(
     segmentation: str = "euclidean",
     progress: Callable[[str, float], None] | None = None,
     startup_s: float | None = None,
+    robot: str | os.PathLike[str] | Any | None = None,
+    reach_map: str | os.PathLike[str] | None = None,
 ) -> ExtractResult:
     """Load a scene, extract its primitives (Algorithm 1) and, with rules, its hypotheses.
 
@@ -252,6 +273,12 @@ def run_extract(
         Seconds the calling process spent before this call (interpreter start, imports); the
         command line passes it so that ``timings_s["total"]`` is what the user waited. It is
         recorded as ``timings_s["startup"]``.
+    robot : path or rule set, optional
+        A rule file with a robot block (``rules/robots/talos.aff``): every primitive gets
+        ``grasp_points``; without ``rules`` its rules are the ones evaluated.
+    reach_map : path, optional
+        A map from ``afford reach build`` for that robot (needs ``robot``): every hypothesis gets
+        ``placements``, the best floor poses from which the hand reaches one of its grasp points.
 
     Returns
     -------
@@ -295,6 +322,21 @@ def run_extract(
             rules_path = getattr(rules, "path", None)
             rules_path = None if rules_path is None else os.fspath(rules_path)
         t_rules_load = time.perf_counter() - t0
+    robot_ctx = None
+    if reach_map is not None and robot is None:
+        raise AffordError(f"{os.fspath(reach_map)}: a reachability map needs a robot (--robot)")
+    if robot is not None:
+        from afford import engine
+        from afford.grasping import RobotContext
+
+        robot_rules = (
+            engine.load_rules(os.fspath(robot)) if isinstance(robot, (str, os.PathLike)) else robot
+        )
+        robot_ctx = RobotContext.load(
+            robot_rules, None if reach_map is None else os.fspath(reach_map)
+        )
+        if ruleset is None:
+            ruleset, rules_path = robot_rules, getattr(robot_rules, "path", None)
 
     timings: dict[str, float] = {}
     report("load", 0.0)
@@ -348,6 +390,27 @@ def run_extract(
         hypotheses = tuple(engine.evaluate(ruleset, extraction.primitives, up=loaded.up))
         timings["rules"] = t_rules_load + time.perf_counter() - t0
         report("rules", 1.0)
+    grasps, placements = None, None
+    if robot_ctx is not None:
+        from afford.grasping import floor_frame, grasp_points_of, placements_of
+
+        report("grasp points", 0.0)
+        t0 = time.perf_counter()
+        grasps = grasp_points_of(loaded, extraction, spacing_m=robot_ctx.spec.grasp_spacing_m)
+        timings["grasp_points"] = time.perf_counter() - t0
+        if robot_ctx.reach_map is not None:
+            report("placements", 0.0)
+            t0 = time.perf_counter()
+            T_world_floor, _ = floor_frame(loaded.up, extraction.primitives)
+            per_primitive: dict[int, list[dict[str, Any]]] = {}
+            placements = {}
+            for h in hypotheses:
+                if h.primitive not in per_primitive:
+                    per_primitive[h.primitive] = placements_of(
+                        grasps[h.primitive], robot_ctx.reach_map, T_world_floor
+                    )
+                placements[h.id] = per_primitive[h.primitive]
+            timings["placements"] = time.perf_counter() - t0
     timings["total"] = time.perf_counter() - t_start
     if startup_s is not None:
         timings = {"startup": float(startup_s), **timings}
@@ -358,4 +421,6 @@ def run_extract(
         hypotheses=hypotheses,
         timings_s=timings,
         rules_path=rules_path,
+        grasp_points=grasps,
+        placements=placements,
     )

@@ -98,6 +98,20 @@ def register(subparsers: Any) -> None:
         "--rules", metavar="FILE", default=None, help="affordance rules (.aff) to evaluate"
     )
     p.add_argument(
+        "--robot",
+        metavar="FILE.aff",
+        default=None,
+        help="rule file with a robot block (e.g. rules/robots/talos.aff): adds grasp_points to "
+        "every primitive; its rules are evaluated when --rules is not given",
+    )
+    p.add_argument(
+        "--map",
+        metavar="MAP.npz",
+        default=None,
+        help="reachability map from 'afford reach build' for that robot: adds placements (best "
+        "floor poses to stand) to every hypothesis",
+    )
+    p.add_argument(
         "--voxel",
         type=positive_float,
         default=None,
@@ -189,6 +203,8 @@ def run(args: argparse.Namespace) -> int:
     segments_out = check_output("--segments", args.segments)
     figure_out = check_output("--figure", args.figure)
     segments_figure_out = check_output("--segments-figure", args.segments_figure)
+    if args.map is not None and args.robot is None:
+        raise CliError(f"--map {args.map}: needs --robot FILE.aff (the robot it was built for)")
     if args.tau_min is not None and args.tau_max is not None and args.tau_min >= args.tau_max:
         raise CliError(f"--tau-min {args.tau_min} must be smaller than --tau-max {args.tau_max}")
     overrides = {
@@ -217,6 +233,8 @@ def run(args: argparse.Namespace) -> int:
                 segmentation=args.segmentation,
                 progress=progress,
                 startup_s=process_age_s(),
+                robot=args.robot,
+                reach_map=args.map,
             )
             if labels_out is not None:
                 save_npy(labels_out, result.labels)
@@ -239,7 +257,16 @@ def run(args: argparse.Namespace) -> int:
                 from afford.figures import save_primitive_figure
 
                 progress("figure", 0.0)
-                save_primitive_figure(result.scene, result.labels, result.primitives, figure_out)
+                grasps = None
+                if result.grasp_points:
+                    import numpy as np
+
+                    grasps = np.vstack(
+                        [g.positions for g in result.grasp_points.values()] + [np.zeros((0, 3))]
+                    )
+                save_primitive_figure(
+                    result.scene, result.labels, result.primitives, figure_out, grasp_points=grasps
+                )
                 progress("figure", 1.0)
             doc = result.to_json()
             text = json.dumps(doc, indent=2, allow_nan=False) + "\n"

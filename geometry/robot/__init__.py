@@ -12,7 +12,7 @@
 
 from __future__ import annotations
 
-from ._inverse import BasePoses, query_base_poses
+from ._inverse import BasePoses, query_base_poses, query_base_poses_any
 from ._map import MAP_SCHEMA, ReachGrid, ReachMap, build_map, orientation_bins
 from ._model import Robot, RobotError, RobotSpec, load_robot
 
@@ -28,4 +28,5 @@ __all__ = [
     "load_robot",
     "orientation_bins",
     "query_base_poses",
+    "query_base_poses_any",
 ]

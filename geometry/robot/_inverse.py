@@ -24,7 +24,7 @@ import numpy as np
 
 from ._map import ReachMap
 
-__all__ = ["BasePoses", "query_base_poses"]
+__all__ = ["BasePoses", "query_base_poses", "query_base_poses_any"]
 
 _OFF = 1 << 20  # floor-cell index offset (keys stay non-negative)
 
@@ -182,6 +182,38 @@ def query_base_poses(
     score = np.exp(logsum / len(T)) if len(key) else np.zeros(0)
     order = np.lexsort((key, -score))
     key, score = key[order], score[order]
+    return _poses(key, score, cell, n_yaw)
+
+
+def query_base_poses_any(
+    reach_map: ReachMap,
+    T_world_grasps: np.ndarray,
+    *,
+    floor_m: float = 0.0,
+    cell_m: float | None = None,
+    n_yaw: int = 64,
+) -> tuple[BasePoses, np.ndarray]:
+    """Floor poses from which *any one* of several grasps is reachable (one hand), best first.
+
+    Returns the poses and, per pose, the index of the grasp that scores best there. A floor
+    cell's score is its best grasp's (:func:`query_base_poses` for each grasp alone).
+    """
+    T = np.asarray(T_world_grasps, float).reshape(-1, 4, 4)
+    cell = float(cell_m or reach_map.grid.voxel_m)
+    parts = [_one(reach_map, t, floor_m=floor_m, cell_m=cell, n_yaw=n_yaw) for t in T]
+    key = np.concatenate([p[0] for p in parts]) if parts else np.zeros(0, np.int64)
+    score = np.concatenate([p[1] for p in parts]) if parts else np.zeros(0)
+    which = np.repeat(np.arange(len(parts)), [len(p[0]) for p in parts])
+    order = np.lexsort((which, -score, key))
+    key, score, which = key[order], score[order], which[order]
+    first = np.r_[True, key[1:] != key[:-1]] if len(key) else np.zeros(0, bool)
+    key, score, which = key[first], score[first], which[first]
+    order = np.lexsort((key, -score))
+    key, score, which = key[order], score[order], which[order]
+    return _poses(key, score, cell, n_yaw), which
+
+
+def _poses(key: np.ndarray, score: np.ndarray, cell: float, n_yaw: int) -> BasePoses:
     k_yaw = key % n_yaw
     fxy = key // n_yaw
     fx, fy = fxy // (2 * _OFF) - _OFF, fxy % (2 * _OFF) - _OFF
