@@ -233,11 +233,15 @@ class _Worker:
 
 
 _WORKER: _Worker | None = None
+_PARENT_ROBOT: Robot | None = None  # inherited by forked workers: no second URDF load
 
 
 def _init(spec: RobotSpec, hand: str) -> None:
     global _WORKER
-    _WORKER = _Worker(load_robot(spec, hand))
+    r = _PARENT_ROBOT
+    if r is None or r.spec != spec or r.hand != hand:  # a spawned worker loads its own
+        r = load_robot(spec, hand)
+    _WORKER = _Worker(r)
 
 
 def _fk(Q: np.ndarray) -> np.ndarray:
@@ -302,6 +306,8 @@ def build_map(
     checks = colliding = 0
     pool = None
     if processes > 1:
+        global _PARENT_ROBOT
+        _PARENT_ROBOT = robot
         pool = ProcessPoolExecutor(processes, initializer=_init, initargs=(robot.spec, robot.hand))
         fk_jobs = [pool.submit(_fk, Q) for Q in chunks]
         fk_result = lambda i: fk_jobs[i].result()  # noqa: E731
@@ -336,6 +342,7 @@ def build_map(
     finally:
         if pool is not None:
             pool.shutdown(cancel_futures=True)
+            _PARENT_ROBOT = None
     header = {
         "schema": MAP_SCHEMA,
         "robot": robot.spec.name,
