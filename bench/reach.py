@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import tempfile
 import time
 from pathlib import Path
@@ -34,23 +35,57 @@ def main() -> None:
     t = time.perf_counter()
     robot = load_robot(spec, "left")
     t_load = time.perf_counter() - t
-    t = time.perf_counter()
+
+    def cpu() -> float:
+        own = resource.getrusage(resource.RUSAGE_SELF)
+        kids = resource.getrusage(resource.RUSAGE_CHILDREN)
+        return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
+
+    c0, t = cpu(), time.perf_counter()
     m = build_map(robot, n_samples=args.samples, seed=0, processes=args.processes)
-    t_build = time.perf_counter() - t
+    t_build, cpu_build = time.perf_counter() - t, cpu() - c0
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "talos_left.npz"
         m.save(path)
         size = path.stat().st_size
     h = m.header
-    print(json.dumps({"bench": "reach_build", "robot": "talos", "hand": "left",
-                      "samples": args.samples, "processes": args.processes,
-                      "load_s": round(t_load, 3), "build_s": round(t_build, 3),
-                      "cells": len(m.keys), "collision_checks": h["n_collision_checks"],
-                      "colliding": h["n_colliding"], "npz_bytes": size,
-                      "target_build_s": 60}))
+    print(
+        json.dumps(
+            {
+                "bench": "reach_build",
+                "robot": "talos",
+                "hand": "left",
+                "samples": args.samples,
+                "processes": args.processes,
+                "load_s": round(t_load, 3),
+                "build_s": round(t_build, 3),
+                "build_cpu_s": round(cpu_build, 3),
+                "load_average": os.getloadavg()[0],
+                "cells": len(m.keys),
+                "collision_checks": h["n_collision_checks"],
+                "colliding": h["n_colliding"],
+                "npz_bytes": size,
+                "target_build_s": 60,
+            }
+        )
+    )
     rng = np.random.default_rng(1)
     lo, hi = robot.lower_limits, robot.upper_limits
-    T = _Worker(robot).fk(rng.uniform(lo, hi, (args.queries, len(lo))))
+    w = _Worker(robot)
+    # coverage: how many fresh collision-free configurations land in a reached cell
+    Q = rng.uniform(lo, hi, (4000, len(lo)))
+    Q = Q[~w.collides(Q)]
+    coverage = float(m.reachable(w.fk(Q)).mean())
+    print(
+        json.dumps(
+            {
+                "bench": "reach_coverage",
+                "fresh_free_configs": len(Q),
+                "in_reached_cells": round(coverage, 4),
+            }
+        )
+    )
+    T = w.fk(rng.uniform(lo, hi, (args.queries, len(lo))))
     yaw = rng.uniform(-np.pi, np.pi, args.queries)
     times, found = [], 0
     for Tk, a in zip(T, yaw, strict=True):
@@ -61,10 +96,18 @@ def main() -> None:
         res = query_base_poses(m, Rz @ Tk)
         times.append(time.perf_counter() - t)
         found += len(res) > 0
-    print(json.dumps({"bench": "reach_query", "queries": args.queries,
-                      "median_ms": round(1e3 * float(np.median(times)), 3),
-                      "max_ms": round(1e3 * float(np.max(times)), 3),
-                      "with_base_poses": found, "target_ms": 50}))
+    print(
+        json.dumps(
+            {
+                "bench": "reach_query",
+                "queries": args.queries,
+                "median_ms": round(1e3 * float(np.median(times)), 3),
+                "max_ms": round(1e3 * float(np.max(times)), 3),
+                "with_base_poses": found,
+                "target_ms": 50,
+            }
+        )
+    )
 
 
 if __name__ == "__main__":

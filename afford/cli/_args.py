@@ -23,13 +23,21 @@ def up(text: str) -> str | tuple[float, float, float]:
         raise argparse.ArgumentTypeError(str(exc).removeprefix("up: ")) from None
 
 
-def positive_float(text: str) -> float:
-    """A finite number > 0."""
+def finite_float(text: str) -> float:
+    """A finite number."""
     try:
         value = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not (math.isfinite(value) and value > 0):
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
+    return value
+
+
+def positive_float(text: str) -> float:
+    """A finite number > 0."""
+    value = finite_float(text)
+    if not value > 0:
         raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
     return value
 

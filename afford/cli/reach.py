@@ -8,7 +8,7 @@ import math
 import sys
 from typing import Any
 
-from afford.cli._args import check_output, positive_int
+from afford.cli._args import check_output, finite_float, positive_int
 from afford.cli._common import HelpFormatter, add_quiet
 from afford.progress import Progress
 
@@ -30,16 +30,6 @@ def parse_grasp(text: str) -> tuple[float, ...]:
     if len(vals) == 7 and math.hypot(*vals[3:]) < 1e-9:
         raise argparse.ArgumentTypeError(f"the quaternion in {text!r} is zero")
     return vals
-
-
-def _finite(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
-    return value
 
 
 def register(subparsers: Any) -> None:
@@ -91,7 +81,7 @@ def register(subparsers: Any) -> None:
         metavar="X,Y,Z[,QX,QY,QZ,QW]",
         help="tool pose: position (m) and optional hand orientation (z = approach)",
     )
-    q.add_argument("--floor", type=_finite, default=0.0, metavar="Z", help="floor height, m")
+    q.add_argument("--floor", type=finite_float, default=0.0, metavar="Z", help="floor height, m")
     q.add_argument("--top", type=positive_int, default=10, metavar="K", help="poses to list")
     q.add_argument("--json", metavar="OUT", default=None, help="write afford.reach/1 ('-': stdout)")
     q.add_argument("--figure", metavar="OUT.png", default=None, help="write a Fig. 7-style PNG")

@@ -12,6 +12,19 @@ from scipy.spatial.transform import Rotation
 COMMON = {"id": 0, "n_points": 1, "rms": 0.0, "seed": 0}
 
 
+def _xy_plane(area):
+    """The plane z = 0, normal up, axes x and y."""
+    return Plane(
+        normal=(0, 0, 1),
+        offset=0.0,
+        centroid=(0, 0, 0),
+        area=area,
+        extent=(1, 1),
+        axes=((1, 0, 0), (0, 1, 0)),
+        **COMMON,
+    )
+
+
 def _frame(rng):
     R = Rotation.random(random_state=rng).as_matrix()
     return R[:, 0], R[:, 1], R[:, 2]
@@ -80,15 +93,7 @@ def test_plane_shadow_inside_is_no_edge():
     st = rng.uniform(-0.5, 0.5, size=(30000, 2))
     st = st[np.hypot(st[:, 0], st[:, 1]) > 0.15]  # a hole: the shadow of a mug on the table
     pts = np.column_stack([st, np.zeros(len(st))])
-    plane = Plane(
-        normal=(0, 0, 1),
-        offset=0.0,
-        centroid=(0, 0, 0),
-        area=0.9,
-        extent=(1, 1),
-        axes=((1, 0, 0), (0, 1, 0)),
-        **COMMON,
-    )
+    plane = _xy_plane(0.9)
     g = grasp_points(plane, pts)
     assert np.abs(g.positions[:, :2]).max(axis=1).min() >= 0.47
 
@@ -148,15 +153,7 @@ def test_sphere_silhouette():
 
 
 def test_few_points_and_bad_spacing():
-    plane = Plane(
-        normal=(0, 0, 1),
-        offset=0.0,
-        centroid=(0, 0, 0),
-        area=0.0,
-        extent=(0, 0),
-        axes=((1, 0, 0), (0, 1, 0)),
-        **COMMON,
-    )
+    plane = _xy_plane(0.0)
     assert len(grasp_points(plane, np.zeros((2, 3)))) == 0
     assert grasp_points(plane, np.zeros((0, 3))).to_json() == []
     with pytest.raises(ValueError, match="spacing_m"):

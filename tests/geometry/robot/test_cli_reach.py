@@ -18,29 +18,8 @@ RULES = str(Path(__file__).resolve().parents[3] / "rules" / "robots" / "talos.af
 
 
 @pytest.fixture(scope="module")
-def map_path(tmp_path_factory):
-    out = tmp_path_factory.mktemp("reach") / "left.npz"
-    assert (
-        main(
-            [
-                "reach",
-                "build",
-                "--robot",
-                RULES,
-                "--hand",
-                "left",
-                "-o",
-                str(out),
-                "--samples",
-                "3000",
-                "--seed",
-                "4",
-                "-q",
-            ]
-        )
-        == 0
-    )
-    return out
+def map_path(tmp_path_factory, build_cli):
+    return build_cli(tmp_path_factory.mktemp("reach") / "left.npz", 3000, seed=4)
 
 
 def test_build_writes_a_map_with_its_header(map_path):

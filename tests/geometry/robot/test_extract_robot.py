@@ -17,27 +17,9 @@ RULES = str(Path(__file__).resolve().parents[3] / "rules" / "robots" / "talos.af
 
 
 @pytest.mark.scenes
-def test_extract_with_robot_and_map(scene_path, tmp_path, capsys):
+def test_extract_with_robot_and_map(scene_path, tmp_path, capsys, build_cli):
     scene = str(scene_path("pcl_table_scene_mug"))
-    m = tmp_path / "left.npz"
-    assert (
-        main(
-            [
-                "reach",
-                "build",
-                "--robot",
-                RULES,
-                "--hand",
-                "left",
-                "-o",
-                str(m),
-                "--samples",
-                "5000",
-                "-q",
-            ]
-        )
-        == 0
-    )
+    m = build_cli(tmp_path / "left.npz", 5000)
     out = tmp_path / "x.json"
     fig = tmp_path / "x.png"
     assert (
