@@ -10,7 +10,7 @@ Departures: orientations are binned to the nearest of K near-uniform SO(3) proto
 super-Fibonacci spiral, Alexa, CVPR 2022) by ``|q · p|`` instead of Simox's Euler-angle cells,
 whose volume varies and which gimbal-lock. Collisions (Pinocchio / coal, the SRDF's disabled
 pairs removed, a broad phase first) are checked only for samples that would fill a new cell —
-about 150 forward kinematics cost one collision check, so checking every sample would dominate;
+one collision check costs tens of forward kinematics, so checking every sample would dominate;
 hits in an already filled cell therefore include the few colliding samples (about 8 % for the
 Talos arm). Sampling leaves holes at the workspace boundary.
 
