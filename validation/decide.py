@@ -74,6 +74,12 @@ def decide_force(
     if plan.measure != "resistance":
         raise ValidationInputError(f"strategy {plan.strategy} is not a force strategy")
     a, thr = analysis, plan.threshold
+    if a.noise_n > params.max_noise_fraction * thr:
+        return (
+            "inconclusive",
+            f"too noisy: σ {a.noise_n:.3g} N > {params.max_noise_fraction:g} × ϑ {thr:.4g} N",
+            None,
+        )
     if a.problem is not None:
         return "inconclusive", a.problem, None
     r = float(a.resistance_n)
@@ -84,12 +90,6 @@ def decide_force(
         saturation = "limit"
     elif a.clipped_n is not None:
         saturation = "sensor"
-    if a.noise_n > params.max_noise_fraction * thr:
-        return (
-            "inconclusive",
-            f"too noisy: σ {a.noise_n:.3g} N > {params.max_noise_fraction:g} × ϑ {thr:.4g} N",
-            saturation,
-        )
     lim = f"the robot's force limit {force_limit_n:.4g} N" if force_limit_n else ""
     if saturation == "limit" and force_limit_n < reach:
         return "inconclusive", f"reached {lim} below ϑ {thr:.4g} N: ϑ untested", saturation

@@ -316,3 +316,5 @@ class Evidence:
             return cls(**body)
         except TypeError as exc:
             raise ValidationInputError(f"{source}: {exc}") from None
+        except ValidationInputError as exc:
+            raise ValidationInputError(f"{source}: {str(exc).removeprefix('evidence: ')}") from None

@@ -11,13 +11,14 @@ an offset, noise, slow creep (thermal drift), spikes and clipping, so we measure
   better than extrapolated). Detection and bias are iterated until the onset stops moving.
 * **noise** σ: the median absolute deviation of first differences over the pre-contact period
   (robust to creep and spikes), ``σ = 1.4826 · MAD(Δs) / √2``.
-* **onset**: the first time the force along the push exceeds the pre-contact level by
-  ``max(onset_sigmas·σ, min_contact_n)`` for ``onset_hold_s``; the push window ends where that
+* **onset**: the force along the push first exceeds the pre-contact level by
+  ``max(onset_sigmas·σ, min_contact_n)`` for ``onset_hold_s``; the onset is the last sample
+  before that within σ of the pre-contact level. The push window ends where the threshold
   last holds.
-* **resistance**: the largest median over ``window_s`` windows (half-overlapping) inside the
-  push window: a force the robot sustained, not a spike (MuJoCo's contact forces flicker;
-  robot-and-sim.md §2 recommends window medians). Its noise margin is
-  ``margin_sigmas · 1.2533 σ / √w`` (standard error of a median of w samples).
+* **resistance**: the largest median over ``window_s`` windows inside the push window
+  (half-overlapping, then every offset around the best): a force the robot sustained, not a
+  spike (MuJoCo's contact forces flicker; robot-and-sim.md §2 recommends window medians).
+  Its noise margin is ``margin_sigmas · 1.2533 σ / √w`` (standard error of a median of w samples).
 
 Departure from the paper: the paper reads the peak force directly; we use window medians, and
 report the quality figures the paper leaves out.
@@ -159,7 +160,11 @@ def _bias_model(t, Fc, i_pre_end, i_post_start, p: ForceParams):
         h = i_pre_end // 2
         m1, m2 = np.median(pre_F[:, :h], axis=1), np.median(pre_F[:, h:], axis=1)
         t1, t2 = _mid(pre_t[:h]), _mid(pre_t[h:])
-        return 0.5 * (m1 + m2), (m2 - m1) / (t2 - t1), 0.5 * (t1 + t2), "pre-contact"
+        # standard error of the slope: two medians of h samples each, noise from differences
+        sigma = np.array([_noise(pre_F[a]) for a in range(3)])
+        se = 1.2533 * sigma * np.sqrt(2.0 / h) / (t2 - t1)
+        if np.any(np.abs(m2 - m1) / (t2 - t1) > p.margin_sigmas * se):
+            return 0.5 * (m1 + m2), (m2 - m1) / (t2 - t1), 0.5 * (t1 + t2), "pre-contact"
     return b_pre, np.zeros(3), t_pre, "none"
 
 
@@ -228,6 +233,10 @@ def analyse_force(
         sigma = _noise(s[:i_pre])
         thr = max(p.onset_sigmas * sigma, p.min_contact_n)
         i0, i1 = _runs(s - base > thr, h)
+        if i0 is not None:  # back from the threshold crossing to where the force left the noise
+            lo = max(0, i0 - round(2.0 * rate))
+            quiet = np.flatnonzero(s[lo:i0] - base <= sigma)
+            i0 = lo + int(quiet[-1]) + 1 if quiet.size else lo
         if i0 is None or i0 < n_bias or (i0, i1) in seen:
             break
         seen.add((i0, i1))
@@ -273,7 +282,10 @@ def analyse_force(
         )
     stride = max(1, w // 2)
     med = np.median(sliding_window_view(x, w)[::stride], axis=1)
-    k = int(np.argmax(med))
+    k = int(np.argmax(med)) * stride  # then every offset around the coarse maximum
+    lo, hi = max(0, k - stride), min(x.shape[0] - w, k + stride)
+    fine = np.median(sliding_window_view(x[lo : hi + w], w), axis=1)
+    k = lo + int(np.argmax(fine))
     kb = x.shape[0] // w
     blocks = x[: kb * w].reshape(kb, w)
     dev = np.abs(blocks - np.median(blocks, axis=1)[:, None])
@@ -282,8 +294,8 @@ def analyse_force(
     return ForceAnalysis(
         **common,
         **timing,
-        resistance_n=float(med[k]),
-        peak_s=float(t[i0 + k * stride + w // 2]),
+        resistance_n=float(fine.max()),
+        peak_s=float(t[i0 + k + w // 2]),
         margin_n=p.margin_sigmas * 1.2533 * sigma / math.sqrt(w),
         n_spikes=n_spikes,
         clipped_n=_clipped(raw[i0 : i1 + 1], thr),
