@@ -26,10 +26,10 @@ the after scan.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
 from typing import Any
 
 import numpy.typing as npt
+from afford.geometry.displacement import DisplacementMeasurement
 
 from ._errors import ValidationInputError
 from .evidence import DisplacementQuality, Evidence, ForceQuality, Plan, select_plan
@@ -113,23 +113,6 @@ def decide_force(
         f"{r:.4g} N is within the noise margin {a.margin_n:.2g} N of ϑ {thr:.4g} N",
         saturation,
     )
-
-
-@dataclass(frozen=True, slots=True)
-class DisplacementMeasurement:
-    """A primitive's displacement between a before and an after scan (see
-    :func:`afford.geometry.displacement.primitive_displacement`, which returns one)."""
-
-    displacement_m: float
-    """Along the push direction when one was given, else the norm; metres."""
-    vector_m: tuple[float, float, float]
-    n_points: int
-    fitness: float
-    rmse_m: float
-    registration: str
-    registration_fitness: float | None = None
-    problem: str | None = None
-    """Why the measurement cannot be used (primitive not found in the after scan, ...)."""
 
 
 def decide_displacement(
