@@ -27,11 +27,21 @@ from typing import Any
 
 import numpy as np
 import numpy.typing as npt
+from afford.errors import AffordError
 from scipy.spatial import cKDTree
 
-from ._types import Indices, Points, as_points
+from ._types import Indices, Points
 
-__all__ = ["DisplacementMeasurement", "primitive_displacement", "primitive_points"]
+__all__ = [
+    "DisplacementInputError",
+    "DisplacementMeasurement",
+    "primitive_displacement",
+    "primitive_points",
+]
+
+
+class DisplacementInputError(AffordError):
+    """Scans or primitive points that cannot be compared."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -132,23 +142,29 @@ def primitive_displacement(
     P = np.asarray(before, dtype=np.float64)
     Q = np.asarray(after, dtype=np.float64)
     if P.ndim != 2 or P.shape[1] != 3 or Q.ndim != 2 or Q.shape[1] != 3:
-        raise ValueError(f"before, after: expected (N, 3) arrays, got {P.shape}, {Q.shape}")
+        raise DisplacementInputError(
+            f"before, after: expected (N, 3) arrays, got {P.shape}, {Q.shape}"
+        )
     idx = np.asarray(inliers)
     mask = np.zeros(P.shape[0], dtype=bool)
     if idx.dtype == bool:
         if idx.shape != (P.shape[0],):
-            raise ValueError(f"inliers: a mask needs {P.shape[0]} entries, got {idx.shape}")
+            raise DisplacementInputError(
+                f"inliers: a mask needs {P.shape[0]} entries, got {idx.shape}"
+            )
         mask = idx.copy()
     else:
         if idx.size and (idx.min() < 0 or idx.max() >= P.shape[0]):
-            raise ValueError(f"inliers: indices outside 0..{P.shape[0] - 1}")
+            raise DisplacementInputError(f"inliers: indices outside 0..{P.shape[0] - 1}")
         mask[idx.astype(np.intp)] = True
     finite = np.isfinite(P).all(axis=1)
-    obj = as_points(P[mask & finite], name="primitive points")
-    bg = as_points(P[~mask & finite], name="before scan", allow_empty=True)
-    Q = as_points(Q[np.isfinite(Q).all(axis=1)], name="after scan")
+    obj = P[mask & finite]
+    bg = P[~mask & finite]
+    Q = Q[np.isfinite(Q).all(axis=1)]
+    if Q.shape[0] == 0:
+        raise DisplacementInputError("after scan: no finite points")
     if obj.shape[0] < 20:
-        raise ValueError(f"primitive points: {obj.shape[0]}, need >= 20")
+        raise DisplacementInputError(f"primitive points: {obj.shape[0]}, need >= 20")
     reg_kind, reg_fit = "given", None
     if register:
         from afford.geometry.register import global_register
@@ -260,5 +276,5 @@ def primitive_points(
             c = np.asarray(prm["center"], float)
             ok = np.abs(np.linalg.norm(P - c, axis=1) - prm["radius"]) <= threshold_m
         else:
-            raise ValueError(f"primitive: unknown type {kind!r}")
+            raise DisplacementInputError(f"primitive: unknown type {kind!r}")
     return np.flatnonzero(ok & np.isfinite(P).all(axis=1))

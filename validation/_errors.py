@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+from afford.errors import AffordError
+
 __all__ = ["SeriesError", "ValidationInputError"]
 
 
-class ValidationInputError(ValueError):
+class ValidationInputError(AffordError):
     """Bad input to validation (a plan, evidence record or state file): the message names the
     file and the field or line."""
 
