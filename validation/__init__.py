@@ -57,7 +57,14 @@ from .evidence import (
 from .frames import R_from_quat_xyzw, parse_vector, to_world
 from .processing import ForceAnalysis, ForceParams, analyse_force
 from .series import ForceSeries, read_series
-from .state import STATE_SCHEMA, ValidationState, load_state, read_json, save_state
+from .state import (
+    STATE_SCHEMA,
+    ValidationState,
+    load_state,
+    read_json,
+    save_state,
+    write_json_atomic,
+)
 
 __all__ = [
     "DECISIONS",
@@ -94,4 +101,5 @@ __all__ = [
     "to_world",
     "update_confidence",
     "validate",
+    "write_json_atomic",
 ]
