@@ -8,9 +8,10 @@ raises :class:`SeriesError` naming the file and the line and column (CSV) or fie
 
 from __future__ import annotations
 
+import io
 import json
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -69,11 +70,11 @@ class ForceSeries:
         torque_nm: npt.ArrayLike | None = None,
         *,
         source: str = "<arrays>",
-        where: list[str] | None = None,
+        where: Callable[[int], str] | None = None,
     ) -> ForceSeries:
         """Check and build a series: drop NaN rows, reject mostly-NaN and non-increasing time.
 
-        ``where`` names each row in messages (``"line 12"``); default ``"row i"``.
+        ``where(i)`` names row i in messages (``"line 12"``); default ``"row i"``.
         """
         t = np.asarray(t_s, dtype=np.float64).reshape(-1)
         f = np.asarray(force_n, dtype=np.float64)
@@ -133,12 +134,11 @@ class ForceSeries:
         tq = None
         if "tx" in arrays:
             tq = np.stack([arrays["tx"], arrays["ty"], arrays["tz"]], axis=1)
-        where = [f"index {i}" for i in range(n or 0)]
-        return cls.from_arrays(arrays["t"], f, tq, source=source, where=where)
+        return cls.from_arrays(arrays["t"], f, tq, source=source, where=lambda i: f"index {i}")
 
 
-def _where(where: list[str] | None, i: int) -> str:
-    return where[i] if where is not None else f"row {i}"
+def _where(where: Callable[[int], str] | None, i: int) -> str:
+    return where(i) if where is not None else f"row {i}"
 
 
 def _check_names(names: list[str], source: str, what: str) -> None:
@@ -187,13 +187,31 @@ def _parse_csv(text: str, source: str) -> ForceSeries:
     except SeriesError as exc:
         raise SeriesError(f"{source}:{k + 1}: {str(exc).split(': ', 1)[1]}") from None
     width = len(names)
+    data = [j for j in range(k + 1, len(lines)) if lines[j].strip() and lines[j].lstrip()[0] != "#"]
+    if not data:
+        raise SeriesError(f"{source}: no samples after the header")
+    try:  # fast path: numpy's C parser; any problem is located by the slow path below
+        a = np.loadtxt(
+            io.StringIO("\n".join(lines[j] for j in data)), delimiter=",", ndmin=2, dtype=float
+        )
+        if a.shape != (len(data), width):
+            raise ValueError("shape")
+    except ValueError:
+        a = _parse_rows(lines, data, names, source)
+    col = {name: a[:, i] for i, name in enumerate(names)}
+    f = np.stack([col["fx"], col["fy"], col["fz"]], axis=1)
+    tq = np.stack([col["tx"], col["ty"], col["tz"]], axis=1) if "tx" in col else None
+    return ForceSeries.from_arrays(
+        col["t"], f, tq, source=source, where=lambda i: f"line {data[i] + 1}"
+    )
+
+
+def _parse_rows(lines: list[str], data: list[int], names: list[str], source: str) -> np.ndarray:
+    """Row by row, naming the line and column of the first field that is not a number."""
+    width = len(names)
     rows: list[list[float]] = []
-    where: list[str] = []
-    for j in range(k + 1, len(lines)):
-        line = lines[j]
-        if not line.strip() or line.lstrip().startswith("#"):
-            continue
-        fields = line.split(",")
+    for j in data:
+        fields = lines[j].split(",")
         if len(fields) != width:
             raise SeriesError(
                 f"{source}:{j + 1}: {len(fields)} fields, "
@@ -212,14 +230,7 @@ def _parse_csv(text: str, source: str) -> ForceSeries:
                 ) from None
             col += len(field) + 1
         rows.append(row)
-        where.append(f"line {j + 1}")
-    if not rows:
-        raise SeriesError(f"{source}: no samples after the header")
-    a = np.asarray(rows, dtype=np.float64)
-    col = {name: a[:, i] for i, name in enumerate(names)}
-    f = np.stack([col["fx"], col["fy"], col["fz"]], axis=1)
-    tq = np.stack([col["tx"], col["ty"], col["tz"]], axis=1) if "tx" in col else None
-    return ForceSeries.from_arrays(col["t"], f, tq, source=source, where=where)
+    return np.asarray(rows, dtype=np.float64)
 
 
 def _parse_json(text: str, source: str) -> ForceSeries:
