@@ -121,7 +121,7 @@ def _outcome(path: str, success: bool, state_path: str | None) -> int:
     state = load_state(state_path) if state_path else None
     new = oac.with_outcome(success)
     write_json_atomic(path, new.to_json())
-    if state is not None:
+    if state is not None and state_path is not None:
         record = {"hypothesis": new.hypothesis, **new.reliability.to_json()}
         save_state(state.with_oac(new.id, record), state_path)
     r0, r1 = oac.reliability, new.reliability

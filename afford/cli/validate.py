@@ -232,6 +232,8 @@ def run(args: argparse.Namespace) -> int:
                 hypothesis=hyp["id"],
             )
     evidence = _displacement_evidence(args, doc, hyp, plan) if scans else force_ev
+    if evidence is None:  # cannot happen: without scans --forces is required
+        raise CliError("nothing to validate")
     for k, u in enumerate(belief.history):
         old = u.evidence
         if (old.source, old.strategy, old.value) == (
