@@ -62,26 +62,14 @@ def _forces(tmp_path, name, **kw):
     return p
 
 
+def validate_cli(extract, hyp, forces, *more):
+    return main(["validate", str(extract), "--hypothesis", hyp, "--forces", str(forces), *more])
+
+
 def test_validate_json_contract_and_state(tmp_path, capsys):
     ex, st = _extract(tmp_path), tmp_path / "state.json"
     f1 = _forces(tmp_path, "a.csv", peak_n=40.0, seed=1)
-    assert (
-        main(
-            [
-                "validate",
-                str(ex),
-                "--hypothesis",
-                "push-4",
-                "--forces",
-                str(f1),
-                "--state",
-                str(st),
-                "--json",
-                "-",
-            ]
-        )
-        == 0
-    )
+    assert validate_cli(ex, "push-4", f1, "--state", str(st), "--json", "-") == 0
     out = json.loads(capsys.readouterr().out)
     assert out["schema"] == "afford.validation/1"
     for key in (
@@ -101,20 +89,10 @@ def test_validate_json_contract_and_state(tmp_path, capsys):
     state = json.loads(st.read_text())
     assert state["hypotheses"]["push-4"]["history"][0]["evidence"]["source"] == str(f1)
     # the same recording again is not a second trial
-    assert (
-        main(
-            ["validate", str(ex), "--hypothesis", "push-4", "--forces", str(f1), "--state", str(st)]
-        )
-        == 2
-    )
+    assert validate_cli(ex, "push-4", f1, "--state", str(st)) == 2
     assert "already counted" in capsys.readouterr().err
     f2 = _forces(tmp_path, "b.csv", peak_n=45.0, seed=2)
-    assert (
-        main(
-            ["validate", str(ex), "--hypothesis", "push-4", "--forces", str(f2), "--state", str(st)]
-        )
-        == 0
-    )
+    assert validate_cli(ex, "push-4", f2, "--state", str(st)) == 0
     text = capsys.readouterr().out
     assert "validated — gave way at" in text and "0.850 → 0.970 (validated" in text
 
@@ -126,21 +104,7 @@ def test_oac_lifecycle(tmp_path, capsys):
     assert "push-4 has no evidence yet" in capsys.readouterr().err and not oac.exists()
     for k in range(2):
         f = _forces(tmp_path, f"{k}.csv", peak_n=40.0 + k, seed=k)
-        assert (
-            main(
-                [
-                    "validate",
-                    str(ex),
-                    "--hypothesis",
-                    "push-4",
-                    "--forces",
-                    str(f),
-                    "--state",
-                    str(st),
-                ]
-            )
-            == 0
-        )
+        assert validate_cli(ex, "push-4", f, "--state", str(st)) == 0
     assert main(base) == 0
     doc = json.loads(oac.read_text())
     assert doc["schema"] == "afford.oac/1" and doc["execution"]["action"] == "push"
@@ -154,22 +118,7 @@ def test_refuted_hypothesis_gets_no_oac(tmp_path, capsys):
     ex, st = _extract(tmp_path), tmp_path / "state.json"
     for k in range(2):  # the support gives way at 50 N, twice
         f = _forces(tmp_path, f"s{k}.csv", peak_n=50.0, seed=k)
-        assert (
-            main(
-                [
-                    "validate",
-                    str(ex),
-                    "--hypothesis",
-                    "support-4",
-                    "--forces",
-                    str(f),
-                    "--direction=-1,0,0",
-                    "--state",
-                    str(st),
-                ]
-            )
-            == 0
-        )
+        assert validate_cli(ex, "support-4", f, "--direction=-1,0,0", "--state", str(st)) == 0
     assert main(["oac", str(ex), "--hypothesis", "support-4", "--state", str(st)]) == 1
     assert "support-4 is refuted" in capsys.readouterr().err
 
