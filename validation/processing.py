@@ -214,10 +214,13 @@ def analyse_force(
     n_bias = int(np.searchsorted(t, t[0] + p.bias_window_s))
     need_s = p.bias_window_s + p.min_push_s
     if n < 2 or series.duration_s < need_s or n_bias < _MIN_PRE_SAMPLES:
+        hint = ""
+        if n >= 2 and series.duration_s > 0 and (n - 1) / series.duration_s < 20:
+            hint = f" (rate {(n - 1) / series.duration_s:.3g} Hz: is t in seconds?)"
         raise SeriesError(
             f"{series.source}: {n} samples over {series.duration_s:.3g} s: too short; the "
             f"pre-contact ({p.bias_window_s:g} s, ≥ {_MIN_PRE_SAMPLES} samples) and push "
-            f"({p.min_push_s:g} s) windows need {need_s:g} s"
+            f"({p.min_push_s:g} s) windows need {need_s:g} s{hint}"
         )
     rate = 1.0 / float(np.median(np.diff(t)))
     h = max(1, round(p.onset_hold_s * rate))

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from afford.validation import ForceSeries, SeriesError, analyse_force, validate
+from afford.validation import Evidence, ForceSeries, SeriesError, analyse_force, validate
 from validation_synth import plan, push_series, series
 
 BIAS = (12.0, -7.0, 30.0)  # a wrist sensor's offset, N
@@ -188,8 +188,26 @@ def test_sensor_frame_and_reaction_sign():
 
 
 def test_evidence_json_round_trip():
-    from afford.validation import Evidence
-
     e = validate(series(peak_n=40.0), plan("1b", 80.0), hypothesis="push-4")
     back = Evidence.from_json(e.to_json())
     assert back == e
+
+
+def test_time_in_milliseconds_gets_a_hint():
+    t, f = push_series(peak_n=40.0)
+    with pytest.raises(SeriesError, match="is t in seconds"):
+        validate(ForceSeries.from_arrays(t * 1000.0, f), plan("1b", 80.0))
+
+
+def test_evidence_a_robot_computed_itself():
+    from afford.validation import Belief, ValidationInputError, update_confidence
+
+    e = Evidence.from_json({"strategy": "1b", "decision": "validated", "reason": "robot says"})
+    assert (e.measure, e.unit, e.value, e.weight) == ("resistance", "N", None, 1.0)
+    assert update_confidence(Belief("push-4"), e).confidence == pytest.approx(0.85)
+    with pytest.raises(ValidationInputError, match="body: decision 'maybe'"):
+        Evidence.from_json({"strategy": "1b", "decision": "maybe", "reason": "?"}, source="body")
+    with pytest.raises(ValidationInputError, match="body: unknown field 'colour'"):
+        Evidence.from_json(
+            {"strategy": "3", "decision": "refuted", "reason": "?", "colour": 1}, source="body"
+        )
