@@ -97,6 +97,7 @@ def _instantiate(extract: str, hyp_id: str, state_path: str, output: str | None)
     except OACRefused as exc:
         print(f"{PROG} oac: {exc.reason}", file=sys.stderr)
         return 1
+    oac = _with_robot_fields(oac, doc, hyp)
     text = json.dumps(oac.to_json(), indent=2, allow_nan=False) + "\n"
     if output == "-":
         sys.stdout.write(text)
@@ -111,6 +112,19 @@ def _instantiate(extract: str, hyp_id: str, state_path: str, output: str | None)
         + (f" -> {out_path}" if out_path is not None else " (not written: give -o OAC.json)")
     )
     return 0
+
+
+def _with_robot_fields(oac: Any, doc: dict[str, Any], hyp: dict[str, Any]) -> Any:
+    """Grasp points and the best base placement, when ``afford extract --robot [--map]`` wrote
+    them into the extract JSON (issue 11)."""
+    prim = next((p for p in doc.get("primitives", ()) if p.get("id") == hyp.get("primitive")), None)
+    grasps = prim.get("grasp_points") if prim else None
+    placements = hyp.get("placements") or None
+    if not grasps and not placements:
+        return oac
+    return oac.with_grasp(
+        grasp_points=grasps or None, base_placement=placements[0] if placements else None
+    )
 
 
 def _outcome(path: str, success: bool, state_path: str | None) -> int:

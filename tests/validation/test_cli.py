@@ -114,6 +114,23 @@ def test_oac_lifecycle(tmp_path, capsys):
     assert json.loads(st.read_text())["oacs"]["oac-push-4"]["failures"] == 1
 
 
+def test_oac_carries_grasp_points_and_placement_from_a_robot_extract(tmp_path, capsys):
+    ex, st, oac = _extract(tmp_path), tmp_path / "state.json", tmp_path / "oac.json"
+    doc = json.loads(ex.read_text())  # as `afford extract --robot R --map M` writes it
+    grasp = {"position": [1.0, 0.1, 0.6], "approach": [-1.0, 0.0, 0.0], "orientation": [0, 0, 0, 1]}
+    doc["primitives"][0]["grasp_points"] = [grasp]
+    place = {"x": 0.3, "y": 0.1, "yaw": 0.0, "score": 0.8, "grasp_point": 0, "hand": "right"}
+    doc["hypotheses"][0]["placements"] = [place, {**place, "score": 0.5}]
+    ex.write_text(json.dumps(doc))
+    for k in range(2):
+        f = _forces(tmp_path, f"{k}.csv", peak_n=40.0 + k, seed=k)
+        assert validate_cli(ex, "push-4", f, "--state", str(st)) == 0
+    assert main(["oac", str(ex), "--hypothesis", "push-4", "--state", str(st), "-o", str(oac)]) == 0
+    execution = json.loads(oac.read_text())["execution"]
+    assert execution["grasp_points"] == [grasp]
+    assert execution["base_placement"] == place  # the best one
+
+
 def test_refuted_hypothesis_gets_no_oac(tmp_path, capsys):
     ex, st = _extract(tmp_path), tmp_path / "state.json"
     for k in range(2):  # the support gives way at 50 N, twice
