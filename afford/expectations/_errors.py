@@ -6,7 +6,7 @@ from pathlib import Path
 
 from afford.errors import AffordError
 
-__all__ = ["ExpectationError", "UsageError"]
+__all__ = ["ExpectationError", "SceneError", "UsageError"]
 
 
 class ExpectationError(AffordError):
@@ -26,3 +26,7 @@ class ExpectationError(AffordError):
 
 class UsageError(AffordError):
     """A command-line or API argument that cannot work (``--jobs 0``, ``--ray`` without Ray)."""
+
+
+class SceneError(AffordError):
+    """A scene that exists but cannot be extracted (its loader's one-line message)."""

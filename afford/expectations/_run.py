@@ -18,7 +18,7 @@ from typing import Any
 
 from ._cache import SceneMissing, file_key, get_scene
 from ._check import Result, SceneFacts, check_file, class_names_ok
-from ._errors import UsageError
+from ._errors import SceneError, UsageError
 from ._schema import ExpectFile, load_expect_file
 
 __all__ = ["FileReport", "TestRun", "load_all", "map_work", "run_tests"]
@@ -53,6 +53,8 @@ class FileReport:
 @dataclass(frozen=True)
 class TestRun:
     """Everything one ``afford test`` run found."""
+
+    __test__ = False  # not a pytest class
 
     rules: str
     files: tuple[FileReport, ...]
@@ -109,7 +111,7 @@ def scene_facts(ruleset: Any, scene: Any) -> SceneFacts:
     return SceneFacts(scene.primitives, scene.up, hyps, ruleset, inliers=scene.inliers)
 
 
-def test_group(rules: str, key: str, files: list[ExpectFile], cache_dir: str | None):
+def check_group(rules: str, key: str, files: list[ExpectFile], cache_dir: str | None):
     """Work item: extract (or read from the cache) one scene, check the files that use it."""
     ruleset = ruleset_for(rules)
     ef0 = files[0]
@@ -148,6 +150,17 @@ def group_files(files: Iterable[ExpectFile]):
     return groups, skipped
 
 
+def _guarded(fn: Callable[..., Any], *item: Any) -> tuple[str | None, Any]:
+    """``(None, fn(*item))``, or ``(message, None)`` for bad input found in a worker (a scene
+    that does not load): afford's errors do not all survive pickling back to the parent."""
+    from afford.errors import AffordError
+
+    try:
+        return None, fn(*item)
+    except AffordError as exc:
+        return str(exc), None
+
+
 def _ray_map(fn: Callable[..., Any], items: list[tuple], address: str):
     try:
         import ray
@@ -155,8 +168,8 @@ def _ray_map(fn: Callable[..., Any], items: list[tuple], address: str):
         raise UsageError("--ray needs Ray, an optional extra: pip install 'afford[ray]'") from None
     if not ray.is_initialized():
         ray.init(address=address, log_to_driver=False)
-    remote = ray.remote(fn)
-    pending = {remote.remote(*item): k for k, item in enumerate(items)}
+    remote = ray.remote(_guarded)
+    pending = {remote.remote(fn, *item): k for k, item in enumerate(items)}
     while pending:
         done, _ = ray.wait(list(pending), num_returns=1)
         for ref in done:
@@ -170,20 +183,28 @@ def map_work(
     jobs: int = 1,
     ray_address: str | None = None,
 ) -> Iterable[tuple[int, Any]]:
-    """``(index, fn(*item))`` for every item, in completion order."""
+    """``(index, fn(*item))`` for every item, in completion order; bad input found while
+    running an item (a scene that does not load) raises :class:`SceneError`."""
+    for k, (error, value) in _map_guarded(fn, items, jobs=jobs, ray_address=ray_address):
+        if error is not None:
+            raise SceneError(error)
+        yield k, value
+
+
+def _map_guarded(fn, items, *, jobs, ray_address):
     if ray_address is not None:
         yield from _ray_map(fn, items, ray_address)
         return
     if jobs <= 1 or len(items) <= 1:
         for k, item in enumerate(items):
-            yield k, fn(*item)
+            yield k, _guarded(fn, *item)
         return
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
-    ctx = multiprocessing.get_context("spawn")
+    ctx = multiprocessing.get_context("spawn")  # no forked OpenMP / open3d state
     with ProcessPoolExecutor(max_workers=min(jobs, len(items)), mp_context=ctx) as pool:
-        futures = {pool.submit(fn, *item): k for k, item in enumerate(items)}
+        futures = {pool.submit(_guarded, fn, *item): k for k, item in enumerate(items)}
         for fut in as_completed(futures):
             yield futures[fut], fut.result()
 
@@ -214,7 +235,7 @@ def run_tests(
     report = progress or (lambda stage, done: None)
     reports: list[FileReport] = list(skipped)
     report("scenes", 0.0)
-    for n, (_, out) in enumerate(map_work(test_group, items, jobs=jobs, ray_address=ray_address)):
+    for n, (_, out) in enumerate(map_work(check_group, items, jobs=jobs, ray_address=ray_address)):
         reports += out
         report("scenes", (n + 1) / max(len(items), 1))
     order = {str(ef.path): k for k, ef in enumerate(files)}

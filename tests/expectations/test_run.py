@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 import shutil
+import subprocess
+import sys
 import xml.etree.ElementTree as ET
 
 import numpy as np
@@ -221,5 +223,27 @@ def test_ray_local_instance(scenes, capsys):
         serial = run_tests(scenes["rules"], scenes["files"], cache_dir=scenes["cache"])
         assert outcomes(via_ray) == outcomes(serial)
         assert [f.cache for f in via_ray.files] == ["hit", "hit"]
+        # the command line connects to the running instance as a second driver
+        files = [str(f) for f in scenes["files"]]
+        cmd = [sys.executable, "-m", "afford", "test", str(scenes["rules"]), *files]
+        cmd += ["--cache", str(scenes["cache"]), "--ray", address, "-q"]
+        done = subprocess.run(cmd, capture_output=True, text=True, timeout=300, check=False)
+        assert done.returncode == 0, done.stderr
+        assert "OK: 4 passed; 2 scene(s) from the cache" in done.stdout
     finally:
         ray.shutdown()
+
+
+@pytest.mark.parametrize("jobs", [1, 2])
+def test_a_scene_that_does_not_load_is_bad_input(scenes, tmp_path, capsys, jobs):
+    files = []
+    for k in range(2):  # two scenes, so that --jobs 2 runs them in two workers
+        bad = tmp_path / f"two_points{k}.npy"
+        np.save(bad, np.full((2, 2), float(k)))
+        f = tmp_path / f"e{k}.yaml"
+        f.write_text(EXPECT.format(scene=bad.name))
+        files.append(str(f))
+    argv = ["test", str(scenes["rules"]), *files, "--cache", str(tmp_path / "c"), "-q"]
+    assert main([*argv, "--jobs", str(jobs)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(f"afford: error: {tmp_path}/two_points")

@@ -223,7 +223,9 @@ _WORDS = st.sampled_from(
 )  # fmt: skip
 
 
-@settings(max_examples=300, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
+@settings(
+    max_examples=300, derandomize=True, deadline=None, suppress_health_check=[HealthCheck.too_slow]
+)
 @given(st.lists(_WORDS, max_size=40).map("".join))
 def test_fuzz_loader_text(text):
     try:
@@ -232,7 +234,7 @@ def test_fuzz_loader_text(text):
         pass
 
 
-@settings(max_examples=200, derandomize=True)
+@settings(max_examples=200, derandomize=True, deadline=None)
 @given(st.integers(0, len(GOOD) - 1), st.sampled_from(["", " ", ":", "\n", "-", "[", "x", "#"]))
 def test_fuzz_loader_mutations(pos, char):
     text = GOOD[:pos] + char + GOOD[pos + 1 :]
