@@ -41,9 +41,17 @@ def register(subparsers: Any) -> None:
             "input."
         ),
         formatter_class=HelpFormatter,
+        usage=(
+            "afford test RULES EXPECT... [--jobs N] [--junit OUT.xml] [--json OUT] "
+            "[--cache DIR] [--ray ADDRESS]\n       afford test --diff OLD NEW EXPECT... "
+            "[options]"
+        ),
     )
     p.add_argument(
-        "paths", nargs="+", metavar="RULES EXPECT...", help="rule file, then expectation files"
+        "paths",
+        nargs="+",
+        metavar="PATH",
+        help="the rule file (--diff: the old and the new one), then expectation files",
     )
     p.add_argument(
         "--diff",
