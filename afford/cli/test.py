@@ -122,26 +122,21 @@ def run(args: argparse.Namespace) -> int:
     to_stdout = args.json == "-"
     out = sys.stderr if to_stdout else sys.stdout
     progress = Progress(enabled=not args.quiet, label="afford test")
+    kw = {"jobs": args.jobs, "cache_dir": cache, "ray_address": args.ray, "progress": progress}
     try:
         if args.diff:
             old, new, *expect = args.paths
-            result = ex.diff_rules(
-                old, new, expect, jobs=args.jobs, cache_dir=cache, ray_address=args.ray,
-                progress=progress,
-            )  # fmt: skip
+            diff = ex.diff_rules(old, new, expect, **kw)
         else:
             rules, *expect = args.paths
-            result = ex.run_tests(
-                rules, expect, jobs=args.jobs, cache_dir=cache, ray_address=args.ray,
-                progress=progress,
-            )  # fmt: skip
+            result = ex.run_tests(rules, expect, **kw)
     finally:
         progress.close()
     if args.diff:
-        print(result.to_text(), file=out)
+        print(diff.to_text(), file=out)
         if json_out is not None or to_stdout:
-            _write_json(args.json, result.to_json())
-        return 1 if result.changed else 0
+            _write_json(args.json, diff.to_json())
+        return 1 if diff.changed else 0
     print(ex.to_text(result, verbose=args.verbose), file=out)
     if junit_out is not None:
         junit_out.write_bytes(ex.to_junit(result))
