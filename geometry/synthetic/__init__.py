@@ -43,7 +43,14 @@ Examples
 (3072, ('floor', 'wall'))
 """
 
-from ._generate import SCENES, SyntheticFrame, SyntheticScene, SyntheticSceneError, make_scene
+from ._generate import (
+    SCENES,
+    SyntheticFrame,
+    SyntheticScene,
+    SyntheticSceneError,
+    make_scene,
+    sense_depth,
+)
 from ._io import load_ground_truth, save_scene
 from ._sensor import KINECT, NOISELESS, KinectNoise, intrinsics, look_at
 
@@ -60,4 +67,5 @@ __all__ = [
     "look_at",
     "make_scene",
     "save_scene",
+    "sense_depth",
 ]

@@ -202,13 +202,18 @@ def _flying_pixels(z: npt.NDArray[np.float64], noise: KinectNoise, rng: np.rando
     return fly, np.where(fly, z + frac * jump, z)
 
 
-def _sense(
+def sense_depth(
     z_true: npt.NDArray[np.float64],
     cos: npt.NDArray[np.float64],
     noise: KinectNoise,
     rng: np.random.Generator,
 ):
-    """Apply the Kinect model to one (H, W) true-depth image -> (depth with NaN, flying mask)."""
+    """Apply the Kinect model to one (H, W) true-depth image -> (depth with NaN, flying mask).
+
+    ``z_true`` is the exact depth along the optical axis (inf or NaN on a miss), ``cos`` the
+    |cosine| of the incidence angle per pixel; any ray caster can feed it (the generated scenes,
+    ``afford.experiment``'s MuJoCo head camera).
+    """
     z = np.where(np.isfinite(z_true), z_true, np.nan)
     fly, z = _flying_pixels(z, noise, rng)
     gauss = rng.standard_normal(z.shape)
@@ -336,7 +341,7 @@ def make_scene(
         rays = (rot @ d_cam).reshape(3, height, width)
         t, label, cos = _cast(spec, pose, k, rays)
         rng = np.random.default_rng([seed, view])
-        depth, fly = _sense(t.reshape(height, width), cos.reshape(height, width), noise, rng)
+        depth, fly = sense_depth(t.reshape(height, width), cos.reshape(height, width), noise, rng)
         z = depth.ravel()
         label = np.where(np.isfinite(z) & ~fly.ravel(), label, -1).astype(np.int32)
         points.append((rot @ (d_cam * z)).T + origin)

@@ -1,0 +1,1 @@
+"""afford.experiment: the paper's experiment (Sec. III-A, Fig. 8) end to end in MuJoCo."""
