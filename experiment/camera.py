@@ -15,7 +15,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-
 from afford.geometry.scene import Scene
 from afford.geometry.synthetic import KINECT, KinectNoise, look_at, sense_depth
 from afford.geometry.synthetic._sensor import camera_rays, intrinsics
@@ -23,7 +22,7 @@ from afford.geometry.synthetic._sensor import camera_rays, intrinsics
 from .world import HAND_GROUP, World
 
 __all__ = ["HeadCamera", "head_poses", "perceive"]
-DIST0 = 1.9
+DIST0 = 1.5
 
 
 @dataclass(frozen=True)

@@ -27,7 +27,7 @@ SIDES = ("left", "right")
 
 
 def quat_wxyz_facing(direction: np.ndarray) -> np.ndarray:
-    """MuJoCo quaternion (w, x, y, z) turning the palm's +z (its contact side) onto ``direction``."""
+    """MuJoCo quaternion (w, x, y, z) that turns the palm's +z (contact face) onto ``direction``."""
     z = np.asarray(direction, dtype=float)
     z = z / np.linalg.norm(z)
     helper = np.array([0.0, 0.0, 1.0]) if abs(z[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
@@ -84,15 +84,20 @@ class Hands:
         self.world = world
         m = world.model
         self._ids = {}
+
+        def named(kind, name: str) -> int:
+            return int(mujoco.mj_name2id(m, kind, name))
+
+        obj = mujoco.mjtObj
         for side in SIDES:
             target = world.body_id(f"{side}_target")
             self._ids[side] = {
                 "mocap": int(m.body_mocapid[target]),
                 "hand": world.body_id(f"{side}_hand"),
                 "palm": world.body_id(f"{side}_palm"),
-                "geom": mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"{side}_palm"),
-                "site": mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, f"{side}_ft"),
-                "sensor": int(m.sensor_adr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, f"{side}_ft")]),
+                "geom": named(obj.mjOBJ_GEOM, f"{side}_palm"),
+                "site": named(obj.mjOBJ_SITE, f"{side}_ft"),
+                "sensor": int(m.sensor_adr[named(obj.mjOBJ_SENSOR, f"{side}_ft")]),
                 "qpos": int(m.jnt_qposadr[m.body_jntadr[world.body_id(f"{side}_hand")]]),
                 "qvel": int(m.jnt_dofadr[m.body_jntadr[world.body_id(f"{side}_hand")]]),
             }  # fmt: skip
@@ -163,12 +168,14 @@ class Hands:
         watch: np.ndarray | None = None,
         stop: Callable[[], bool] | None = None,
         hold_s: float = 0.1,
+        pre_s: float = 0.0,
     ) -> ForceTrace:
         """Advance the hand ``distance_m`` along ``direction`` at ``speed_mps``, force-limited.
 
         The target stops advancing when the applied force along ``watch`` (default:
         ``direction``) reaches ``force_limit_N`` or ``stop()`` turns true; the hand is then held
-        for ``hold_s`` while still recording.
+        for ``hold_s`` while still recording. ``pre_s`` records the hand held still first (the
+        pre-contact window a force analysis takes its bias from).
         """
         d, ids = self.world.data, self._ids[side]
         u = np.asarray(direction, dtype=float)
@@ -176,17 +183,20 @@ class Hands:
         w = u if watch is None else np.asarray(watch, dtype=float) / np.linalg.norm(watch)
         step_m = speed_mps * self.dt_s
         n_move = max(1, int(np.ceil(distance_m / step_m)))
-        n_hold = int(round(hold_s / self.dt_s))
+        n_hold = round(hold_s / self.dt_s)
+        n_pre = round(pre_s / self.dt_s)
         t, f, p, touch = [], [], [], []
         saturated, travel, held = False, 0.0, -1
         i = 0
         while True:
-            if held < 0:
+            if i < n_pre:
+                pass
+            elif held < 0:
                 force_now = self.applied_force(side) @ w
                 if force_now >= force_limit_N:
                     saturated = True
                     held = i
-                elif i >= n_move or (stop is not None and stop()):
+                elif i - n_pre >= n_move or (stop is not None and stop()):
                     held = i
                 else:
                     d.mocap_pos[ids["mocap"]] = d.mocap_pos[ids["mocap"]] + step_m * u
@@ -211,7 +221,7 @@ class Hands:
 
     # -- grasping ----------------------------------------------------------------------------
     def grasp(self, side: str, body: str) -> None:
-        """Close the hand on ``body``: activate the predeclared weld at the current relative pose."""
+        """Close the hand on ``body``: its predeclared weld, active at the current relative pose."""
         m, d, mj = self.world.model, self.world.data, self._mj
         eq = mj.mj_name2id(m, mj.mjtObj.mjOBJ_EQUALITY, f"grasp_{side}_{body}")
         if eq < 0:

@@ -22,6 +22,7 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field, replace
 
 import numpy as np
+from afford.errors import AffordError
 
 __all__ = [
     "CORRIDOR",
@@ -41,7 +42,7 @@ HAND_GROUP = 3
 """Geom group of the robot's own geoms; the head camera's rays skip it."""
 
 
-class ExperimentInputError(ValueError):
+class ExperimentInputError(AffordError):
     """A bad experiment argument (unknown scenario or object, a mass that is no number)."""
 
 
@@ -102,12 +103,12 @@ _BASE: dict[str, Scenario] = {
     "box": Scenario(
         "box",
         "a 10 kg box in the corridor",
-        (ObjectSpec("box", "box", 0.0, 1.1, 0.0, 10.0, 0.5),),
+        (ObjectSpec("box", "box", 0.0, 1.1, 0.0, 10.0, 0.4),),
     ),
     "fixed-box": Scenario(
         "fixed-box",
         "the 10 kg box, welded to the floor",
-        (ObjectSpec("box", "box", 0.0, 1.1, 0.0, 10.0, 0.5, fixed=True),),
+        (ObjectSpec("box", "box", 0.0, 1.1, 0.0, 10.0, 0.4, fixed=True),),
     ),
 }
 SCENARIOS: tuple[str, ...] = tuple(_BASE)
@@ -188,42 +189,43 @@ def _f(*v: float) -> str:
     return " ".join(f"{x:.6g}" for x in v)
 
 
-def _geoms(obj: ObjectSpec) -> list[tuple[str, float]]:
-    """(geom XML without mass, share of the mass) of one object in its body frame."""
-    fr = f'friction="{obj.friction:.3g} 0.005 0.0001"'
+def _geom(obj: ObjectSpec, shape: str, rgba: str, share: float, **attrs: str) -> str:
+    """One geom of ``obj`` carrying ``share`` of its mass, with the object's friction."""
+    extra = " ".join(f'{k}="{v}"' for k, v in attrs.items())
+    return (
+        f'<geom type="{shape}" {extra} friction="{obj.friction:.3g} 0.005 0.0001" '
+        f'mass="{obj.mass_kg * share:.6g}" rgba="{rgba}"/>'
+    )
+
+
+def _geoms(obj: ObjectSpec) -> list[str]:
+    """The geoms of one object in its body frame (the shares of the mass add up to 1)."""
     if obj.kind == "box":  # 40 cm along x (the face the robot sees from its left), 50 cm along y
-        return [
-            (
-                f'<geom type="box" size="{_f(0.2, 0.25, 0.2)}" pos="0 0 0.2" {fr} rgba=".7 .5 .3 1"/>',
-                1.0,
-            )
-        ]
+        return [_geom(obj, "box", ".7 .5 .3 1", 1.0, size=_f(0.2, 0.25, 0.2), pos="0 0 0.2")]
     if obj.kind == "pipe":  # along x, resting on the floor
         return [
-            (f'<geom type="cylinder" size="{_f(0.03, 0.275)}" pos="0 0 0.03" euler="0 90 0" '
-             f'{fr} rgba=".6 .6 .65 1"/>', 1.0)
+            _geom(obj, "cylinder", ".6 .6 .65 1", 1.0, size=_f(0.03, 0.275), pos="0 0 0.03",
+                  euler="0 90 0")
         ]  # fmt: skip
     if obj.kind == "chair":  # seat at 45 cm, backrest on the -x side, legs on glides
+        blue, black = ".3 .4 .7 1", ".2 .2 .2 1"
         out = [
-            (f'<geom type="box" size="{_f(0.22, 0.22, 0.015)}" pos="0 0 0.45" {fr} rgba=".3 .4 .7 1"/>', 0.44),
-            (f'<geom type="box" size="{_f(0.01, 0.21, 0.2)}" pos="-0.21 0 0.7" {fr} rgba=".3 .4 .7 1"/>', 0.24),
-        ]  # fmt: skip
+            _geom(obj, "box", blue, 0.44, size=_f(0.22, 0.22, 0.015), pos="0 0 0.45"),
+            _geom(obj, "box", blue, 0.24, size=_f(0.01, 0.21, 0.2), pos="-0.21 0 0.7"),
+        ]
         for sx, sy in ((-1, -1), (1, -1), (1, 1), (-1, 1)):
             x, y = 0.19 * sx, 0.19 * sy
-            out.append(
-                (f'<geom type="capsule" fromto="{_f(x, y, 0.015, x, y, 0.435)}" size="0.015" '
-                 f'{fr} rgba=".2 .2 .2 1"/>', 0.08)
-            )  # fmt: skip
+            leg = _f(x, y, 0.015, x, y, 0.435)
+            out.append(_geom(obj, "capsule", black, 0.08, fromto=leg, size="0.015"))
         return out
     raise ExperimentInputError(f"unknown object kind {obj.kind!r}")
 
 
 def _object_xml(obj: ObjectSpec) -> str:
-    geoms = "\n      ".join(
-        g.replace("/>", f' mass="{obj.mass_kg * share:.6g}"/>') for g, share in _geoms(obj)
-    )
+    geoms = "\n      ".join(_geoms(obj))
+    pose = f'pos="{_f(obj.x_m, obj.y_m, 0.0)}" euler="0 0 {obj.yaw_deg:.6g}"'
     return (
-        f'    <body name="{obj.name}" pos="{_f(obj.x_m, obj.y_m, 0.0)}" euler="0 0 {obj.yaw_deg:.6g}">\n'
+        f'    <body name="{obj.name}" {pose}>\n'
         f'      <freejoint name="{obj.name}_free"/>\n      {geoms}\n    </body>'
     )
 
@@ -252,7 +254,8 @@ def build_mjcf(scn: Scenario) -> str:
         for o in scn.objects
     )
     grasps = "\n".join(
-        f'    <weld name="grasp_{side}_{o.name}" body1="{side}_palm" body2="{o.name}" active="false"/>'
+        f'    <weld name="grasp_{side}_{o.name}" body1="{side}_palm" body2="{o.name}" '
+        'active="false"/>'
         for side in ("left", "right")
         for o in scn.objects
     )
