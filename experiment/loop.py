@@ -256,7 +256,7 @@ def run_scenario(
     world = make_world(scn)
     hands = Hands(world)
     before = {n: world.position(n) for n in world.object_names()}
-    timings = {"perception": 0.0, "validation": 0.0, "execution": 0.0}
+    timings = {"perception": 0.0, "validation": 0.0, "execution": 0.0, "perception_raycast": 0.0}
     steps: list[Step] = []
     perceptions, obstacles = [], []
     tried: list[tuple[str, np.ndarray, str]] = []  # (affordance, place, standing)
@@ -274,6 +274,7 @@ def run_scenario(
         report(f"{scn.name}: perceive {it + 1}", 0.0)
         t0 = time.perf_counter()
         scene = perceive(world, params.camera, seed=params.seed, shot=it)
+        timings["perception_raycast"] += time.perf_counter() - t0
         result = run_extract(scene, rules=ruleset, seed=params.seed)
         obs = find_obstacles(scene.points, scene.valid, result.labels, result.primitives,
                              scn.corridor)  # fmt: skip

@@ -87,10 +87,11 @@ def run_experiment(
 
     rules = _rules_path(params)
     robot = engine.load_rules(rules).robot
+    shown = "builtin:robots/talos.aff" if params.rules is None else str(rules)
     cam = params.camera
     meta = {
         "seed": seed,
-        "rules": os.path.relpath(rules) if not os.path.isabs(str(rules)) else str(rules),
+        "rules": shown,
         "robot": {"name": robot.name, **runs[0].robot},
         "camera": {
             "width_px": cam.width_px,
@@ -103,7 +104,7 @@ def run_experiment(
         "masses_kg": kg,
         "timings_s": {
             k: round(sum(r.timings_s[k] for r in runs), 3)
-            for k in ("perception", "validation", "execution")
+            for k in ("perception", "perception_raycast", "validation", "execution")
         },
     }
     if progress is not None:

@@ -215,8 +215,8 @@ def _geoms(obj: ObjectSpec) -> list[str]:
         ]
         for sx, sy in ((-1, -1), (1, -1), (1, 1), (-1, 1)):
             x, y = 0.19 * sx, 0.19 * sy
-            leg = _f(x, y, 0.015, x, y, 0.435)
-            out.append(_geom(obj, "capsule", black, 0.08, fromto=leg, size="0.015"))
+            leg = _f(x, y, 0.02, x, y, 0.43)
+            out.append(_geom(obj, "capsule", black, 0.08, fromto=leg, size="0.02"))
         return out
     raise ExperimentInputError(f"unknown object kind {obj.kind!r}")
 
