@@ -169,20 +169,21 @@ class Hands:
         stop: Callable[[], bool] | None = None,
         hold_s: float = 0.1,
         pre_s: float = 0.0,
+        ramp_s: float = 0.2,
     ) -> ForceTrace:
         """Advance the hand ``distance_m`` along ``direction`` at ``speed_mps``, force-limited.
 
         The target stops advancing when the applied force along ``watch`` (default:
         ``direction``) reaches ``force_limit_N`` or ``stop()`` turns true; the hand is then held
         for ``hold_s`` while still recording. ``pre_s`` records the hand held still first (the
-        pre-contact window a force analysis takes its bias from).
+        pre-contact window a force analysis takes its bias from). The speed ramps up linearly
+        over ``ramp_s`` (a step in velocity would jolt whatever the hand already touches).
         """
         d, ids = self.world.data, self._ids[side]
         u = np.asarray(direction, dtype=float)
         u = u / np.linalg.norm(u)
         w = u if watch is None else np.asarray(watch, dtype=float) / np.linalg.norm(watch)
         step_m = speed_mps * self.dt_s
-        n_move = max(1, int(np.ceil(distance_m / step_m)))
         n_hold = round(hold_s / self.dt_s)
         n_pre = round(pre_s / self.dt_s)
         t, f, p, touch = [], [], [], []
@@ -196,11 +197,13 @@ class Hands:
                 if force_now >= force_limit_N:
                     saturated = True
                     held = i
-                elif i - n_pre >= n_move or (stop is not None and stop()):
+                elif travel >= distance_m - 1e-12 or (stop is not None and stop()):
                     held = i
                 else:
-                    d.mocap_pos[ids["mocap"]] = d.mocap_pos[ids["mocap"]] + step_m * u
-                    travel += step_m
+                    ramp = min(1.0, (i - n_pre + 1) * self.dt_s / ramp_s) if ramp_s > 0 else 1.0
+                    dx = min(step_m * ramp, distance_m - travel)
+                    d.mocap_pos[ids["mocap"]] = d.mocap_pos[ids["mocap"]] + dx * u
+                    travel += dx
             elif i - held >= n_hold:
                 break
             self._mj.mj_step(self.world.model, d)

@@ -6,8 +6,9 @@ guiding it (the simulation state is read only for the report):
 1. perceive: head-camera depth from several views (:func:`camera.perceive`), the full pipeline
    (:func:`afford.extract.run_extract` with ``rules/robots/talos.aff``);
 2. pick the most disturbing primitive on the path ahead that carries a Push or Lift hypothesis
-   (:func:`scene_objects.find_candidates`); hypotheses refuted earlier at the same place are
-   skipped; none left: stop (corridor clear, or nothing movable remains);
+   (:func:`scene_objects.find_candidates`), skipping an obstacle whose hypothesis was refuted
+   (it resisted the robot's push or lift: it stays) and a place twice left undecided; none
+   left: stop (corridor clear, or nothing movable remains);
 3. validate: move a hand to the push point (push) or the grasp point (lift,
    :func:`afford.geometry.grasp.grasp_points`), run the rule's strategy while recording the wrist
    force, decide with :func:`afford.validation.validate` and update the hypothesis' belief
@@ -25,7 +26,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -53,7 +54,7 @@ class ExperimentParams:
     standoff_m: float = 0.06
     validate_push_m: float = 0.06
     validate_speed_mps: float = 0.05
-    execute_speed_mps: float = 0.15
+    execute_speed_mps: float = 0.1
     lift_validate_m: float = 0.08
     lift_clearance_m: float = 0.15
     corridor_margin_m: float = 0.1
@@ -82,7 +83,9 @@ class Step:
     trials: tuple[Trial, ...]
     belief_before: Any
     belief_after: Any
-    oac: Any = None
+    contact_m: tuple[float, float, float] | None = None
+    """Where the hand touched: the push point or the grasp point, world frame."""
+    oac: Any = None  # afford.engine.oac.OAC
     outcome: str | None = None
     reliability: float | None = None
     note: str = ""
@@ -260,13 +263,16 @@ def run_scenario(
     steps: list[Step] = []
     perceptions, obstacles = [], []
     tried: list[tuple[str, np.ndarray, str]] = []  # (affordance, place, standing)
+    refuted_boxes: list[np.ndarray] = []  # (2, 3) bounds of obstacles that resisted
     spacing = float(ruleset.robot.quantities.get("grasp_spacing", (0.05,))[0])
     stop_reason = f"gave up after {params.max_actions} actions"
     side = "right"
 
     def skip(h, p) -> bool:
-        """Refuted here before, or twice undecided here: not tried again."""
+        """On an obstacle that resisted, or twice undecided here: not tried again."""
         c = _centre(p)
+        if any(((c >= b[0] - 0.05) & (c <= b[1] + 0.05)).all() for b in refuted_boxes):
+            return True
         here = [s for a, x, s in tried if a == h.affordance and np.linalg.norm(c - x) < 0.15]
         return "refuted" in here or len(here) >= 2
 
@@ -311,7 +317,6 @@ def run_scenario(
                 trials.append(Trial(tr, tuple(d), ev, float(tr.t_s[0])))
                 if belief.status != "hypothesis":
                     break
-                point = point + d * tr.travel_m * 0.0  # same contact point on the face
         else:
             d = UP
             limit = robot["max_lift_N"]
@@ -329,16 +334,21 @@ def run_scenario(
                     break
                 _set_down(hands, side, params)
         timings["validation"] += time.perf_counter() - t0
-        step = Step(len(steps), it, cand, touched, tuple(trials), belief0, belief)
+        contact = point if cand.action == "push" else (None if pose is None else pose[0])
+        contact = None if contact is None else tuple(float(v) for v in contact)
+        step = Step(len(steps), it, cand, touched, tuple(trials), belief0, belief, contact)
         if belief.status == "validated":
             t0 = time.perf_counter()
             report(f"{scn.name}: execute {h.id}", 0.0)
-            step = _execute(world, hands, side, step, scene, result, obs, params, robot)
+            step = _execute(world, hands, side, step, scene, obs, params, robot)
             timings["execution"] += time.perf_counter() - t0
         else:
             if grasped is not None:
                 _set_down(hands, side, params)
             tried.append((h.affordance, _centre(cand.primitive), belief.status))
+            if belief.status == "refuted":  # the whole obstacle resisted: it stays (Sec. III-A)
+                pts = scene.points[obs.cluster == cand.cluster]
+                refuted_boxes.append(np.stack([pts.min(axis=0), pts.max(axis=0)]))
         hands.park(side)
         steps.append(step)
     after = {n: world.position(n) for n in world.object_names()}
@@ -359,51 +369,53 @@ def _set_down(hands: Hands, side: str, params: ExperimentParams) -> None:
     hands.move(side, UP, 0.1, speed_mps=0.2, force_limit_N=1e9, hold_s=0.05)
 
 
-def _execute(world, hands, side, step: Step, scene, result, obs, params, robot) -> Step:
-    """Instantiate the OAC of the validated hypothesis and execute it; record its outcome."""
+def _execute(world, hands, side, step: Step, scene, obs, params, robot) -> Step:
+    """Instantiate the OAC of the validated hypothesis, execute its E, check its T, update M.
+
+    E's force limit is the rule's ϑ (validated ``resistance <= ϑ``: ϑ is enough). The outcome
+    is judged from the wrist sensor and the hand's own motion against the prediction T: push,
+    the palm advanced at least T's distance in contact (force above ``contact_N`` for 80 % of
+    the move) without reaching the limit; lift, the hand rose at least T's height and still
+    carried the load. The push goes on until the perceived cluster is out of the corridor.
+    """
+    from afford.engine.oac import instantiate
+
     cand = step.candidate
     cluster_pts = scene.points[obs.cluster == cand.cluster]
-    oac = _make_oac(cand.hypothesis, step.belief_after, result)
+    oac = instantiate(cand.hypothesis.to_json(), step.belief_after, direction=cand.direction,
+                      end_effectors=(f"{side}_hand",))  # fmt: skip
     if cand.action == "push":
-        d = np.asarray(cand.direction)
+        oac = oac.with_grasp(contact_points=[step.contact_m])
+    else:
+        oac = oac.with_grasp(grasp_points=[{"position": list(step.contact_m)}])
+    e, t = oac.execution, oac.prediction
+    limit = float(e.force_limit_n or robot["max_push_N" if e.action == "push" else "max_lift_N"])
+    need = float(t.min_displacement_m or 0.0)
+    if e.action == "push":
+        d = np.asarray(e.force_direction, dtype=float)
+        d[2] = 0.0  # along the floor
+        d /= np.linalg.norm(d)
         dist = min(_exit_distance(cluster_pts, d, world.scenario.corridor,
                                   params.corridor_margin_m), params.max_push_m)  # fmt: skip
         tr = hands.move(side, d, dist + 0.02, speed_mps=params.execute_speed_mps,
-                        force_limit_N=robot["max_push_N"])  # fmt: skip
+                        force_limit_N=limit)  # fmt: skip
         along = tr.along(d)
         kept = float(np.mean(along > params.contact_N)) if len(along) else 0.0
-        ok = (not tr.saturated) and tr.travel_m >= 0.95 * dist and kept >= 0.8
-        note = f"pushed {tr.travel_m:.2f} m of {dist:.2f} m, contact {kept:.0%} of the time"
+        advanced = float((tr.palm_m[-1] - tr.palm_m[0]) @ d) if len(along) else 0.0
+        ok = (not tr.saturated) and advanced >= need and kept >= 0.8
+        note = f"pushed {advanced:.2f} m (planned {dist:.2f} m), in contact {kept:.0%} of the move"
     else:
         lat = np.array([1.0 if np.median(cluster_pts[:, 0]) >= 0 else -1.0, 0.0, 0.0])
         dist = min(_exit_distance(cluster_pts, lat, world.scenario.corridor,
                                   params.corridor_margin_m), params.max_push_m)  # fmt: skip
         rise = max(params.lift_clearance_m - params.lift_validate_m, 0.0)
-        t1 = hands.move(side, UP, rise, speed_mps=0.1, force_limit_N=robot["max_lift_N"])
-        t2 = hands.move(side, lat, dist, speed_mps=params.execute_speed_mps, force_limit_N=1e9)
+        t1 = hands.move(side, UP, rise, speed_mps=0.1, force_limit_N=limit)
+        risen = params.lift_validate_m + t1.travel_m
         load = hands.applied_force(side) @ UP
+        t2 = hands.move(side, lat, dist, speed_mps=params.execute_speed_mps, force_limit_N=1e9)
         _set_down(hands, side, params)
-        ok = (not t1.saturated) and t2.travel_m >= 0.95 * dist and load > params.contact_N
-        note = f"lifted {params.lift_clearance_m:.2f} m, set aside {t2.travel_m:.2f} m"
-    outcome = "success" if ok else "failure"
-    oac, reliability = _record_outcome(oac, ok)
-    return Step(step.index, step.perception, cand, step.touched, step.trials, step.belief_before,
-                step.belief_after, oac, outcome, reliability, note)  # fmt: skip
-
-
-# ---- OACs (afford.engine.oac) --------------------------------------------------------------
-
-
-def _make_oac(h, belief, result):
-    """The OAC of a validated hypothesis (afford.engine.oac), or None when it is not merged."""
-    try:
-        from afford.engine import oac as oac_mod  # noqa: F401
-    except ImportError:
-        return None
-    return None  # TODO(issue 10): wire once engine/oac.py is on the validation branch
-
-
-def _record_outcome(oac, success: bool):
-    if oac is None:
-        return None, None
-    return oac, None
+        ok = (not t1.saturated) and risen >= need and load > params.contact_N
+        note = f"lifted {risen:.2f} m carrying {load:.1f} N, set aside {t2.travel_m:.2f} m"
+    oac = oac.with_outcome(ok)
+    return replace(step, oac=oac, outcome="success" if ok else "failure",
+                   reliability=float(oac.reliability.mean), note=note)  # fmt: skip
