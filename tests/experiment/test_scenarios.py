@@ -36,7 +36,9 @@ def moved(r, obj: str) -> np.ndarray:
 
 
 def steps_on(r, obj: str, affordance: str):
-    return [s for s in r.steps if s.touched == obj and s.candidate.hypothesis.affordance == affordance]
+    return [
+        s for s in r.steps if s.touched == obj and s.candidate.hypothesis.affordance == affordance
+    ]
 
 
 def test_pipe_is_lifted_and_set_aside():
