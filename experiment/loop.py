@@ -60,6 +60,8 @@ class ExperimentParams:
     corridor_margin_m: float = 0.1
     max_push_m: float = 1.2
     contact_N: float = 2.0
+    reach_samples: int = 50_000
+    """Samples of the acting hand's reachability map (base placements); 0: none."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -85,6 +87,8 @@ class Step:
     belief_after: Any
     contact_m: tuple[float, float, float] | None = None
     """Where the hand touched: the push point or the grasp point, world frame."""
+    placement: dict[str, Any] | None = None
+    """Best floor pose for the robot to make that contact (its reachability map), or None."""
     oac: Any = None  # afford.engine.oac.OAC
     outcome: str | None = None
     reliability: float | None = None
@@ -256,17 +260,20 @@ def run_scenario(
     report = progress or (lambda stage, done: None)
     ruleset = engine.load_rules(_rules_path(params))
     robot = _robot_limits(ruleset)
+    side = "right"
     world = make_world(scn)
     hands = Hands(world)
     before = {n: world.position(n) for n in world.object_names()}
     timings = {"perception": 0.0, "validation": 0.0, "execution": 0.0, "perception_raycast": 0.0}
+    t0 = time.perf_counter()
+    rmap = _reach_map(ruleset, side, params)
+    timings["reach_map"] = time.perf_counter() - t0
     steps: list[Step] = []
     perceptions, obstacles = [], []
     tried: list[tuple[str, np.ndarray, str]] = []  # (affordance, place, standing)
     refuted_boxes: list[np.ndarray] = []  # (2, 3) bounds of obstacles that resisted
     spacing = float(ruleset.robot.quantities.get("grasp_spacing", (0.05,))[0])
     stop_reason = f"gave up after {params.max_actions} actions"
-    side = "right"
 
     def skip(h, p) -> bool:
         """On an obstacle that resisted, or twice undecided here: not tried again."""
@@ -336,7 +343,14 @@ def run_scenario(
         timings["validation"] += time.perf_counter() - t0
         contact = point if cand.action == "push" else (None if pose is None else pose[0])
         contact = None if contact is None else tuple(float(v) for v in contact)
-        step = Step(len(steps), it, cand, touched, tuple(trials), belief0, belief, contact)
+        placement = None
+        if rmap is not None and contact is not None:
+            from .placement import base_placement
+
+            approach = cand.direction if cand.action == "push" else pose[1]
+            placement = base_placement(rmap, np.asarray(contact), np.asarray(approach))
+        step = Step(len(steps), it, cand, touched, tuple(trials), belief0, belief, contact,
+                    placement)  # fmt: skip
         if belief.status == "validated":
             t0 = time.perf_counter()
             report(f"{scn.name}: execute {h.id}", 0.0)
@@ -354,6 +368,18 @@ def run_scenario(
     after = {n: world.position(n) for n in world.object_names()}
     return ScenarioRun(scn, world, tuple(steps), tuple(perceptions), tuple(obstacles), before,
                        after, stop_reason, timings, robot)  # fmt: skip
+
+
+def _reach_map(ruleset, side: str, params: ExperimentParams):
+    """The acting hand's reachability map, or None (disabled, or the robot cannot be loaded)."""
+    if params.reach_samples <= 0:
+        return None
+    from .placement import reach_map
+
+    try:
+        return reach_map(ruleset, side, n_samples=params.reach_samples)
+    except (ImportError, ValueError):  # no pinocchio, or a robot block without kinematics
+        return None
 
 
 def _centre(p) -> np.ndarray:
@@ -385,9 +411,10 @@ def _execute(world, hands, side, step: Step, scene, obs, params, robot) -> Step:
     oac = instantiate(cand.hypothesis.to_json(), step.belief_after, direction=cand.direction,
                       end_effectors=(f"{side}_hand",))  # fmt: skip
     if cand.action == "push":
-        oac = oac.with_grasp(contact_points=[step.contact_m])
+        oac = oac.with_grasp(contact_points=[step.contact_m], base_placement=step.placement)
     else:
-        oac = oac.with_grasp(grasp_points=[{"position": list(step.contact_m)}])
+        grasp = {"position": list(step.contact_m)}
+        oac = oac.with_grasp(grasp_points=[grasp], base_placement=step.placement)
     e, t = oac.execution, oac.prediction
     limit = float(e.force_limit_n or robot["max_push_N" if e.action == "push" else "max_lift_N"])
     need = float(t.min_displacement_m or 0.0)

@@ -120,6 +120,8 @@ def _step_json(step: Step, figures: list[str]) -> dict[str, Any]:
         "outcome": step.outcome,
         "reliability": step.reliability,
         "touched": step.touched,
+        "contact_point": None if step.contact_m is None else _vec(step.contact_m),
+        "base_placement": step.placement,
         "note": step.note,
         "trials": trials,
     }
