@@ -21,24 +21,26 @@ import numpy as np
 
 from .world import World
 
-__all__ = ["ForceTrace", "Hands", "quat_wxyz_facing"]
+__all__ = ["ForceTrace", "Hands", "frame_facing", "quat_wxyz_facing"]
 
 SIDES = ("left", "right")
 
 
-def quat_wxyz_facing(direction: np.ndarray) -> np.ndarray:
-    """MuJoCo quaternion (w, x, y, z) that turns the palm's +z (contact face) onto ``direction``."""
+def frame_facing(direction: np.ndarray) -> np.ndarray:
+    """A rotation (3, 3) whose z column is ``direction`` (unit); x is horizontal when it can be."""
     z = np.asarray(direction, dtype=float)
     z = z / np.linalg.norm(z)
     helper = np.array([0.0, 0.0, 1.0]) if abs(z[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
     x = np.cross(helper, z)
     x /= np.linalg.norm(x)
-    y = np.cross(z, x)
-    rot = np.column_stack([x, y, z])
+    return np.column_stack([x, np.cross(z, x), z])
+
+
+def quat_wxyz_facing(direction: np.ndarray) -> np.ndarray:
+    """MuJoCo quaternion (w, x, y, z) that turns the palm's +z (contact face) onto ``direction``."""
     from scipy.spatial.transform import Rotation
 
-    q_xyzw = Rotation.from_matrix(rot).as_quat()
-    return np.roll(q_xyzw, 1)
+    return np.roll(Rotation.from_matrix(frame_facing(direction)).as_quat(), 1)
 
 
 @dataclass(frozen=True, eq=False)

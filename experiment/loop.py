@@ -33,7 +33,7 @@ import numpy as np
 
 from .camera import HeadCamera, perceive
 from .hands import ForceTrace, Hands
-from .scene_objects import Candidate, find_candidates, find_obstacles
+from .scene_objects import Candidate, centre_of, find_candidates, find_obstacles
 from .world import Scenario, World, make_world
 
 __all__ = ["ExperimentParams", "ScenarioRun", "Step", "Trial", "run_scenario"]
@@ -277,7 +277,7 @@ def run_scenario(
 
     def skip(h, p) -> bool:
         """On an obstacle that resisted, or twice undecided here: not tried again."""
-        c = _centre(p)
+        c = centre_of(p)
         if any(((c >= b[0] - 0.05) & (c <= b[1] + 0.05)).all() for b in refuted_boxes):
             return True
         here = [s for a, x, s in tried if a == h.affordance and np.linalg.norm(c - x) < 0.15]
@@ -359,7 +359,7 @@ def run_scenario(
         else:
             if grasped is not None:
                 _set_down(hands, side, params)
-            tried.append((h.affordance, _centre(cand.primitive), belief.status))
+            tried.append((h.affordance, centre_of(cand.primitive), belief.status))
             if belief.status == "refuted":  # the whole obstacle resisted: it stays (Sec. III-A)
                 pts = scene.points[obs.cluster == cand.cluster]
                 refuted_boxes.append(np.stack([pts.min(axis=0), pts.max(axis=0)]))
@@ -380,10 +380,6 @@ def _reach_map(ruleset, side: str, params: ExperimentParams):
         return reach_map(ruleset, side, n_samples=params.reach_samples)
     except (ImportError, ValueError):  # no pinocchio, or a robot block without kinematics
         return None
-
-
-def _centre(p) -> np.ndarray:
-    return np.asarray(getattr(p, "centroid", None) or p.center, dtype=float)
 
 
 def _set_down(hands: Hands, side: str, params: ExperimentParams) -> None:

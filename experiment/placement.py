@@ -59,16 +59,14 @@ def reach_map(ruleset: Any, hand: str, *, n_samples: int, seed: int = 0) -> Any:
 
 def _hand_poses(position: np.ndarray, approach: np.ndarray, n_roll: int = 4) -> np.ndarray:
     """(n_roll, 4, 4) hand poses at ``position``, z along ``approach``, rolled about it."""
-    z = np.asarray(approach, dtype=float)
-    z /= np.linalg.norm(z)
-    helper = np.array([0.0, 0.0, 1.0]) if abs(z[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
-    x0 = np.cross(helper, z)
-    x0 /= np.linalg.norm(x0)
+    from .hands import frame_facing
+
+    rot = frame_facing(approach)
     out = np.zeros((n_roll, 4, 4))
     for k in range(n_roll):
         a = 2.0 * np.pi * k / n_roll
-        x = np.cos(a) * x0 + np.sin(a) * np.cross(z, x0)
-        out[k, :3, :3] = np.column_stack([x, np.cross(z, x), z])
+        roll = np.array([[np.cos(a), -np.sin(a), 0.0], [np.sin(a), np.cos(a), 0.0], [0, 0, 1]])
+        out[k, :3, :3] = rot @ roll
         out[k, :3, 3] = position
         out[k, 3, 3] = 1.0
     return out

@@ -22,7 +22,7 @@ from scipy import ndimage
 
 from .world import Corridor
 
-__all__ = ["Candidate", "Obstacles", "find_candidates", "find_obstacles"]
+__all__ = ["Candidate", "Obstacles", "centre_of", "find_candidates", "find_obstacles"]
 
 VOXEL_M = 0.02
 FLOOR_CLEARANCE_M = 0.015
@@ -144,10 +144,11 @@ def find_candidates(result, obstacles: Obstacles, *, skip=()) -> list[Candidate]
                 continue
             action, rank = "lift", 1
         out.append(Candidate(h, p, c, dist, action, tuple(float(v) for v in d), rank))
-    centre = {id(c): _centre(c.primitive) for c in out}
+    centre = {id(c): centre_of(c.primitive) for c in out}
     out.sort(key=lambda c: (-c.disturbance_voxels, c.rank, float(np.hypot(*centre[id(c)][:2]))))
     return out
 
 
-def _centre(p) -> np.ndarray:
+def centre_of(p) -> np.ndarray:
+    """A primitive's centroid (plane) or centre (cylinder, sphere), world frame, m."""
     return np.asarray(getattr(p, "centroid", None) or p.center, dtype=float)
