@@ -62,7 +62,8 @@ def force_figure(trial: Trial, step: Step, path: Path, *, title: str, limit_N: f
     t = tr.t_s - tr.t_s[0]
     f = tr.along(np.asarray(trial.direction))
     fig, ax = plt.subplots(figsize=(6.0, 3.2), dpi=110)
-    ax.plot(t, f, lw=1.2, color="#1f77b4", label="force along the direction")
+    what = "push" if step.candidate.action == "push" else "lift (up)"
+    ax.plot(t, f, lw=1.2, color="#1f77b4", label=f"wrist force along the {what}")
     thr = _threshold(step)
     if thr is not None:
         op = step.candidate.hypothesis.validation.get("op", "")
@@ -72,6 +73,8 @@ def force_figure(trial: Trial, step: Step, path: Path, *, title: str, limit_N: f
     if onset is not None:
         ax.axvline(onset, color="#2ca02c", lw=1.0, ls=":", label="contact onset")
     ev = trial.evidence
+    if ev.value is not None:
+        ax.axhline(ev.value, color="#ff7f0e", lw=0.8, ls="-.", label=f"resistance {ev.value:.1f} N")
     ax.set_xlabel("time (s)")
     ax.set_ylabel("force (N)")
     ax.set_title(f"{title}: {ev.decision}", fontsize=9)
@@ -246,8 +249,5 @@ def write_report(runs: list[ScenarioRun], out: str | os.PathLike[str], meta: dic
     (out / "report.json").write_text(text + "\n")
     (out / "report.md").write_text(_markdown(doc))
     if json_path is not None:
-        if str(json_path) == "-":
-            print(text)  # noqa: T201
-        else:
-            Path(json_path).write_text(text + "\n")
+        Path(json_path).write_text(text + "\n")
     return doc

@@ -77,6 +77,8 @@ def run_experiment(
     out = Path(out)
     if not out.parent.exists():
         raise ExperimentInputError(f"--out: {out}: its folder {out.parent} does not exist")
+    if json_path is not None and not Path(json_path).parent.exists():
+        raise ExperimentInputError(f"--json: {json_path}: its folder does not exist")
     runs = tuple(
         run_scenario(make_scenario(n, fix=fixed, masses=kg), params, progress=progress)
         for n in names

@@ -49,25 +49,23 @@ def run(args: argparse.Namespace) -> int:
     from afford.experiment.run import run_experiment
 
     progress = Progress(enabled=not args.quiet)
+    to_stdout = args.json == "-"
     try:
         with stdout_to_stderr():
             result = run_experiment(
                 args.scenario, out=args.out, seed=args.seed, fix=args.fix, masses=args.mass,
-                progress=progress,
+                json_path=None if to_stdout else args.json, progress=progress,
             )  # fmt: skip
     except BaseException:
         progress.close()
         raise
     progress.close(final="done")
     doc = result.report
-    if args.json is not None:
+    if to_stdout:
         import json
 
-        text = json.dumps(doc, indent=2)
-        if args.json == "-":
-            print(text)
-            return 0
-        Path(args.json).write_text(text + "\n")
+        print(json.dumps(doc, indent=2))
+        return 0
     for s in doc["scenarios"]:
         steps = (
             "; ".join(

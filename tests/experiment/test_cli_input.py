@@ -17,6 +17,7 @@ from afford.cli import main
         (["--fix", "sofa"], "unknown object 'sofa'"),
         (["--scenario", "pipe", "--mass", "box=60"], "no object 'box' in scenario pipe"),
         (["--seed", "-1"], "--seed"),
+        (["--json", "/nonexistent/dir/r.json"], "--json: /nonexistent/dir/r.json"),
     ],
 )
 def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys, args, message):
