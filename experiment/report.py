@@ -230,7 +230,7 @@ def write_report(runs: list[ScenarioRun], out: str | os.PathLike[str], meta: dic
         pf = []
         for k, r in enumerate(run.perceptions):
             fn = f"{name}-perception-{k + 1}.png"
-            save_primitive_figure(r.scene, r.labels, r.primitives, out / fn,
+            save_primitive_figure(r.scene, r.labels, r.primitives, out / fn, max_points=60_000,
                                   title=f"{name}: perception {k + 1}")  # fmt: skip
             pf.append(fn)
         ff = []
