@@ -97,6 +97,7 @@ def _instantiate(extract: str, hyp_id: str, state_path: str, output: str | None)
     except OACRefused as exc:
         print(f"{PROG} oac: {exc.reason}", file=sys.stderr)
         return 1
+    oac = _with_robot_fields(oac, doc, hyp)
     text = json.dumps(oac.to_json(), indent=2, allow_nan=False) + "\n"
     if output == "-":
         sys.stdout.write(text)
@@ -113,6 +114,19 @@ def _instantiate(extract: str, hyp_id: str, state_path: str, output: str | None)
     return 0
 
 
+def _with_robot_fields(oac: Any, doc: dict[str, Any], hyp: dict[str, Any]) -> Any:
+    """Grasp points and the best base placement, when ``afford extract --robot [--map]`` wrote
+    them into the extract JSON (issue 11)."""
+    prim = next((p for p in doc.get("primitives", ()) if p.get("id") == hyp.get("primitive")), None)
+    grasps = prim.get("grasp_points") if prim else None
+    placements = hyp.get("placements") or None
+    if not grasps and not placements:
+        return oac
+    return oac.with_grasp(
+        grasp_points=grasps or None, base_placement=placements[0] if placements else None
+    )
+
+
 def _outcome(path: str, success: bool, state_path: str | None) -> int:
     from afford.engine.oac import OAC
     from afford.validation import load_state, read_json, save_state, write_json_atomic
@@ -121,7 +135,7 @@ def _outcome(path: str, success: bool, state_path: str | None) -> int:
     state = load_state(state_path) if state_path else None
     new = oac.with_outcome(success)
     write_json_atomic(path, new.to_json())
-    if state is not None:
+    if state is not None and state_path is not None:
         record = {"hypothesis": new.hypothesis, **new.reliability.to_json()}
         save_state(state.with_oac(new.id, record), state_path)
     r0, r1 = oac.reliability, new.reliability
