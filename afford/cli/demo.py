@@ -11,7 +11,15 @@ from afford.cli._common import HelpFormatter, add_quiet
 from afford.cli.extract import format_summary
 from afford.progress import Progress
 
-__all__ = ["register", "run"]
+__all__ = ["NEXT_STEPS", "register", "run"]
+
+NEXT_STEPS = """
+next, the rest of the paper's loop on built-in data:
+  afford experiment --scenario box   # Fig. 8 in MuJoCo: perceive, validate by pushing, clear the
+                                     # way (about 30 s; --scenario all runs the four scenarios)
+  afford test rules/whole_body.aff examples/expectations/generated_obstacle.yaml
+                                     # check a rule set against a scene's expectations
+  afford serve                       # the HTTP service and its viewer page on 127.0.0.1:8000"""
 
 
 def register(subparsers: Any) -> None:
@@ -68,4 +76,5 @@ def run(args: argparse.Namespace) -> int:
     for key in ("json", "labels", "figure", "segments_figure", "recovery", "scene"):
         if key in demo.files:
             print(f"  {key:<15s} {demo.files[key]}")
+    print(NEXT_STEPS)
     return 0
