@@ -4,7 +4,7 @@ Pipeline stages and where they live:
 
 1. scene in ............ ``afford.geometry.io``
 2. segmentation ........ ``afford.geometry.segment``
-3. primitive extraction  ``afford.geometry.extract`` (Algorithm 1), fits in ``afford.geometry.fit``
+3. primitive extraction  ``afford.geometry.decompose`` (Algorithm 1), fits in ``afford.geometry.fit``
 4. affordance rules .... ``afford.engine``
 6. validation .......... ``afford.validation``
 7. service ............. ``afford.api``; the CLI is ``afford.cli``

@@ -39,7 +39,7 @@ class DemoResult:
     """Outputs of :func:`run_demo`: the extraction, its recovery scores and the files written."""
 
     result: ExtractResult
-    recovery: Any  # afford.geometry.evaluate.Recovery
+    recovery: Any  # afford.geometry.recovery.Recovery
     files: dict[str, Path]
     scene_name: str
 
@@ -114,7 +114,7 @@ def run_demo(
         Progress callback.
     """
     from afford.geometry import synthetic
-    from afford.geometry.evaluate import primitive_recovery
+    from afford.geometry.recovery import primitive_recovery
 
     names = list(getattr(synthetic, "SCENES", []))
     if names and scene not in names:

@@ -2,7 +2,7 @@
 
 :func:`run_extract` loads a scene (any format :func:`afford.geometry.io.load_scene` reads, or an
 already loaded :class:`~afford.geometry.scene.Scene`), runs Algorithm 1
-(:func:`afford.geometry.extract.extract_primitives`), optionally evaluates affordance rules on the
+(:func:`afford.geometry.decompose.extract_primitives`), optionally evaluates affordance rules on the
 primitives (:mod:`afford.engine`), and returns an :class:`ExtractResult` whose
 :meth:`~ExtractResult.to_json` is the output contract::
 
@@ -32,7 +32,7 @@ import numpy as np
 from afford.errors import AffordError
 
 if TYPE_CHECKING:  # heavy modules are imported when used
-    from afford.geometry.extract import Extraction, ExtractParams
+    from afford.geometry.decompose import Extraction, ExtractParams
     from afford.geometry.scene import Scene
 
 SCHEMA = "afford.extract/1"
@@ -221,7 +221,7 @@ def _load(path: Path, *, up, scale, progress) -> Scene:
 def _make_params(params: ExtractParams | Mapping[str, Any] | None) -> ExtractParams | None:
     if params is None or not isinstance(params, Mapping):
         return params
-    from afford.geometry.extract import ExtractParams
+    from afford.geometry.decompose import ExtractParams
 
     names = {f.name for f in dataclasses.fields(ExtractParams)}
     unknown = sorted(set(params) - names)
@@ -362,7 +362,7 @@ def run_extract(
 
     report("prepare", 0.0)  # importing the fitting stack (scipy, open3d) takes a moment
     t0 = time.perf_counter()
-    from afford.geometry.extract import extract_primitives
+    from afford.geometry.decompose import extract_primitives
 
     timings["prepare"] = time.perf_counter() - t0
 

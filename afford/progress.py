@@ -1,7 +1,7 @@
 """A dependency-free progress display on stderr for long runs.
 
 ``Progress`` is a ``progress(stage, done)`` callback (the signature
-:func:`afford.geometry.extract.extract_primitives` and :func:`afford.extract.run_extract` take)
+:func:`afford.geometry.decompose.extract_primitives` and :func:`afford.extract.run_extract` take)
 that shows the current stage, its percentage and the elapsed time:
 
 - nothing at all for runs that finish within ``delay_s`` (1 s), so quick runs stay quiet;

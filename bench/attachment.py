@@ -13,8 +13,8 @@ ground-truth primitives and labels instead of extracted ones. Timings are of the
 step alone, on a shared machine: noisy.
 
 ``--time [--repeat 3]`` times the attachment step instead, as ``extract_primitives`` runs it,
-on bench/extract.py's scene (obstacle, 6 views, seed 0: ~1.5 M points), together with a fixed
-reference workload (an argsort of 1.5 M integers and a KD-tree of 200 k points) timed in the
+on bench/decompose_speed.py's scene (obstacle, 6 views, seed 0: ~1.5 M points), together with a
+fixed reference workload (an argsort of 1.5 M integers and a KD-tree of 200 k points) timed in the
 same run: the ratio of the two minima is comparable across machines and loads. Target (issue
 2): attachment <= 0.3 s.
 """
@@ -26,7 +26,7 @@ import time
 
 import numpy as np
 from afford.geometry.attachment import attachment
-from afford.geometry.extract import ExtractParams, extract_primitives
+from afford.geometry.decompose import ExtractParams, extract_primitives
 from afford.geometry.synthetic import SCENES, make_scene
 from scipy.spatial import cKDTree
 
@@ -64,7 +64,7 @@ def reference_workload() -> float:
 
 
 def time_attachment(repeat: int) -> None:
-    """Time ``attachment`` on bench/extract.py's scene with the inputs extraction gives it."""
+    """Time ``attachment`` on bench/decompose_speed.py's scene, with the inputs extraction gives."""
     synth = make_scene("obstacle", n_views=6, seed=0)
     scene = synth.scene
     ex = extract_primitives(scene, seed=0, params=ExtractParams(attachment=False))

@@ -13,8 +13,8 @@ import json
 import time
 
 import numpy as np
-from afford.geometry.evaluate import primitive_recovery
-from afford.geometry.extract import extract_primitives
+from afford.geometry.decompose import extract_primitives
+from afford.geometry.recovery import primitive_recovery
 from afford.geometry.synthetic import SCENES, make_scene
 
 

@@ -2,7 +2,7 @@
 
 Table I's Push and Lift apply only to objects that can move as a whole (``free_standing``). A
 single primitive does not say so; its contacts do. This module decides it from the labelled
-points of the primitives (the output of :func:`afford.geometry.extract.extract_primitives`):
+points of the primitives (the output of :func:`afford.geometry.decompose.extract_primitives`):
 
 1. **Samples.** The points of each primitive are thinned to one per ``sample_spacing_m`` cell.
    Flying pixels (one per cell), stray clusters far from the primitive's body and strips of
@@ -220,7 +220,7 @@ def free_standing(
 
     Examples
     --------
-    >>> from afford.geometry.extract import extract_primitives
+    >>> from afford.geometry.decompose import extract_primitives
     >>> ex = extract_primitives(scene)  # doctest: +SKIP
     >>> free = free_standing(ex.primitives, scene.points, ex.labels, scene.up)  # doctest: +SKIP
     """

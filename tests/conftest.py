@@ -38,7 +38,7 @@ def generated():
     the same extractions)."""
 
     synthetic = pytest.importorskip("afford.geometry.synthetic")
-    from afford.geometry.extract import extract_primitives
+    from afford.geometry.decompose import extract_primitives
 
     @functools.cache
     def get(name: str, seed: int):

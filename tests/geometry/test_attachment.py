@@ -575,7 +575,7 @@ def test_ground_truth_primitives_agree(generated, name):
 
 @pytest.mark.parametrize("name", ["obstacle", "kitchen"])
 def test_extracted_primitives_agree(generated, name):
-    from afford.geometry.extract import extract_primitives
+    from afford.geometry.decompose import extract_primitives
 
     s = generated[name]
     ex = extract_primitives(s.scene, seed=0)

@@ -2,8 +2,8 @@
 
 import numpy as np
 import pytest
-from afford.geometry.evaluate import primitive_recovery
-from afford.geometry.extract import ExtractParams, extract_primitives
+from afford.geometry.decompose import ExtractParams, extract_primitives
+from afford.geometry.recovery import primitive_recovery
 from afford.geometry.scene import Scene
 
 synthetic = pytest.importorskip("afford.geometry.synthetic")

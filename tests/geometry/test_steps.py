@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from afford.geometry.steps import split_steps
+from afford.geometry.decompose import split_steps
 
 
 def _front(rng, *, proud_m, sigma_m, panels=((-0.77, -0.03), (0.03, 0.77)), density=40000):

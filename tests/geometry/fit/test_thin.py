@@ -3,7 +3,7 @@ depth pixels with range noise, grazing dropout, mixed pixels and a noise-selecte
 
 import numpy as np
 import pytest
-from afford.geometry import extract
+from afford.geometry.decompose import refit as extract
 from afford.geometry.fit import cylinder
 from afford.geometry.noise import NOISE_MODELS
 

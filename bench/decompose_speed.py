@@ -2,7 +2,8 @@
 
 Prints JSON lines: per-stage and total wall time, peak RSS, points/s, and the time of open3d's
 own plane-only loop (``segment_plane`` repeated until 5 % of the points remain) on the same
-cloud, with the ratio. Run: ``.venv/bin/python bench/extract.py [--views 6] [--scene obstacle]``.
+cloud, with the ratio.
+Run: ``.venv/bin/python bench/decompose_speed.py [--views 6] [--scene obstacle]``.
 Targets (issue 2): total <= 10 s, peak RSS <= 2.5 GB, no slower than the open3d loop.
 """
 
@@ -13,8 +14,8 @@ import time
 
 import numpy as np
 import open3d as o3d
-from afford.geometry.evaluate import primitive_recovery
-from afford.geometry.extract import extract_primitives
+from afford.geometry.decompose import extract_primitives
+from afford.geometry.recovery import primitive_recovery
 from afford.geometry.synthetic import make_scene
 
 

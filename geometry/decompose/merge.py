@@ -1,0 +1,105 @@
+"""Merging fits of one surface that RANSAC returned in pieces (used after each pass)."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from ..fit import ransac
+from ._fits import _at_most, _distance_to, _Found, _radii, _same_layer_group
+from .params import ExtractParams
+
+
+def _similar(a: _Found, b: _Found, tol_m: float, max_angle_deg: float = 10.0) -> bool:
+    """Do two fits of one shape describe the same surface (parameters only)?
+
+    ``tol_m`` is the distance threshold at their range: radii and axes may differ by that much
+    (thin cylinders' radii are no better known than the noise).
+    """
+    if a.shape != b.shape:
+        return False
+    cos10 = np.cos(np.deg2rad(max_angle_deg))
+    if a.shape == "plane":
+        return abs(float(a.params["normal"] @ b.params["normal"])) >= cos10
+    ra, rb = a.params["radius"], b.params["radius"]
+    if abs(ra - rb) > max(0.2 * max(ra, rb), tol_m):
+        return False
+    if a.shape == "sphere":
+        gap = float(np.linalg.norm(a.params["center"] - b.params["center"]))
+        return gap < max(0.3 * max(ra, rb), tol_m)
+    if abs(float(a.params["axis"] @ b.params["axis"])) < cos10:
+        return False
+    d = b.params["point"] - a.params["point"]
+    d = d - (d @ a.params["axis"]) * a.params["axis"]
+    return float(np.linalg.norm(d)) < max(0.5 * max(ra, rb), tol_m)
+
+
+def _merge_similar(
+    found: list[_Found],
+    pts,
+    eps,
+    params: ExtractParams,
+    *,
+    max_angle_deg: float = 10.0,
+    on: str = "voxels",
+) -> list[_Found]:
+    """Merge fits of one surface that RANSAC returned in pieces (far walls in slabs, a pipe or
+    a tunnel in arcs, a leg in stubs).
+
+    Two fits merge when they have one shape and similar parameters, touch (planes: closer than
+    the clustering tolerance; cylinders and spheres: closer than ``merge_gap_m``, since a
+    tunnel wall split by the shadow of a pipe in front of it is one surface, while stair treads
+    17 cm apart are not one plane), and one refitted model explains their union about as well
+    as each explains its own points (inlier fraction within the distance thresholds, at least
+    90 % of theirs). Merging repeats until no pair qualifies. ``on`` names the point sets
+    compared, ``"voxels"`` (indices into the coarse voxel cloud) or ``"raw"``.
+    """
+    groups = list(found)
+    rng = np.random.default_rng(0)
+
+    def sample(idx: np.ndarray) -> np.ndarray:
+        return _at_most(idx, 3000, rng)
+
+    def inlier_fraction(f: _Found, idx: np.ndarray) -> float:
+        return float(np.mean(_distance_to(f, pts[idx]) <= eps[idx]))
+
+    own = [inlier_fraction(f, sample(getattr(f, on))) for f in groups]
+    changed = True
+    while changed:
+        changed = False
+        for i in range(len(groups)):
+            for j in range(i + 1, len(groups)):
+                a, b = groups[i], groups[j]
+                if a.shape != b.shape or _same_layer_group(a, b):
+                    continue
+                ia, ib = getattr(a, on), getattr(b, on)
+                tol = float(np.median(eps[np.r_[ia[:200], ib[:200]]]))
+                if not _similar(a, b, 2.0 * tol, max_angle_deg):
+                    continue
+                sa, sb = sample(ia), sample(ib)
+                gap = cKDTree(pts[sa]).query(pts[sb[:: max(1, len(sb) // 1000)]], k=1)[0].min()
+                reach = params.merge_gap_m if a.shape != "plane" else params.cluster_tolerance_m
+                if gap > max(reach, params.cluster_tolerance_m):
+                    continue
+                union = np.concatenate([ia, ib])
+                mod = ransac.SHAPES[a.shape]
+                big = a if len(ia) >= len(ib) else b
+                su = sample(union)
+                refit = mod.refine(pts[su], np.zeros((len(su), 3)), big.params)
+                lo, hi = _radii(a.shape, params.radius_range_m, params)
+                if a.shape != "plane" and not lo <= refit["radius"] <= hi:
+                    refit = big.params  # a thin refit can leave the range: keep the model
+                merged = replace(big, params=refit, **{on: union})
+                frac = inlier_fraction(merged, su)
+                expect = (own[i] * len(ia) + own[j] * len(ib)) / len(union)
+                if frac < 0.9 * expect:
+                    continue
+                groups[i], own[i] = merged, frac
+                del groups[j], own[j]
+                changed = True
+                break
+            if changed:
+                break
+    return groups
