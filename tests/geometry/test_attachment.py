@@ -350,7 +350,7 @@ def _clouds(seed, *, n_owners=4):
 @pytest.mark.parametrize("seed", range(4))
 @pytest.mark.parametrize(("spacing_m", "link_m"), [(0.02, 0.06), (0.02, 0.045), (0.01, 0.06)])
 def test_main_parts_are_those_of_euclidean_clusters(seed, spacing_m, link_m):
-    from afford.geometry import attachment as att
+    from afford.geometry.attachment import samples as att
     from afford.geometry.cluster import euclidean_clusters
     from scipy.spatial import cKDTree
 
@@ -378,7 +378,7 @@ def test_main_parts_are_those_of_euclidean_clusters(seed, spacing_m, link_m):
 
 
 def test_parts_join_neither_across_primitives_nor_across_the_grid_edge():
-    from afford.geometry import attachment as att
+    from afford.geometry.attachment import samples as att
     from scipy.spatial import cKDTree
 
     g = np.arange(0.0, 1.0, 0.01)
@@ -438,7 +438,7 @@ def test_labels_of_any_integer_type(dtype):
 
 
 def test_contacts_are_the_samples_within_tolerance_of_the_other():
-    from afford.geometry import attachment as att
+    from afford.geometry.attachment import api as att
     from scipy.spatial import cKDTree
 
     a = add_pipe_on_posts(add_chair(add_box(kitchen(), 0.7, 0.4), -0.9, 0.4))
