@@ -51,7 +51,7 @@ def _kitchen(scenes: Path):
 def bench_odometry(scenes: Path, *, methods: tuple[str, ...]) -> None:
     from afford.geometry.io.rgbd import read_color, read_depth
     from afford.geometry.register import (
-        OdometryConfig,
+        OdometryParams,
         absolute_trajectory_error,
         relative_pose_error,
         rgbd_odometry,
@@ -78,7 +78,7 @@ def bench_odometry(scenes: Path, *, methods: tuple[str, ...]) -> None:
             res = rgbd_odometry(
                 (read(k) for k in sel),
                 frames.intrinsics,
-                config=OdometryConfig(method=method.split("_")[0]),
+                config=OdometryParams(method=method.split("_")[0]),
                 colors=colors,
             )
             wall, cpu = time.perf_counter() - t0, time.process_time() - c0

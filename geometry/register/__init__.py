@@ -13,11 +13,14 @@
 Importing this package imports open3d.
 """
 
+import warnings
+from typing import Any
+
 from ._cloud import RegisterInputError
 from .frames import fuse_registered, register_frames, subsample_frames
 from .fusion import fuse_tsdf, fuse_voxels, write_ply
 from .global_ import GlobalRegistration, global_register
-from .odometry import FrameStatus, LoopClosure, OdometryConfig, OdometryResult, rgbd_odometry
+from .odometry import FrameStatus, LoopClosure, OdometryParams, OdometryResult, rgbd_odometry
 from .trajectory import (
     AteResult,
     RpeResult,
@@ -35,7 +38,7 @@ __all__ = [
     "FrameStatus",
     "GlobalRegistration",
     "LoopClosure",
-    "OdometryConfig",
+    "OdometryParams",
     "OdometryResult",
     "RegisterInputError",
     "RpeResult",
@@ -55,3 +58,12 @@ __all__ = [
     "write_ply",
     "write_tum",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    if name == "OdometryConfig":  # the name before OdometryParams (geometry's one convention)
+        warnings.warn(
+            "OdometryConfig is deprecated; use OdometryParams", DeprecationWarning, stacklevel=2
+        )
+        return OdometryParams
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

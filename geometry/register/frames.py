@@ -11,7 +11,7 @@ import numpy as np
 from ..io.rgbd import RGBDFrames, read_depth
 from ..scene import Scene
 from .fusion import fuse_tsdf, fuse_voxels
-from .odometry import OdometryConfig, OdometryResult, rgbd_odometry
+from .odometry import OdometryParams, OdometryResult, rgbd_odometry
 
 __all__ = ["fuse_registered", "register_frames", "subsample_frames"]
 
@@ -43,7 +43,7 @@ def _depths(frames: RGBDFrames):
 def register_frames(
     frames: RGBDFrames,
     *,
-    config: OdometryConfig | None = None,
+    config: OdometryParams | None = None,
     progress: Callable[[int, int | None], None] | None = None,
 ) -> OdometryResult:
     """Estimate camera-to-world poses of the frames (any poses in ``frames`` are ignored).

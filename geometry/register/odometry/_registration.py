@@ -1,0 +1,171 @@
+"""What tracking and loop closure register with: frames, coarse-to-fine ICP, relocalisation by
+global registration, open3d's RGB-D odometry step, the failure test, projective overlap."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+import open3d as o3d
+
+from .._cloud import CameraModel, RegisterInputError, depth_points, motion, to_o3d
+from .params import OdometryParams
+
+_reg = o3d.pipelines.registration
+
+
+@dataclass
+class _Frame:
+    index: int
+    fine: o3d.geometry.PointCloud
+    coarse: o3d.geometry.PointCloud
+    depth_small: npt.NDArray[np.float32]  # every 4th pixel, for overlap tests
+    rgbd: o3d.geometry.RGBDImage | None = None
+
+
+_OVERLAP_STEP = 4
+
+
+def _make_frame(
+    index: int,
+    depth: npt.NDArray[np.float32],
+    camera: CameraModel,
+    cfg: OdometryParams,
+    color: npt.NDArray[np.uint8] | None,
+) -> _Frame:
+    pts = depth_points(
+        depth, camera, stride=cfg.stride, depth_min_m=cfg.depth_min_m, depth_max_m=cfg.depth_max_m
+    )
+    fine = to_o3d(pts).voxel_down_sample(cfg.voxel_m)
+    if len(fine.points) > cfg.max_points:  # bounded cost whatever the frame (noise fills volume)
+        fine = fine.uniform_down_sample(int(np.ceil(len(fine.points) / cfg.max_points)))
+    coarse = fine.voxel_down_sample(2.0 * cfg.voxel_m)
+    if len(coarse.points) > cfg.max_points // 4:
+        coarse = coarse.uniform_down_sample(int(np.ceil(4 * len(coarse.points) / cfg.max_points)))
+    for c, v in ((fine, cfg.voxel_m), (coarse, 2.0 * cfg.voxel_m)):
+        c.estimate_normals(o3d.geometry.KDTreeSearchParamHybrid(radius=2.5 * v, max_nn=20))
+        c.orient_normals_towards_camera_location(np.zeros(3))
+    small = np.ascontiguousarray(depth[::_OVERLAP_STEP, ::_OVERLAP_STEP])
+    rgbd = None
+    if cfg.method == "rgbd":
+        d0 = np.nan_to_num(depth, nan=0.0).astype(np.float32)
+        if color is None:
+            col = np.full((*depth.shape, 3), 128, np.uint8)
+        else:
+            col = np.ascontiguousarray(color[..., :3], dtype=np.uint8)
+        rgbd = o3d.geometry.RGBDImage.create_from_color_and_depth(
+            o3d.geometry.Image(col),
+            o3d.geometry.Image(d0),
+            depth_scale=1.0,
+            depth_trunc=cfg.depth_max_m,
+            convert_rgb_to_intensity=True,
+        )
+    return _Frame(index, fine, coarse, small, rgbd)
+
+
+def _icp(
+    src: _Frame,
+    tgt: _Frame,
+    init: npt.NDArray[np.float64],
+    cfg: OdometryParams,
+    *,
+    coarse: bool = True,
+) -> tuple[npt.NDArray[np.float64], float, float]:
+    """Coarse-to-fine point-to-plane ICP; returns (T_tgt_src, fitness, rmse) at the fine level."""
+    est = _reg.TransformationEstimationPointToPlane()
+    crit = _reg.ICPConvergenceCriteria(
+        relative_fitness=cfg.icp_relative_change,
+        relative_rmse=cfg.icp_relative_change,
+        max_iteration=cfg.icp_iterations,
+    )
+    T = init
+    if coarse:
+        r = _reg.registration_icp(src.coarse, tgt.coarse, cfg.coarse_distance_m, init, est, crit)
+        T = r.transformation
+        if r.fitness < 0.5 * cfg.min_fitness:  # hopeless even at the coarse distance: stop here
+            return np.asarray(T).copy(), float(r.fitness), float(r.inlier_rmse)
+    r = _reg.registration_icp(src.fine, tgt.fine, cfg.fine_distance_m, T, est, crit)
+    return np.asarray(r.transformation).copy(), float(r.fitness), float(r.inlier_rmse)
+
+
+def _relocalize(
+    src: _Frame, tgt: _Frame, cfg: OdometryParams
+) -> tuple[npt.NDArray[np.float64], float, float]:
+    """Global registration (FPFH + RANSAC) then ICP; fitness 0 when it cannot run."""
+    from ..global_ import global_register
+
+    try:
+        g = global_register(
+            src.fine, tgt.fine, voxel_m=2.0 * cfg.voxel_m, seed=cfg.seed,
+            icp_distance_m=cfg.fine_distance_m, max_iterations=cfg.relocalize_iterations,
+        )  # fmt: skip
+    except RegisterInputError:
+        return np.eye(4), 0.0, np.inf
+    return _icp(src, tgt, g.T, cfg)
+
+
+def _rgbd_step(
+    src: _Frame,
+    tgt: _Frame,
+    init: npt.NDArray[np.float64],
+    camera: CameraModel,
+    cfg: OdometryParams,
+) -> tuple[npt.NDArray[np.float64], float, float]:
+    intr = o3d.camera.PinholeCameraIntrinsic(
+        int(camera.width), int(camera.height), camera.fx, camera.fy, camera.cx, camera.cy
+    )
+    opt = o3d.pipelines.odometry.OdometryOption(
+        depth_diff_max=0.07, depth_min=cfg.depth_min_m, depth_max=cfg.depth_max_m
+    )
+    ok, T, _ = o3d.pipelines.odometry.compute_rgbd_odometry(
+        src.rgbd,
+        tgt.rgbd,
+        intr,
+        init,
+        o3d.pipelines.odometry.RGBDOdometryJacobianFromHybridTerm(),
+        opt,
+    )
+    T = np.asarray(T).copy() if ok else init
+    e = _reg.evaluate_registration(src.fine, tgt.fine, cfg.fine_distance_m, T)
+    return T, float(e.fitness) if ok else 0.0, float(e.inlier_rmse)
+
+
+def _check(fitness: float, rmse: float, step: npt.NDArray[np.float64], cfg: OdometryParams) -> str:
+    """Empty string when the registration passes the failure test, else the reason."""
+    if not fitness >= cfg.min_fitness:
+        return f"ICP fitness {fitness:.2f} < {cfg.min_fitness}"
+    if not rmse <= cfg.max_rmse_m:
+        return f"ICP inlier RMSE {rmse * 1000:.1f} mm > {cfg.max_rmse_m * 1000:.1f} mm"
+    t, r = motion(step)
+    if t > cfg.max_step_translation_m or r > cfg.max_step_rotation_deg:
+        return (
+            f"step {t:.2f} m / {r:.1f} deg from the last tracked frame exceeds "
+            f"{cfg.max_step_translation_m} m / {cfg.max_step_rotation_deg} deg"
+        )
+    return ""
+
+
+def _overlap(
+    a: _Frame, b: _Frame, T_a_b: npt.NDArray[np.float64], camera: CameraModel, tol: float
+) -> float:
+    """Share of b's fine points that land on a's depth image within ``tol`` of its depth."""
+    pb = np.asarray(b.fine.points)
+    if pb.shape[0] == 0:
+        return 0.0
+    pa = pb @ T_a_b[:3, :3].T + T_a_b[:3, 3]
+    z = pa[:, 2]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        u = np.rint((camera.fx * pa[:, 0] / z + camera.cx) / _OVERLAP_STEP).astype(
+            np.int64, copy=False
+        )
+        v = np.rint((camera.fy * pa[:, 1] / z + camera.cy) / _OVERLAP_STEP).astype(
+            np.int64, copy=False
+        )
+    h, w = a.depth_small.shape
+    ok = (z > 0) & (u >= 0) & (u < w) & (v >= 0) & (v < h)
+    if not ok.any():
+        return 0.0
+    d = a.depth_small[v[ok], u[ok]]
+    hit = np.abs(d - z[ok]) < tol  # NaN depth compares False
+    return float(hit.sum()) / float(pb.shape[0])
