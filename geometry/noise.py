@@ -1,10 +1,9 @@
 """Depth-dependent sensor noise, which sets every fit threshold in Algorithm 1.
 
-A fixed threshold splits far walls into slabs and lets depth quantisation create fake planes
-(``../shared/notes/perception-lessons.md``, lessons 2-3); thresholds therefore grow with the
-distance from the sensor. The default is the structured-light (Kinect v1) model of Khoshelham &
-Elberink (2012) as measured in our notes: axial σ = σ0 + σ2·(z − z0)² plus the disparity
-quantisation step q = z² / (f·b / step) (uniform, variance q²/12).
+A fixed threshold splits far walls into slabs and lets depth quantisation create fake planes;
+thresholds therefore grow with the distance from the sensor. The default is the structured-light
+(Kinect v1) model of Khoshelham & Elberink (2012): axial σ = σ0 + σ2·(z − z0)² plus the
+disparity quantisation step q = z² / (f·b / step) (uniform, variance q²/12).
 """
 
 from __future__ import annotations

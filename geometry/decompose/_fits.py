@@ -11,6 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..fit import ransac
+from ..fit.model import ShapeParams
 from ..noise import NOISE_MODELS, nearest_sensor_distance
 from .params import ExtractParams
 
@@ -28,7 +29,7 @@ class _Found:
     """
 
     shape: str
-    params: dict
+    params: ShapeParams
     raw: np.ndarray
     voxels: np.ndarray | None
     segment: int
@@ -77,12 +78,12 @@ def _seed_for(seed: int, *keys: int) -> int:
     return int(np.random.SeedSequence([seed, *(k % 2**32 for k in keys)]).generate_state(1)[0])
 
 
-def _radii(shape: str, radius_range, params: ExtractParams) -> tuple[float, float]:
+def _radii(shape: str, radius_range_m, params: ExtractParams) -> tuple[float, float]:
     """Accepted radii of ``shape``: the pass's cylinder range, narrowed for spheres."""
     if shape != "sphere":
-        return radius_range
+        return radius_range_m
     lo, hi = params.sphere_radius_range_m
-    return (max(lo, radius_range[0]), min(hi, radius_range[1]))
+    return (max(lo, radius_range_m[0]), min(hi, radius_range_m[1]))
 
 
 def _knn(shape: str, params: ExtractParams) -> int:

@@ -61,7 +61,7 @@ class _WorkingSet:
         *,
         params: ExtractParams,
         rng: np.random.Generator,
-        radius_range: tuple[float, float],
+        radius_range_m: tuple[float, float],
         normals_of: str | None = None,
         tree: cKDTree | None = None,
         max_batches: int | None = None,
@@ -83,7 +83,7 @@ class _WorkingSet:
             tree=cKDTree(p) if tree is None else tree,
             knn=_knn(shape, params),
             rng=rng,
-            radius_range=radius_range,
+            radius_range=radius_range_m,
             **options,
         )
 
@@ -111,7 +111,7 @@ def _curved_strip(
     ws: _WorkingSet,
     *,
     params: ExtractParams,
-    radius_range: tuple[float, float],
+    radius_range_m: tuple[float, float],
     rng: np.random.Generator,
 ) -> tuple[dict, np.ndarray] | None:
     """A cylinder that explains a narrow planar cluster ``sel`` and the surface around it.
@@ -122,7 +122,7 @@ def _curved_strip(
     more points than the strip, and not be explained by one plane at a third of the threshold.
     """
     sub = _at_most(sel, 4000, rng)
-    fit = ws.fit_on("cylinder", sub, params=params, rng=rng, radius_range=radius_range,
+    fit = ws.fit_on("cylinder", sub, params=params, rng=rng, radius_range_m=radius_range_m,
                     max_batches=10)  # fmt: skip
     if fit is None or fit.params["radius"] > 0.5 * params.strip_width_m:
         return None
@@ -158,7 +158,7 @@ def _flat_explains(
     with like), then re-scored on all points with the plane normals.
     """
     sel = _at_most(np.flatnonzero(fit.inliers), 4000, rng)
-    flat = ws.fit_on("plane", sel, params=params, rng=rng, radius_range=params.radius_range_m,
+    flat = ws.fit_on("plane", sel, params=params, rng=rng, radius_range_m=params.radius_range_m,
                      normals_of=fit.shape)  # fmt: skip
     if flat is None:
         return None
@@ -214,7 +214,7 @@ def _choose(
     ws: _WorkingSet,
     *,
     params: ExtractParams,
-    radius_range: tuple[float, float],
+    radius_range_m: tuple[float, float],
     rng: np.random.Generator,
 ) -> ransac.ShapeFit:
     """The winning model of one Algorithm 1 iteration.
@@ -250,7 +250,7 @@ def _choose(
     local_tree = cKDTree(ws.points[sel])
     for shape in (s for s in fits if s != "plane"):
         local = ws.fit_on(shape, sel, params=params, rng=rng, tree=local_tree, max_batches=10,
-                          radius_range=_radii(shape, radius_range, params))  # fmt: skip
+                          radius_range_m=_radii(shape, radius_range_m, params))  # fmt: skip
         if local is None or local.score < plane_here / params.plane_preference:
             continue
         curved = ws.score(shape, local.params)
@@ -289,7 +289,7 @@ def _algorithm1(
     *,
     params: ExtractParams,
     shapes: tuple[str, ...],
-    radius_range: tuple[float, float],
+    radius_range_m: tuple[float, float],
     tau_min: int,
     seed: int,
     segment: int,
@@ -329,13 +329,13 @@ def _algorithm1(
                 tree=tree,
                 knn=_knn(shape, params),
                 rng=rng,
-                radius_range=_radii(shape, radius_range, params),
+                radius_range=_radii(shape, radius_range_m, params),
             )
             if fit is not None:
                 fits[shape] = fit
         if not fits:
             break
-        best = _choose(fits, ws, params=params, radius_range=radius_range, rng=rng)
+        best = _choose(fits, ws, params=params, radius_range_m=radius_range_m, rng=rng)
         if best.count <= tau_min:
             break
         inliers = np.flatnonzero(best.inliers)
@@ -354,7 +354,7 @@ def _algorithm1(
                     # a long narrow "plane" is often a pipe or rail seen through loose
                     # far-range thresholds: a cylinder that explains the strip better wins
                     curved = _curved_strip(
-                        sel, ws, params=params, radius_range=radius_range, rng=rng
+                        sel, ws, params=params, radius_range_m=radius_range_m, rng=rng
                     )
                     if curved is not None:
                         shape, sel_mod = "cylinder", ransac.SHAPES["cylinder"]
@@ -363,7 +363,7 @@ def _algorithm1(
             n = ws.normals[shape]
             if len(sel) > 10:
                 fit_params = sel_mod.refine(p[sel], n[sel], fit_params)
-            lo, hi = _radii(shape, radius_range, params)
+            lo, hi = _radii(shape, radius_range_m, params)
             if shape != "plane" and not lo <= fit_params["radius"] <= hi:
                 fit_params = best.params if shape == best.shape else curved[0]
             found.append(
@@ -432,7 +432,7 @@ def coarse_pass(
             members,
             params=params,
             shapes=SHAPES,
-            radius_range=params.radius_range_m,
+            radius_range_m=params.radius_range_m,
             tau_min=params.tau_min,
             seed=seed,
             segment=sid,

@@ -52,7 +52,7 @@ def _thin_pass(
             members,
             params=thin_params,
             shapes=SHAPES,
-            radius_range=(params.radius_range_m[0], params.thin_max_radius_m),
+            radius_range_m=(params.radius_range_m[0], params.thin_max_radius_m),
             tau_min=params.thin_tau_min,
             seed=seed,
             segment=-(gid + 2),

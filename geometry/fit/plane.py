@@ -12,7 +12,12 @@ N_SAMPLES = 3
 NAME = "plane"
 
 
-def from_samples(p: np.ndarray, n: np.ndarray, cos_tol: float) -> tuple[dict, np.ndarray]:
+def from_samples(
+    p: np.ndarray,
+    n: np.ndarray,
+    cos_tol: float,
+    radius_range: tuple[float, float] | None = None,
+) -> tuple[dict, np.ndarray]:
     """K plane hypotheses from (K, 3, 3) sample points; rejected where sample normals disagree."""
     normal = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
     length = np.linalg.norm(normal, axis=1)

@@ -10,13 +10,14 @@ tolerance (cosine ``cos_min``), both per point so they can grow with depth.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from types import ModuleType
 
 import numpy as np
 
 from . import cylinder, plane, sphere
+from .model import ShapeModel
 
-SHAPES: dict[str, ModuleType] = {"plane": plane, "cylinder": cylinder, "sphere": sphere}
+#: The fit module of each shape name.
+SHAPES: dict[str, ShapeModel] = {"plane": plane, "cylinder": cylinder, "sphere": sphere}
 
 
 @dataclass(frozen=True, slots=True)
@@ -76,7 +77,7 @@ def score_single(shape: str, params: dict, points, normals, eps, cos_min, terms=
     return inl, float(score)
 
 
-def _sample(mod, pts, nrm, tree, sub, knn, k, rng, cos_tol, radius_range):
+def _sample(mod: ShapeModel, pts, nrm, tree, sub, knn, k, rng, cos_tol, radius_range):
     seeds = sub[rng.integers(len(sub), size=k)]
     kk = min(knn, len(pts))
     _, neighbours = tree.query(pts[seeds], k=kk)
@@ -89,10 +90,7 @@ def _sample(mod, pts, nrm, tree, sub, knn, k, rng, cos_tol, radius_range):
         far = rng.random(k) < 0.25
         others[far, 0] = sub[rng.integers(len(sub), size=int(far.sum()))]
     idx = np.concatenate([seeds[:, None], others], axis=1)
-    p, n = pts[idx], nrm[idx]
-    if mod is plane:
-        return plane.from_samples(p, n, cos_tol)
-    return mod.from_samples(p, n, cos_tol, radius_range)
+    return mod.from_samples(pts[idx], nrm[idx], cos_tol, radius_range)
 
 
 def best_fit(

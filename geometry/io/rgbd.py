@@ -582,8 +582,8 @@ def fuse_frames(
             )
         z = depth.reshape(-1, 1).astype(np.float64)
         R, t = poses[i, :3, :3], poses[i, :3, 3]
-        # p_world = R @ (ray * z) + t, written column by column: BLAS matmul is ~15x slower on
-        # arrays holding NaN rows (measured 270 ms vs 17 ms per 640 x 480 frame).
+        # p_world = R @ (ray * z) + t, written column by column: BLAS matmul is an order of
+        # magnitude slower on arrays holding NaN rows.
         out = points[i * hw : (i + 1) * hw]
         np.multiply(rays[:, 0:1], R[:, 0], out=out)
         out += rays[:, 1:2] * R[:, 1]

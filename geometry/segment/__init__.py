@@ -10,11 +10,12 @@ segmentation against per-point ground truth (mOSD labels).
 """
 
 from ._euclidean import euclidean_segments
-from ._lccp import convex_edges, lccp, lccp_patches
+from ._lccp import LccpParams, convex_edges, lccp, lccp_patches
 from ._supervoxels import Patches, supervoxel_patches, supervoxels
 from ._voxels import SegmentInputError
 
 __all__ = [
+    "LccpParams",
     "Patches",
     "SegmentInputError",
     "convex_edges",

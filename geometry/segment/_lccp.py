@@ -7,6 +7,9 @@ size are merged into their largest neighbour. Everything is vectorised over patc
 
 from __future__ import annotations
 
+from dataclasses import dataclass, fields, replace
+from typing import Any
+
 import numpy as np
 import numpy.typing as npt
 from scipy.sparse import coo_matrix, csr_matrix
@@ -15,7 +18,7 @@ from scipy.sparse.csgraph import connected_components
 from ._supervoxels import Patches, supervoxel_patches
 from ._voxels import SegmentInputError
 
-__all__ = ["convex_edges", "lccp", "lccp_patches"]
+__all__ = ["LccpParams", "convex_edges", "lccp", "lccp_patches"]
 
 # Sanity criterion threshold theta_thresh(beta) = theta_max / (1 + exp(-a (beta - beta_off))),
 # Stein et al. 2014, Sec. 3.2, with the paper's values.
@@ -216,28 +219,76 @@ def lccp_patches(
     return rank[seg].astype(np.intp)
 
 
+@dataclass(frozen=True)
+class LccpParams:
+    """Tuning parameters of :func:`lccp` (metres; degrees where named ``_deg``).
+
+    Attributes
+    ----------
+    voxel_m : float
+        Voxel resolution ``R_voxel``, metres.
+    seed_m : float
+        Seed resolution ``R_seed`` (supervoxel spacing), metres.
+    neighbour_radius_m : float, optional
+        Voxel neighbourhood radius for adjacency and normals, metres (default
+        ``2 * voxel_m``; see `supervoxels`).
+    spatial_importance, normal_importance, color_importance : float
+        VCCS distance weights.
+    concavity_tolerance_deg : float
+        ``beta_thresh`` of the convexity criterion, degrees.
+    use_sanity : bool
+        Use the sanity criterion against singular configurations.
+    k_convexity : int, >= 0
+        Extended (k-)convexity, 0 = off.
+    smoothness_threshold : float, optional
+        PCL's step check (see `convex_edges`), slack in units of ``voxel_m``; None = off.
+        It cuts the link between a patch on a box top and one on the table behind it that
+        touch only through a few side-face voxels.
+    min_segment_size : int
+        Segments with fewer supervoxels are merged into their largest neighbour (``n_filter``).
+    min_segment_points : int
+        Likewise for segments with fewer input points.
+    n_iterations, min_seed_voxels, min_patch_voxels, patch_normals
+        Supervoxel settings, see `supervoxels`.
+    """
+
+    voxel_m: float = 0.006
+    seed_m: float = 0.05
+    neighbour_radius_m: float | None = None
+    spatial_importance: float = 1.0
+    normal_importance: float = 4.0
+    color_importance: float = 0.0
+    concavity_tolerance_deg: float = 10.0
+    use_sanity: bool = True
+    k_convexity: int = 0
+    smoothness_threshold: float | None = 0.5
+    min_segment_size: int = 3
+    min_segment_points: int = 0
+    n_iterations: int = 2
+    min_seed_voxels: float | None = None
+    min_patch_voxels: int = 4
+    patch_normals: str = "pca"
+
+    def __post_init__(self) -> None:
+        if int(self.k_convexity) < 0:
+            raise SegmentInputError(f"k_convexity: must be >= 0, got {self.k_convexity}")
+        if not np.isfinite(self.concavity_tolerance_deg):
+            raise SegmentInputError(
+                f"concavity_tolerance_deg: not finite ({self.concavity_tolerance_deg})"
+            )
+
+
+_LCCP_FIELDS = frozenset(f.name for f in fields(LccpParams))
+
+
 def lccp(
     points: npt.ArrayLike,
     *,
     normals: npt.ArrayLike | None = None,
     colors: npt.ArrayLike | None = None,
     camera_origins: npt.ArrayLike | None = None,
-    voxel_m: float = 0.006,
-    seed_m: float = 0.05,
-    neighbour_radius_m: float | None = None,
-    spatial_importance: float = 1.0,
-    normal_importance: float = 4.0,
-    color_importance: float = 0.0,
-    concavity_tolerance_deg: float = 10.0,
-    use_sanity: bool = True,
-    k_convexity: int = 0,
-    smoothness_threshold: float | None = 0.5,
-    min_segment_size: int = 3,
-    min_segment_points: int = 0,
-    n_iterations: int = 2,
-    min_seed_voxels: float | None = None,
-    min_patch_voxels: int = 4,
-    patch_normals: str = "pca",
+    params: LccpParams | None = None,
+    **overrides: Any,
 ) -> npt.NDArray[np.int32]:
     """Segment a cloud into locally convex connected patches (LCCP) [1]_.
 
@@ -258,31 +309,11 @@ def lccp(
         RGB 0..255, used by the supervoxels when ``color_importance > 0``.
     camera_origins : (F, 3) array_like, optional
         Sensor positions the estimated normals are oriented towards (default: the origin).
-    voxel_m : float
-        Voxel resolution ``R_voxel``, metres.
-    seed_m : float
-        Seed resolution ``R_seed`` (supervoxel spacing), metres.
-    neighbour_radius_m : float, optional
-        Voxel neighbourhood radius for adjacency and normals, metres (default
-        ``2 * voxel_m``; see `supervoxels`).
-    spatial_importance, normal_importance, color_importance : float
-        VCCS distance weights.
-    concavity_tolerance_deg : float
-        ``beta_thresh`` of the convexity criterion, degrees.
-    use_sanity : bool
-        Use the sanity criterion against singular configurations.
-    k_convexity : int
-        Extended (k-)convexity, 0 = off.
-    smoothness_threshold : float, optional
-        PCL's step check (see `convex_edges`), slack in units of ``voxel_m``; None = off.
-        It cuts the link between a patch on a box top and one on the table behind it that
-        touch only through a few side-face voxels.
-    min_segment_size : int
-        Segments with fewer supervoxels are merged into their largest neighbour (``n_filter``).
-    min_segment_points : int
-        Likewise for segments with fewer input points.
-    n_iterations, min_seed_voxels, min_patch_voxels, patch_normals
-        Supervoxel settings, see `supervoxels`.
+    params : LccpParams, optional
+        Tuning parameters (defaults: ``LccpParams()``).
+    **overrides
+        Fields of :class:`LccpParams` given as keywords (``voxel_m=0.01``) replace those of
+        ``params``.
 
     Returns
     -------
@@ -293,6 +324,8 @@ def lccp(
     ------
     SegmentInputError
         Malformed points / normals / colours / camera origins or non-positive resolutions.
+    TypeError
+        A keyword that is no field of :class:`LccpParams`.
 
     Notes
     -----
@@ -329,34 +362,34 @@ def lccp(
     >>> labels.shape, int(labels.max())
     ((40000,), 0)
     """
-    if int(k_convexity) < 0:
-        raise SegmentInputError(f"k_convexity: must be >= 0, got {k_convexity}")
-    if not np.isfinite(concavity_tolerance_deg):
-        raise SegmentInputError(f"concavity_tolerance_deg: not finite ({concavity_tolerance_deg})")
+    unknown = sorted(set(overrides) - _LCCP_FIELDS)
+    if unknown:  # as Python reports an unknown keyword
+        raise TypeError(f"lccp() got an unexpected keyword argument {unknown[0]!r}")
+    cfg = replace(params or LccpParams(), **overrides)
     patches = supervoxel_patches(
         points,
         normals,
         colors=colors,
         camera_origins=camera_origins,
-        voxel_m=voxel_m,
-        seed_m=seed_m,
-        neighbour_radius_m=neighbour_radius_m,
-        spatial_importance=spatial_importance,
-        normal_importance=normal_importance,
-        color_importance=color_importance,
-        n_iterations=n_iterations,
-        min_seed_voxels=min_seed_voxels,
-        min_patch_voxels=min_patch_voxels,
-        patch_normals=patch_normals,
+        voxel_m=cfg.voxel_m,
+        seed_m=cfg.seed_m,
+        neighbour_radius_m=cfg.neighbour_radius_m,
+        spatial_importance=cfg.spatial_importance,
+        normal_importance=cfg.normal_importance,
+        color_importance=cfg.color_importance,
+        n_iterations=cfg.n_iterations,
+        min_seed_voxels=cfg.min_seed_voxels,
+        min_patch_voxels=cfg.min_patch_voxels,
+        patch_normals=cfg.patch_normals,
     )
     seg = lccp_patches(
         patches,
-        concavity_tolerance_deg=concavity_tolerance_deg,
-        use_sanity=use_sanity,
-        k_convexity=int(k_convexity),
-        smoothness_threshold=smoothness_threshold,
-        min_segment_size=int(min_segment_size),
-        min_segment_points=int(min_segment_points),
-        seed_m=seed_m,
+        concavity_tolerance_deg=cfg.concavity_tolerance_deg,
+        use_sanity=cfg.use_sanity,
+        k_convexity=int(cfg.k_convexity),
+        smoothness_threshold=cfg.smoothness_threshold,
+        min_segment_size=int(cfg.min_segment_size),
+        min_segment_points=int(cfg.min_segment_points),
+        seed_m=cfg.seed_m,
     )
     return patches.point_labels(seg)  # segment ids already ordered by decreasing size

@@ -15,7 +15,7 @@ The paper's scenes are built from primitives in a world frame with z up (metres,
 
 Each view is ray-cast exactly (vectorised numpy: bounded rectangles, open finite cylinders,
 spheres; each piece is tested only on the pixels its projected bounding box covers), then the
-Kinect model of ``shared/notes/perception-lessons.md`` is applied (`KinectNoise`): axial noise,
+Kinect model of :mod:`afford.geometry.noise` is applied (`KinectNoise`): axial noise,
 disparity quantisation (depth steps z^2/315 m), range 0.4-4 m, grazing-angle dropout, flying
 pixels at depth edges. Output is deterministic for a seed; camera poses depend on ``n_views``
 only. Labels are -1 for invalid points and for flying pixels (valid points on no surface).

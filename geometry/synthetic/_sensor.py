@@ -1,6 +1,6 @@
 """A simulated Kinect v1: pinhole cameras, look-at poses and the depth noise model.
 
-The noise model is the one in ``shared/notes/perception-lessons.md``: axial sigma(z) = 0.0012 +
+The noise model is the Kinect model of :mod:`afford.geometry.noise`: axial sigma(z) = 0.0012 +
 0.0019·(z - 0.4)² m [1]_, disparity quantised to 1/8 pixel with a 7.5 cm baseline and a 525 px
 focal length (depth steps z²/315 m: 1.3 cm at 2 m, 2.9 cm at 3 m), range 0.4-4 m, dropout at grazing
 incidence (probability rising linearly from 0 at 70° to 1 at 85°, always beyond) and a small
