@@ -13,7 +13,6 @@
 Importing this package imports open3d.
 """
 
-import warnings
 from typing import Any
 
 from ._cloud import RegisterInputError
@@ -61,9 +60,8 @@ __all__ = [
 
 
 def __getattr__(name: str) -> Any:
-    if name == "OdometryConfig":  # the name before OdometryParams (geometry's one convention)
-        warnings.warn(
-            "OdometryConfig is deprecated; use OdometryParams", DeprecationWarning, stacklevel=2
-        )
-        return OdometryParams
+    if name == "OdometryConfig":  # deprecated: odometry warns and hands out OdometryParams
+        from . import odometry
+
+        return getattr(odometry, name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
