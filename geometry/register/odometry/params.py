@@ -15,7 +15,7 @@ class OdometryParams:
     Attributes
     ----------
     method : {"icp", "rgbd"}
-        Frame-to-frame step: point-to-plane ICP (default, ~7x faster here) or open3d's
+        Frame-to-frame step: point-to-plane ICP (default, several times faster here) or open3d's
         ``compute_rgbd_odometry`` with the hybrid Jacobian (fails at 3 Hz: 46 cm ATE on the
         every-10th kitchen frames).
     stride : int
