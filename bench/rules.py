@@ -31,12 +31,11 @@ from afford.engine import (
     evaluate_masks,
     load_rules_text,
     parse_rules,
-    set_gc_promotion,
 )
 from afford.engine._check import _PARSED
 from afford.engine._eval import build_columns
 from afford.engine._fastparse import tokenize
-from afford.engine._parser import no_gc, parser
+from afford.engine._parser import _set_gc_promotion, no_gc, parser
 from afford.geometry.primitives import Cylinder, Plane, Sphere
 
 PRELUDE = """class Affordance
@@ -190,7 +189,7 @@ def main() -> None:
     # what the program pays after a load: the worst of 200 batches of 100 small allocations,
     # with the load's objects handed to the oldest GC generation (the default) and without
     for promote in (True, False):
-        set_gc_promotion(promote)
+        _set_gc_promotion(promote)
         worst = []
         for _ in range(args.repeat):
             _PARSED.clear()
@@ -200,7 +199,7 @@ def main() -> None:
         print(
             json.dumps({"bench": "after_load", "gc_promotion": promote, **figures(_min_med(worst))})
         )
-    set_gc_promotion(True)
+    _set_gc_promotion(True)
 
     rs50 = load_rules_text(rule_file(50), "bench50.aff")
     prims = random_primitives(10_000)

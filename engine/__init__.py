@@ -12,10 +12,11 @@ import threading
 from ._ast import RuleFile, Span
 from ._check import RuleSet, check_and_compile
 from ._diagnostics import CODES, Diagnostic, EngineInputError, RuleError
-from ._eval import Explanation, Hypothesis, evaluate, evaluate_masks, explain
+from ._eval import Hypothesis, evaluate, evaluate_masks
+from ._explain import Explanation, explain
 from ._format import format_file
 from ._ontology import Ontology
-from ._parser import parse_rules, set_gc_promotion
+from ._parser import parse_rules
 
 PathLike = str | os.PathLike[str]
 
@@ -117,5 +118,4 @@ __all__ = [
     "load_rules",
     "load_rules_text",
     "parse_rules",
-    "set_gc_promotion",
 ]

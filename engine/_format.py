@@ -10,74 +10,74 @@ tree is unchanged (spans aside).
 
 from __future__ import annotations
 
-from . import _ast as A
+from . import _ast as syntax
 
 MAX_WIDTH = 100
 
 _LEVEL = {"or": 1, "and": 2, "+": 5, "-": 5, "*": 6, "/": 6}
 
 
-def _level(e: A.Expr) -> int:
-    if isinstance(e, A.Logic):
+def _level(e: syntax.Expr) -> int:
+    if isinstance(e, syntax.Logic):
         return _LEVEL[e.op]
-    if isinstance(e, A.Not):
+    if isinstance(e, syntax.Not):
         return 3
-    if isinstance(e, A.Compare | A.InRange | A.Direction):
+    if isinstance(e, syntax.Compare | syntax.InRange | syntax.Direction):
         return 4
-    if isinstance(e, A.BinOp):
+    if isinstance(e, syntax.BinOp):
         return _LEVEL[e.op]
-    if isinstance(e, A.Neg):
+    if isinstance(e, syntax.Neg):
         return 7
     return 8
 
 
-def _wrap(e: A.Expr, min_level: int) -> str:
+def _wrap(e: syntax.Expr, min_level: int) -> str:
     text = expr_text(e)
     return f"({text})" if _level(e) < min_level else text
 
 
-def expr_text(e: A.Expr) -> str:
+def expr_text(e: syntax.Expr) -> str:
     """Canonical one-line text of an expression."""
-    if isinstance(e, A.Number):
+    if isinstance(e, syntax.Number):
         return e.text if e.unit is None else f"{e.text} {e.unit}"
-    if isinstance(e, A.Bool):
+    if isinstance(e, syntax.Bool):
         return "true" if e.value else "false"
-    if isinstance(e, A.Name):
+    if isinstance(e, syntax.Name):
         return e.name
-    if isinstance(e, A.Attr):
+    if isinstance(e, syntax.Attr):
         return f"{e.obj}.{e.name}"
-    if isinstance(e, A.Call):
+    if isinstance(e, syntax.Call):
         return f"{e.func}({', '.join(expr_text(a) for a in e.args)})"
-    if isinstance(e, A.Neg):
+    if isinstance(e, syntax.Neg):
         return "-" + _wrap(e.operand, 7)
-    if isinstance(e, A.BinOp | A.Logic):
+    if isinstance(e, syntax.BinOp | syntax.Logic):
         lvl = _level(e)
         return f"{_wrap(e.left, lvl)} {e.op} {_wrap(e.right, lvl + 1)}"
-    if isinstance(e, A.Not):
+    if isinstance(e, syntax.Not):
         return "not " + _wrap(e.operand, 3)
-    if isinstance(e, A.Compare):
+    if isinstance(e, syntax.Compare):
         return f"{_wrap(e.left, 5)} {e.op} {_wrap(e.right, 5)}"
-    if isinstance(e, A.InRange):
+    if isinstance(e, syntax.InRange):
         return f"{_wrap(e.value, 5)} in [{_wrap(e.lo, 5)}, {_wrap(e.hi, 5)}]"
-    if isinstance(e, A.Direction):
+    if isinstance(e, syntax.Direction):
         return f"{_wrap(e.vector, 5)} {e.rel} {_wrap(e.direction, 5)} within {_wrap(e.tol, 5)}"
     raise TypeError(f"not an expression: {e!r}")
 
 
-def _split_top(e: A.Expr) -> tuple[str, list[A.Expr]] | None:
+def _split_top(e: syntax.Expr) -> tuple[str, list[syntax.Expr]] | None:
     """A long condition's top-level operands, for wrapping: ``a and b and c`` -> [a, b, c]."""
-    if not isinstance(e, A.Logic):
+    if not isinstance(e, syntax.Logic):
         return None
     op, parts = e.op, []
-    node: A.Expr = e
-    while isinstance(node, A.Logic) and node.op == op:
+    node: syntax.Expr = e
+    while isinstance(node, syntax.Logic) and node.op == op:
         parts.append(node.right)
         node = node.left
     parts.append(node)
     return op, parts[::-1]
 
 
-def _cond_lines(prefix: str, e: A.Expr, indent: str) -> list[str]:
+def _cond_lines(prefix: str, e: syntax.Expr, indent: str) -> list[str]:
     one = indent + prefix + expr_text(e)
     split = _split_top(e)
     if len(one) <= MAX_WIDTH or split is None:
@@ -142,7 +142,7 @@ class _Writer:
         self.last_line = max(end, start)
 
 
-def _robot_value(item: A.RobotItem) -> str:
+def _robot_value(item: syntax.RobotItem) -> str:
     if item.kind == "string":
         return f'"{item.value}"'
     if item.kind == "list":
@@ -150,11 +150,11 @@ def _robot_value(item: A.RobotItem) -> str:
     return expr_text(item.value)  # type: ignore[arg-type]
 
 
-def _confidence(c: A.Confidence) -> str:
+def _confidence(c: syntax.Confidence) -> str:
     return "confidence " + ", ".join(f"{i.key} = {i.text}" for i in c.items)
 
 
-def _validate(v: A.Validate) -> str:
+def _validate(v: syntax.Validate) -> str:
     on = f" on {', '.join(v.shapes)}" if v.shapes else ""
     along = f" along {expr_text(v.along)}" if v.along is not None else ""
     return (
@@ -163,37 +163,37 @@ def _validate(v: A.Validate) -> str:
     )
 
 
-def format_file(rf: A.RuleFile, text: str) -> str:
+def format_file(rf: syntax.RuleFile, text: str) -> str:
     """Canonical text of a parsed file (``text`` is its source, for comments and blank lines)."""
     w = _Writer(text)
     for st in rf.statements:
         s = st.span
-        if isinstance(st, A.Include):
+        if isinstance(st, syntax.Include):
             w.unit([f'include "{st.path}"'], s.line, s.end_line, "")
-        elif isinstance(st, A.Const | A.Override):
-            kw = "const" if isinstance(st, A.Const) else "override"
+        elif isinstance(st, syntax.Const | syntax.Override):
+            kw = "const" if isinstance(st, syntax.Const) else "override"
             w.unit([f"{kw} {st.name} = {expr_text(st.expr)}"], s.line, s.end_line, "")
-        elif isinstance(st, A.Confidence):
+        elif isinstance(st, syntax.Confidence):
             w.unit([_confidence(st)], s.line, s.end_line, "")
-        elif isinstance(st, A.Robot):
+        elif isinstance(st, syntax.Robot):
             _block(
                 w,
                 f"robot {st.name} {{",
                 s,
                 [([f"{it.name} = {_robot_value(it)}"], it.span) for it in st.items],
             )
-        elif isinstance(st, A.ClassDecl):
+        elif isinstance(st, syntax.ClassDecl):
             head = f"class {st.name}" + (f" is {st.parent}" if st.parent else "")
             if st.attrs is None:
                 w.unit([head], s.line, s.end_line, "")
             else:
                 _block(w, head + " {", s, [([f"{a.name} = {a.text}"], a.span) for a in st.attrs])
-        elif isinstance(st, A.Affordance):
+        elif isinstance(st, syntax.Affordance):
             items = []
             for it in st.items:
-                if isinstance(it, A.Clause):
+                if isinstance(it, syntax.Clause):
                     items.append((_cond_lines(f"{it.shape}: ", it.cond, "  "), it.span))
-                elif isinstance(it, A.Validate):
+                elif isinstance(it, syntax.Validate):
                     items.append((["  " + _validate(it)], it.span))
                 else:
                     items.append((["  " + _confidence(it)], it.span))
@@ -203,7 +203,7 @@ def format_file(rf: A.RuleFile, text: str) -> str:
     return out + "\n" if out else ""
 
 
-def _block(w: _Writer, head: str, s: A.Span, items, *, pre_indented: bool = False) -> None:
+def _block(w: _Writer, head: str, s: syntax.Span, items, *, pre_indented: bool = False) -> None:
     if not items and s.line == s.end_line:
         w.unit([head + "}"], s.line, s.end_line, "")
         return

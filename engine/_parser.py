@@ -28,7 +28,7 @@ from pathlib import Path
 from lark import Lark, Token, Transformer, UnexpectedCharacters, UnexpectedInput, v_args
 from lark.tree import Meta
 
-from . import _ast as A
+from . import _ast as syntax
 from ._diagnostics import Diagnostic, RuleError, make_diagnostic
 from ._fastparse import KEYWORDS, PUNCT, Tables, tables
 from ._fastparse import parse as fast_parse
@@ -128,12 +128,12 @@ def _syntax_error(exc: UnexpectedInput, text: str, file: str) -> RuleError:
                 what = _describe_terminal(token.type)
                 shown = f"`{token}`" if what.startswith(("a ", "end")) else what
                 msg = f"unexpected {shown}" + _expected(expected)
-    span = A.Span(file, line, col, line, end)
+    span = syntax.Span(file, line, col, line, end)
     return RuleError([make_diagnostic(span, "error", "syntax-error", msg, lines)])
 
 
-def _tok_span(file: str, tok: Token) -> A.Span:
-    return A.Span(file, tok.line or 0, tok.column or 0, tok.end_line or 0, tok.end_column or 0)
+def _tok_span(file: str, tok: Token) -> syntax.Span:
+    return syntax.Span(file, tok.line or 0, tok.column or 0, tok.end_line or 0, tok.end_column or 0)
 
 
 def _unquote(tok: Token) -> str:
@@ -146,12 +146,12 @@ class _ToAst(Transformer):
         super().__init__()
         self._file = file
 
-    def _s(self, meta: Meta) -> A.Span:
+    def _s(self, meta: Meta) -> syntax.Span:
         if meta.empty:
-            return A.Span(self._file, 0, 0, 0, 0)
-        return A.Span(self._file, meta.line, meta.column, meta.end_line, meta.end_column)
+            return syntax.Span(self._file, 0, 0, 0, 0)
+        return syntax.Span(self._file, meta.line, meta.column, meta.end_line, meta.end_column)
 
-    def _t(self, tok: Token) -> A.Span:
+    def _t(self, tok: Token) -> syntax.Span:
         return _tok_span(self._file, tok)
 
     # statements
@@ -159,31 +159,31 @@ class _ToAst(Transformer):
         return tuple(stmts)
 
     def include(self, meta, path):
-        return A.Include(_unquote(path), self._s(meta))
+        return syntax.Include(_unquote(path), self._s(meta))
 
     def const(self, meta, name, expr):
-        return A.Const(str(name), expr, self._s(meta), self._t(name))
+        return syntax.Const(str(name), expr, self._s(meta), self._t(name))
 
     def override(self, meta, name, expr):
-        return A.Override(str(name), expr, self._s(meta), self._t(name))
+        return syntax.Override(str(name), expr, self._s(meta), self._t(name))
 
     def robot(self, meta, name, *items):
-        return A.Robot(str(name), tuple(items), self._s(meta))
+        return syntax.Robot(str(name), tuple(items), self._s(meta))
 
     def robot_string(self, meta, name, value):
-        return A.RobotItem(str(name), "string", _unquote(value), self._s(meta))
+        return syntax.RobotItem(str(name), "string", _unquote(value), self._s(meta))
 
     def robot_list(self, meta, name, *pairs):
-        return A.RobotItem(str(name), "list", tuple(pairs), self._s(meta))
+        return syntax.RobotItem(str(name), "list", tuple(pairs), self._s(meta))
 
     def robot_expr(self, meta, name, expr):
-        return A.RobotItem(str(name), "expr", expr, self._s(meta))
+        return syntax.RobotItem(str(name), "expr", expr, self._s(meta))
 
     def labelled(self, meta, label, value):
         return (str(label), _unquote(value))
 
     def class_decl(self, meta, name, parent, body):
-        return A.ClassDecl(
+        return syntax.ClassDecl(
             str(name),
             None if parent is None else str(parent),
             body,
@@ -197,16 +197,16 @@ class _ToAst(Transformer):
 
     def class_attr(self, meta, name, value):
         if value.type == "STRING":
-            return A.ClassAttr(str(name), _unquote(value), str(value), self._s(meta))
-        return A.ClassAttr(str(name), float(value), str(value), self._s(meta))
+            return syntax.ClassAttr(str(name), _unquote(value), str(value), self._s(meta))
+        return syntax.ClassAttr(str(name), float(value), str(value), self._s(meta))
 
     def affordance(self, meta, name, parent, *items):
-        return A.Affordance(
+        return syntax.Affordance(
             str(name), str(parent), tuple(items), self._s(meta), self._t(name), self._t(parent)
         )
 
     def clause(self, meta, shape, cond):
-        return A.Clause(str(shape), cond, self._s(meta))
+        return syntax.Clause(str(shape), cond, self._s(meta))
 
     def shape(self, meta, tok):
         return str(tok)
@@ -216,7 +216,7 @@ class _ToAst(Transformer):
 
     def validate(self, meta, strategy, shapes, action, along, measure, op, threshold):
         words, action_span = action
-        return A.Validate(
+        return syntax.Validate(
             str(strategy),
             shapes,
             words,
@@ -238,63 +238,63 @@ class _ToAst(Transformer):
         return words, self._s(meta)
 
     def confidence(self, meta, *items):
-        return A.Confidence(tuple(items), self._s(meta))
+        return syntax.Confidence(tuple(items), self._s(meta))
 
     def conf_item(self, meta, key, value):
-        return A.ConfItem(str(key), float(value), str(value), self._s(meta))
+        return syntax.ConfItem(str(key), float(value), str(value), self._s(meta))
 
     # expressions
     def or_(self, meta, left, right):
-        return A.Logic("or", left, right, self._s(meta))
+        return syntax.Logic("or", left, right, self._s(meta))
 
     def and_(self, meta, left, right):
-        return A.Logic("and", left, right, self._s(meta))
+        return syntax.Logic("and", left, right, self._s(meta))
 
     def not_(self, meta, operand):
-        return A.Not(operand, self._s(meta))
+        return syntax.Not(operand, self._s(meta))
 
     def compare(self, meta, left, op, right):
-        return A.Compare(str(op), left, right, self._s(meta))
+        return syntax.Compare(str(op), left, right, self._s(meta))
 
     def in_range(self, meta, value, lo, hi):
-        return A.InRange(value, lo, hi, self._s(meta))
+        return syntax.InRange(value, lo, hi, self._s(meta))
 
     def direction(self, meta, vector, rel, direction, tol):
-        return A.Direction(rel, vector, direction, tol, self._s(meta))
+        return syntax.Direction(rel, vector, direction, tol, self._s(meta))
 
     def _bin(op):
         def method(self, meta, left, right):
-            return A.BinOp(op, left, right, self._s(meta))
+            return syntax.BinOp(op, left, right, self._s(meta))
 
         return method
 
     add, sub, mul, div = _bin("+"), _bin("-"), _bin("*"), _bin("/")
 
     def neg(self, meta, operand):
-        return A.Neg(operand, self._s(meta))
+        return syntax.Neg(operand, self._s(meta))
 
     def quantity(self, meta, number, unit):
-        return A.Number(
+        return syntax.Number(
             float(number), str(number), None if unit is None else str(unit), self._s(meta)
         )
 
     def name(self, meta, tok):
-        return A.Name(str(tok), self._s(meta))
+        return syntax.Name(str(tok), self._s(meta))
 
     def attr(self, meta, obj, name):
-        return A.Attr(str(obj), str(name), self._s(meta))
+        return syntax.Attr(str(obj), str(name), self._s(meta))
 
     def robot_attr(self, meta, name):
-        return A.Attr("robot", str(name), self._s(meta))
+        return syntax.Attr("robot", str(name), self._s(meta))
 
     def call(self, meta, func, *args):
-        return A.Call(str(func), tuple(a for a in args if a is not None), self._s(meta))
+        return syntax.Call(str(func), tuple(a for a in args if a is not None), self._s(meta))
 
     def true(self, meta):
-        return A.Bool(True, self._s(meta))
+        return syntax.Bool(True, self._s(meta))
 
     def false(self, meta):
-        return A.Bool(False, self._s(meta))
+        return syntax.Bool(False, self._s(meta))
 
 
 _KEYWORDS = {w: w.upper() for w in KEYWORDS}
@@ -302,7 +302,7 @@ _PUNCT = PUNCT
 
 
 #: `no_gc` hands what a large load allocated straight to the oldest GC generation (see there);
-#: `afford.engine.set_gc_promotion(False)` turns it off
+#: `_set_gc_promotion(False)` turns it off (the bench measures the pause it saves)
 PROMOTE_TO_OLDEST = True
 _PROMOTE_MIN_OBJECTS = 20_000
 
@@ -343,7 +343,7 @@ def no_gc() -> Iterator[None]:
             gc.enable()
 
 
-def set_gc_promotion(enabled: bool) -> None:
+def _set_gc_promotion(enabled: bool) -> None:
     """Whether large rule loads hand their objects to the oldest GC generation (default: yes).
 
     See `no_gc`. Turn it off if the program manages the collector's generations itself.
@@ -358,7 +358,7 @@ def fast_tables() -> Tables:
     return tables(parser())
 
 
-def _parse_fast(text: str, file: str) -> tuple[A.Stmt, ...] | None:
+def _parse_fast(text: str, file: str) -> tuple[syntax.Stmt, ...] | None:
     """The statements, or None when the reference parser must decide.
 
     Any failure falls back, even one of the fast path itself (a lark version whose internals
@@ -370,18 +370,18 @@ def _parse_fast(text: str, file: str) -> tuple[A.Stmt, ...] | None:
         return None
 
 
-def parse_rules(text: str, file: str = "<string>") -> A.RuleFile:
+def parse_rules(text: str, file: str = "<string>") -> syntax.RuleFile:
     """Parse rule text into a `RuleFile`; any syntax problem raises `RuleError` (one diagnostic)."""
     if not isinstance(text, str):
         raise TypeError("parse_rules takes str; decode bytes first")
     with no_gc():
         statements = _parse_fast(text, file)
     if statements is not None:
-        return A.RuleFile(file, statements)
+        return syntax.RuleFile(file, statements)
     return _parse_reference(text, file)
 
 
-def _parse_reference(text: str, file: str) -> A.RuleFile:
+def _parse_reference(text: str, file: str) -> syntax.RuleFile:
     """`parse_rules` by the reference parser (exact syntax errors)."""
     try:
         tree = parser().parse(text)
@@ -393,4 +393,4 @@ def _parse_reference(text: str, file: str) -> A.RuleFile:
         diag = Diagnostic(file, 1, 1, "error", "syntax-error", f"could not parse: {exc}")
         raise RuleError([diag]) from None
     statements = _ToAst(file).transform(tree)
-    return A.RuleFile(file, statements)
+    return syntax.RuleFile(file, statements)

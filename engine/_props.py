@@ -1,10 +1,12 @@
-"""Primitive properties the rules may use: unit, shapes that have them, meaning."""
+"""The language's vocabulary: primitive properties (unit, shapes that have them, meaning),
+directions, functions and Table I's validation strategies."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
-from ._units import AREA, DIMENSIONLESS, LENGTH, Dim
+from ._units import AREA, DIMENSIONLESS, FORCE, LENGTH, Dim
 
 SHAPES = ("plane", "cylinder", "sphere")
 ALL = frozenset(SHAPES)
@@ -55,3 +57,22 @@ PROPS: dict[str, Prop] = {
 #: constant directions (resolved at evaluation time from the scene's `up`)
 DIRECTIONS = ("up", "down")
 FUNCTIONS = ("min", "max", "abs", "angle")
+
+#: Table I validation strategies: action, measure, comparison sense, what it shows
+STRATEGIES: dict[str, dict[str, Any]] = {
+    "1a": {"actions": {("push",)}, "measure": "resistance", "sense": "resist"},
+    "1b": {"actions": {("push",)}, "measure": "resistance", "sense": "give"},
+    "2a": {
+        "actions": {("grasp", "pull"), ("grasp", "lift")},
+        "measure": "resistance",
+        "sense": "resist",
+    },
+    "2b": {
+        "actions": {("grasp", "pull"), ("grasp", "lift")},
+        "measure": "resistance",
+        "sense": "give",
+    },
+    "3": {"actions": {("push",)}, "measure": "displacement", "sense": "give"},
+}
+SENSE_OPS = {"resist": {">=", ">"}, "give": {"<=", "<"}}
+MEASURE_DIM = {"resistance": FORCE, "displacement": LENGTH}

@@ -68,17 +68,17 @@ def test_a_large_load_goes_to_the_oldest_generation_and_nothing_else_does():
 
 
 def test_promotion_can_be_turned_off():
-    from afford.engine import set_gc_promotion
     from afford.engine._check import _PARSED
+    from afford.engine._parser import _set_gc_promotion
 
     _PARSED.clear()
-    set_gc_promotion(False)
+    _set_gc_promotion(False)
     try:
         ruleset = load_rules_text(_rules(400), "big.aff")
         assert not any(o is ruleset for o in gc.get_objects(generation=2))
         assert gc.get_freeze_count() == 0
     finally:
-        set_gc_promotion(True)
+        _set_gc_promotion(True)
 
 
 def test_collector_is_restored_after_an_error():
