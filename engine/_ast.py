@@ -225,9 +225,20 @@ class Affordance:
     span: Span = field(default=_NOSPAN, compare=False, repr=False)
     name_span: Span = field(default=_NOSPAN, compare=False, repr=False)
     parent_span: Span = field(default=_NOSPAN, compare=False, repr=False)
+    #: ``override affordance ...``: replaces the affordance of this name an included file defines
+    replaces: bool = False
 
 
-Stmt = Include | Const | Override | Robot | ClassDecl | Affordance | Confidence
+@dataclass(frozen=True, slots=True)
+class DropAffordance:
+    """``drop affordance NAME``: the affordance an included file defines does not apply here."""
+
+    name: str
+    span: Span = field(default=_NOSPAN, compare=False, repr=False)
+    name_span: Span = field(default=_NOSPAN, compare=False, repr=False)
+
+
+Stmt = Include | Const | Override | Robot | ClassDecl | Affordance | DropAffordance | Confidence
 
 
 @dataclass(frozen=True, slots=True)

@@ -49,10 +49,10 @@ _mk = {
     cls.__name__: syntax.maker(cls)
     for cls in (
         syntax.Include, syntax.Const, syntax.Override, syntax.Robot, syntax.RobotItem,
-        syntax.ClassDecl, syntax.ClassAttr, syntax.Affordance, syntax.Clause, syntax.Validate,
-        syntax.Confidence, syntax.ConfItem, syntax.Logic, syntax.Not, syntax.Compare,
-        syntax.InRange, syntax.Direction, syntax.BinOp, syntax.Neg, syntax.Number, syntax.Name,
-        syntax.Attr, syntax.Call, syntax.Bool,
+        syntax.ClassDecl, syntax.ClassAttr, syntax.Affordance, syntax.DropAffordance,
+        syntax.Clause, syntax.Validate, syntax.Confidence, syntax.ConfItem, syntax.Logic,
+        syntax.Not, syntax.Compare, syntax.InRange, syntax.Direction, syntax.BinOp, syntax.Neg,
+        syntax.Number, syntax.Name, syntax.Attr, syntax.Call, syntax.Bool,
     )
 }  # fmt: skip
 
@@ -146,7 +146,15 @@ def _builders(file: str, tk: Tokens) -> dict[str, Callable]:
         return m["ClassAttr"](V[c[0]], float(value), value, span(f, z))
 
     def affordance(c, f, z):
-        return m["Affordance"](V[c[1]], V[c[3]], tuple(c[5:-1]), span(f, z), tok(c[1]), tok(c[3]))
+        aff = m["Affordance"]
+        return aff(V[c[1]], V[c[3]], tuple(c[5:-1]), span(f, z), tok(c[1]), tok(c[3]), False)
+
+    def override_affordance(c, f, z):  # "override" "affordance" NAME "is" NAME "{" ... "}"
+        aff = m["Affordance"]
+        return aff(V[c[2]], V[c[4]], tuple(c[6:-1]), span(f, z), tok(c[2]), tok(c[4]), True)
+
+    def drop_affordance(c, f, z):
+        return m["DropAffordance"](V[c[2]], span(f, z), tok(c[2]))
 
     def clause(c, f, z):
         return m["Clause"](V[c[0]], c[2], new(Span, (file, L[f], C[f], L[z], E[z])))
@@ -278,6 +286,8 @@ def _builders(file: str, tk: Tokens) -> dict[str, Callable]:
         "class_body": raw,
         "class_attr": class_attr,
         "affordance": affordance,
+        "override_affordance": override_affordance,
+        "drop_affordance": drop_affordance,
         "clause": clause,
         "shapes": raw,
         "action": action,

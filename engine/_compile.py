@@ -174,7 +174,10 @@ class Compiler(DeclarationChecker):
 
     def compile_affordances(self, onto: Ontology, default_conf: list[syntax.Confidence]):
         out = []
-        for aff, _f in self.affordances:
+        n_active = len(self.affordances)
+        # replaced affordances are checked too (their file must stay valid, their constants
+        # count as used) but are not part of the rule set
+        for k, (aff, _f) in enumerate([*self.affordances, *self.replaced]):
             clauses: dict[str, CompiledClause] = {}
             confs: list[syntax.Confidence] = []
             validates: list[syntax.Validate] = []
@@ -267,11 +270,12 @@ class Compiler(DeclarationChecker):
             for v in validates:  # validate lines of an affordance without clauses
                 if id(v) not in reported:
                     self.validation(v, aff, "plane", onto, report=True)
-            out.append(
-                new_affordance(
-                    aff.name, aff.parent, clauses, policy, f"{aff.span.file}:{aff.span.line}"
+            if k < n_active:
+                out.append(
+                    new_affordance(
+                        aff.name, aff.parent, clauses, policy, f"{aff.span.file}:{aff.span.line}"
+                    )
                 )
-            )
         return tuple(out)
 
     def run(self, root_display: str) -> RuleSet:

@@ -197,7 +197,10 @@ def format_file(rf: syntax.RuleFile, text: str) -> str:
                     items.append((["  " + _validate(it)], it.span))
                 else:
                     items.append((["  " + _confidence(it)], it.span))
-            _block(w, f"affordance {st.name} is {st.parent} {{", s, items, pre_indented=True)
+            keyword = "override affordance" if st.replaces else "affordance"
+            _block(w, f"{keyword} {st.name} is {st.parent} {{", s, items, pre_indented=True)
+        elif isinstance(st, syntax.DropAffordance):
+            w.unit([f"drop affordance {st.name}"], s.line, s.end_line, "")
     w.leading(10**9, "")
     out = "\n".join(w.out).rstrip("\n")
     return out + "\n" if out else ""

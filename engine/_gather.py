@@ -39,10 +39,15 @@ class DeclarationChecker(ConditionChecker):
         self.classes: dict[str, tuple[syntax.ClassDecl, SourceFile]] = {}
         self.affordances: list[tuple[syntax.Affordance, SourceFile]] = []
         self._aff_by_name: dict[str, syntax.Affordance] = {}
+        self._aff_file: dict[str, SourceFile] = {}
+        # affordances replaced by `override affordance` / `drop affordance` (and overrides
+        # replaced by a file closer to the root): checked like the others, left out of the rule set
+        self.replaced: list[tuple[syntax.Affordance, SourceFile]] = []
         self.confidence: tuple[syntax.Confidence, SourceFile] | None = None
 
     def gather(self) -> None:
         overrides: list[tuple[syntax.Override, SourceFile]] = []
+        replacements: list[tuple[syntax.Affordance | syntax.DropAffordance, SourceFile]] = []
         for f in self.files:
             robots_here = 0
             conf_here = 0
@@ -107,17 +112,24 @@ class DeclarationChecker(ConditionChecker):
                         )
                     else:
                         self.classes[st.name] = (st, f)
-                elif isinstance(st, syntax.Affordance):
+                elif isinstance(st, syntax.Affordance) and not st.replaces:
                     dup = self._aff_by_name.get(st.name)
                     if dup is not None:
+                        hint = ""
+                        if self._aff_file[st.name].key in f.closure:
+                            hint = f"; use `override affordance {st.name} ...` to replace it"
                         self.err(
                             st.name_span,
                             "duplicate-definition",
-                            f"affordance `{st.name}` is already defined at {self._where(dup.span)}",
+                            f"affordance `{st.name}` is already defined at "
+                            f"{self._where(dup.span)}{hint}",
                         )
                     else:
                         self.affordances.append((st, f))
                         self._aff_by_name[st.name] = st
+                        self._aff_file[st.name] = f
+                elif isinstance(st, (syntax.Affordance, syntax.DropAffordance)):
+                    replacements.append((st, f))
         for ov, f in overrides:
             d = self.consts.get(ov.name)
             if d is None:
@@ -144,6 +156,71 @@ class DeclarationChecker(ConditionChecker):
                 )
             else:
                 d.override, d.override_file = ov, f
+        self._replace_affordances(replacements)
+
+    def _replace_affordances(
+        self, replacements: list[tuple[syntax.Affordance | syntax.DropAffordance, SourceFile]]
+    ) -> None:
+        """Apply ``override affordance`` and ``drop affordance`` (files in include order).
+
+        Like a constant's ``override``: the statement must be in a file that includes the one
+        defining the affordance, and of two replacements the one in the including file wins
+        (two in files that do not include each other are an error). An override takes the
+        place of the affordance it replaces in the rule set's order.
+        """
+        latest: dict[str, tuple[syntax.Affordance | syntax.DropAffordance, SourceFile]] = {}
+        for st, f in replacements:
+            dropping = isinstance(st, syntax.DropAffordance)
+            what = f"`{'drop' if dropping else 'override'} affordance {st.name}`"
+            base_file = self._aff_file.get(st.name)
+            if base_file is None:
+                self.err(
+                    st.name_span,
+                    "bad-override",
+                    f"{what}: no included file defines affordance `{st.name}`"
+                    + did_you_mean(st.name, self._aff_by_name),
+                )
+                continue
+            if base_file is f:
+                self.err(
+                    st.name_span,
+                    "bad-override",
+                    f"{what}: `{st.name}` is defined in this file "
+                    f"({self._where(self._aff_by_name[st.name].span)}); edit it there instead",
+                )
+                continue
+            if base_file.key not in f.closure:
+                self.err(
+                    st.name_span,
+                    "bad-override",
+                    f"{what} must be in a file that includes {base_file.display}, where "
+                    f"`{st.name}` is defined; edit the affordance there instead",
+                )
+                continue
+            prev = latest.get(st.name)
+            if prev is not None and (prev[1] is f or prev[1].key not in f.closure):
+                done = "dropped" if isinstance(prev[0], syntax.DropAffordance) else "overridden"
+                self.err(
+                    st.name_span,
+                    "duplicate-definition",
+                    f"affordance `{st.name}` is already {done} at {self._where(prev[0].span)}",
+                )
+                continue
+            if prev is not None and isinstance(prev[0], syntax.Affordance):
+                self.replaced.append(prev)  # type: ignore[arg-type]
+            latest[st.name] = (st, f)
+        if not latest:
+            return
+        active: list[tuple[syntax.Affordance, SourceFile]] = []
+        for aff, f in self.affordances:
+            rep = latest.get(aff.name)
+            if rep is None:
+                active.append((aff, f))
+                continue
+            self.replaced.append((aff, f))
+            if isinstance(rep[0], syntax.Affordance):
+                active.append(rep)  # type: ignore[arg-type]
+        self.affordances = active
 
     def check_ontology(self) -> Ontology:
         infos: dict[str, ClassInfo] = {}
@@ -223,8 +300,9 @@ class DeclarationChecker(ConditionChecker):
                     break
                 seen.append(cur)
                 cur = infos[cur].parent
-        aff_names = {a.name for a, _ in self.affordances}
-        for aff, _f in self.affordances:
+        aff_names = {a.name for a, _ in [*self.affordances, *self.replaced]}
+        n_active = len(self.affordances)
+        for k, (aff, _f) in enumerate([*self.affordances, *self.replaced]):
             decl = self.classes.get(aff.name)
             if aff.parent not in self.classes and aff.parent not in aff_names:
                 hint = did_you_mean(aff.parent, self.classes)
@@ -243,6 +321,8 @@ class DeclarationChecker(ConditionChecker):
                     f"`{aff.name}` has parent `{decl[0].parent}` at "
                     f"{self._where(decl[0].span)}",
                 )
+            if k >= n_active:  # replaced: checked, but not a class of this rule set
+                continue
             shapes = tuple(it.shape for it in aff.items if isinstance(it, syntax.Clause))
             base = infos.get(aff.name)
             attrs = dict(base.attrs) if base else {}

@@ -19,7 +19,7 @@ from operator import itemgetter
 import numpy as np
 
 KEYWORDS = (
-    "include const on override robot class is affordance validate along confidence and or "
+    "include const on override drop robot class is affordance validate along confidence and or "
     "not in within aligned perpendicular plane cylinder sphere true false"
 ).split()
 PUNCT = {

@@ -205,6 +205,20 @@ class _ToAst(Transformer):
             str(name), str(parent), tuple(items), self._s(meta), self._t(name), self._t(parent)
         )
 
+    def override_affordance(self, meta, name, parent, *items):
+        return syntax.Affordance(
+            str(name),
+            str(parent),
+            tuple(items),
+            self._s(meta),
+            self._t(name),
+            self._t(parent),
+            True,
+        )
+
+    def drop_affordance(self, meta, name):
+        return syntax.DropAffordance(str(name), self._s(meta), self._t(name))
+
     def clause(self, meta, shape, cond):
         return syntax.Clause(str(shape), cond, self._s(meta))
 

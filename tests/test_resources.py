@@ -6,7 +6,8 @@ from afford.resources import builtin_rules
 
 
 @pytest.mark.parametrize(
-    "name", ["table1.aff", "ontology.aff", "robots/talos.aff", "robots/armar3.aff"]
+    "name",
+    ["table1.aff", "whole_body.aff", "ontology.aff", "robots/talos.aff", "robots/armar3.aff"],
 )
 def test_builtin_rule_files_load(name):
     path = builtin_rules(name)

@@ -328,5 +328,10 @@ def test_all_errors_reported_in_one_pass():
 def test_shipped_rule_files_check_clean():
     from engine_helpers import RULES
 
-    for path in [RULES / "table1.aff", RULES / "ontology.aff", *sorted(RULES.glob("robots/*.aff"))]:
+    for path in [
+        RULES / "table1.aff",
+        RULES / "whole_body.aff",
+        RULES / "ontology.aff",
+        *sorted(RULES.glob("robots/*.aff")),
+    ]:
         assert check_rules(path) == [], path

@@ -85,13 +85,21 @@ def _extract_json(tmp_path):
 def test_explain_from_extract_json(tmp_path, capsys):
     scene = _extract_json(tmp_path)
     rc, out, _ = run(
-        ["rules", "explain", str(RULES / "table1.aff"), "--scene", str(scene), "--primitive", "1"],
+        [
+            "rules",
+            "explain",
+            str(RULES / "whole_body.aff"),
+            "--scene",
+            str(scene),
+            "--primitive",
+            "1",
+        ],
         capsys,
     )
     assert rc == 0
     assert "Hold (Stabilization): FIRED" in out
     assert "Push (Manipulation): not fired" in out
-    assert "-> fails `axis aligned up within vertical_tol` by 70 deg" in out
+    assert "-> fails `axis aligned up within vertical_tolerance` by 70 deg" in out
     rc, out, _ = run(
         [
             "rules",

@@ -61,16 +61,22 @@ def test_hypothesis_json_contract():
         "explanation",
     ]
     assert js["id"] == "support-0" and js["class"] == "Stabilization" and js["primitive"] == 0
-    assert js["rule"] == "rules/table1.aff:80" or js["rule"].endswith("table1.aff:80")
+    # Support is Table I's own (talos.aff -> whole_body.aff -> table1.aff): its plane clause
+    support_line = next(
+        k
+        for k, line in enumerate((RULES / "table1.aff").read_text().splitlines(), 1)
+        if line.strip().startswith("plane: normal aligned up")
+    )
+    assert js["rule"].endswith(f"table1.aff:{support_line}")
     v = js["validation"]
     assert v["strategy"] == "1a" and v["action"] == "push" and v["direction"] == [0.0, 0.0, -1.0]
     assert (v["measure"], v["op"], v["threshold"], v["unit"]) == ("resistance", ">=", 80.0, "N")
     assert (v["prior"], v["validated_at"], v["refuted_at"]) == (0.5, 0.9, 0.1)
     assert js["confidence"] == 0.5
     (c1, c2) = js["explanation"]
-    assert c1["condition"] == "normal aligned up within support_max_tilt"
+    assert c1["condition"] == "normal aligned up within up_tolerance"
     assert (c1["measured"], c1["threshold"], c1["margin"], c1["unit"]) == (0.0, 15.0, 15.0, "deg")
-    assert c2["condition"] == "area >= support_min_area" and c2["passed"] is True
+    assert c2["condition"] == "area >= lambda_1" and c2["passed"] is True
     assert c2["margin"] == pytest.approx(20.0 - 1.5 * 0.027)
 
 
@@ -86,7 +92,7 @@ def test_explain_reports_failing_condition_and_margin():
     (lean,) = [e for e in explain(TALOS, SCENE, 2) if e.affordance == "Lean"]
     assert not lean.fired
     failing = {c["condition"]: c["margin"] for c in lean.failing}
-    assert failing["area >= lean_min_area"] == pytest.approx(0.16 - 4 * 0.08 * 0.70)
+    assert failing["area >= lambda_2"] == pytest.approx(0.16 - 4 * 0.08 * 0.70)
     assert failing["top_height >= lean_min_top"] == pytest.approx(0.4 - 0.9)
     text = lean.to_text()
     assert "-> fails `top_height >= lean_min_top` by 0.5 m" in text

@@ -10,7 +10,12 @@ from engine_helpers import RULES
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-SHIPPED = [RULES / "table1.aff", RULES / "ontology.aff", *sorted(RULES.glob("robots/*.aff"))]
+SHIPPED = [
+    RULES / "table1.aff",
+    RULES / "whole_body.aff",
+    RULES / "ontology.aff",
+    *sorted(RULES.glob("robots/*.aff")),
+]
 
 
 @pytest.mark.parametrize("path", SHIPPED, ids=lambda p: p.name)

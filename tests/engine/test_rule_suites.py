@@ -37,7 +37,7 @@ def _cases():
 
 def test_every_rule_file_with_affordances_has_a_suite():
     suites = {p.name for p in RULES.rglob("*_test.yaml")}
-    for aff in [RULES / "table1.aff", *RULES.glob("robots/*.aff")]:
+    for aff in [RULES / "table1.aff", RULES / "whole_body.aff", *RULES.glob("robots/*.aff")]:
         assert f"{aff.stem}_test.yaml" in suites, aff
 
 
