@@ -8,17 +8,24 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
+from functools import cache
 from itertools import chain
 from operator import attrgetter
 from typing import Any
 
 import numpy as np
-from afford.geometry.primitives import Cylinder, Plane, Sphere
 
 from ._diagnostics import EngineInputError
 from ._props import PROPS, SHAPES
 
-_TYPES = {Plane: "plane", Cylinder: "cylinder", Sphere: "sphere"}
+
+@cache
+def _shape_names() -> dict[type, str]:
+    """Shape name by primitive class (imported on first evaluation: checking a file needs no
+    pydantic models)."""
+    from afford.geometry.primitives import Cylinder, Plane, Sphere
+
+    return {Plane: "plane", Cylinder: "cylinder", Sphere: "sphere"}
 
 
 def unit_up(up: Sequence[float]) -> np.ndarray:
@@ -30,7 +37,7 @@ def unit_up(up: Sequence[float]) -> np.ndarray:
 
 
 def shape_of(p: Any) -> str:
-    shape = _TYPES.get(type(p))
+    shape = _shape_names().get(type(p))
     if shape is None:
         raise EngineInputError(
             f"primitive {getattr(p, 'id', '?')}: expected Plane, Cylinder or Sphere, "

@@ -154,8 +154,8 @@ SYNTAX = [
     (
         "const x = 1 < 2 < 3",
         "t.aff:1:17: error[syntax-error]: unexpected `<`; expected `+`, "
-        "`-`, `affordance`, `and`, `class`, `confidence`, `const`, `include`, `or`, `override`, "
-        "`robot` or end of file",
+        "`-`, `affordance`, `and`, `class`, `confidence`, `const`, `drop`, `include`, `or`, "
+        "`override`, `robot` or end of file",
     ),
 ]
 
@@ -414,3 +414,41 @@ def test_fast_lexer_knows_every_literal_terminal_of_the_grammar():
     literals = {t.name: t.pattern.value for t in parser().terminals if t.pattern.type == "str"}
     mine = {v: k for k, v in _KEYWORDS.items()} | {v: k for k, v in _PUNCT.items()}
     assert mine == literals
+
+
+def test_shipped_lalr_tables_match_the_grammar():
+    """``grammar_tables.json`` is built from this grammar (regenerate it after an edit:
+    ``.venv/bin/python -m afford.engine._tables``) and is the automaton lark builds."""
+    from afford.engine._fastparse import tables
+    from afford.engine._parser import parser
+    from afford.engine._tables import canonical_form, shipped_tables
+
+    shipped = shipped_tables(GRAMMAR_PATH.read_text(encoding="utf-8"))
+    assert shipped is not None, "grammar_tables.json is stale: python -m afford.engine._tables"
+    assert canonical_form(shipped) == canonical_form(tables(parser()))
+    import tomllib
+    from engine_helpers import REPO
+
+    cfg = tomllib.loads((REPO / "pyproject.toml").read_text())
+    assert "grammar_tables.json" in cfg["tool"]["setuptools"]["package-data"]["afford.engine"]
+
+
+def test_tables_of_another_grammar_are_not_used():
+    from afford.engine._tables import shipped_tables
+
+    assert shipped_tables(GRAMMAR_PATH.read_text(encoding="utf-8") + "\n// edited\n") is None
+
+
+def test_a_fresh_process_loads_rules_without_building_lark_tables():
+    import subprocess
+    import sys
+
+    code = (
+        "import sys\n"
+        "from afford.engine import load_rules\n"
+        "from afford.resources import builtin_rules\n"
+        "load_rules(builtin_rules('robots/talos.aff'))\n"
+        "assert 'lark' not in sys.modules, 'the reference parser (lark) was needed'\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
