@@ -2,8 +2,8 @@
 
 :func:`run_demo` generates one of the paper's scenes (:mod:`afford.geometry.synthetic`, default the
 Sec. III obstacle arrangement), saves it as a ``scene.yaml`` folder, runs
-:func:`afford.extract.run_extract` on that folder exactly as ``afford extract`` would (with the
-Table I rules when ``rules/table1.aff`` and :mod:`afford.engine` are available), and writes::
+:func:`afford.extract.run_extract` on that folder exactly as ``afford extract`` would (with our
+Table I rules, ``rules/whole_body.aff``, when :mod:`afford.engine` is available), and writes::
 
     OUT/scene/            the generated scene (scene.yaml + cloud.npy), for ``afford extract``
     OUT/extract.json      the afford.extract/1 document
@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 from afford.errors import AffordError
 from afford.extract import ExtractResult, jsonable, run_extract
+from afford.resources import default_rules_path
 
 DEFAULT_SCENE = "obstacle"
 DEFAULT_OUT = Path("demo-out")
@@ -42,23 +43,6 @@ class DemoResult:
     recovery: Any  # afford.geometry.evaluate.Recovery
     files: dict[str, Path]
     scene_name: str
-
-
-def default_rules_path() -> Path | None:
-    """The built-in ``table1.aff`` when it and :mod:`afford.engine` are available."""
-    from afford.resources import builtin_rules
-
-    try:
-        path = builtin_rules("table1.aff")
-    except FileNotFoundError:
-        return None
-    try:
-        from afford import engine
-    except ImportError:
-        return None
-    if not (hasattr(engine, "load_rules") and hasattr(engine, "evaluate")):
-        return None
-    return path
 
 
 def _gt_types(synth: Any) -> list[str]:

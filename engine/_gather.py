@@ -132,31 +132,64 @@ class DeclarationChecker(ConditionChecker):
                     replacements.append((st, f))
         for ov, f in overrides:
             d = self.consts.get(ov.name)
-            if d is None:
-                self.err(
-                    ov.name_span,
-                    "bad-override",
-                    f"`override {ov.name}`: no included file defines constant `{ov.name}`"
-                    + did_you_mean(ov.name, self.consts),
-                )
-            elif d.file is f or d.file.key not in f.closure:
-                self.err(
-                    ov.name_span,
-                    "bad-override",
-                    f"`override {ov.name}` must be in a file that includes "
-                    f"{d.file.display}, where it is defined; edit the constant instead",
-                )
-            elif d.override is not None and (
-                d.override_file is f or d.override_file.key not in f.closure  # type: ignore[union-attr]
+            previous = None if d is None or d.override is None else (d.override, d.override_file)
+            if self._may_replace(
+                f"`override {ov.name}`",
+                "constant",
+                ov.name,
+                ov.name_span,
+                f,
+                None if d is None else (d.node, d.file),
+                previous,  # type: ignore[arg-type]
+                self.consts,
+                f"`{ov.name}` is already overridden",
             ):
-                self.err(
-                    ov.name_span,
-                    "duplicate-definition",
-                    f"`{ov.name}` is already overridden at {self._where(d.override.span)}",
-                )
-            else:
-                d.override, d.override_file = ov, f
+                d.override, d.override_file = ov, f  # type: ignore[union-attr]
         self._replace_affordances(replacements)
+
+    def _may_replace(
+        self,
+        what: str,
+        noun: str,
+        name: str,
+        span: syntax.Span,
+        file: SourceFile,
+        definition: tuple[Any, SourceFile] | None,
+        previous: tuple[Any, SourceFile] | None,
+        names,
+        already: str,
+    ) -> bool:
+        """Whether ``what`` in ``file`` may replace the ``definition`` of ``name`` (reported if
+        not): it must come from a file that includes the definition, and a ``previous``
+        replacement must be in a file ``file`` includes (the one closer to the root wins)."""
+        if definition is None:
+            self.err(
+                span,
+                "bad-override",
+                f"{what}: no included file defines {noun} `{name}`" + did_you_mean(name, names),
+            )
+            return False
+        node, defined_in = definition
+        if defined_in is file:
+            self.err(
+                span,
+                "bad-override",
+                f"{what}: `{name}` is defined in this file ({self._where(node.span)}); "
+                f"edit the {noun} instead",
+            )
+            return False
+        if defined_in.key not in file.closure:
+            self.err(
+                span,
+                "bad-override",
+                f"{what} must be in a file that includes {defined_in.display}, where it is "
+                f"defined; edit the {noun} instead",
+            )
+            return False
+        if previous is not None and (previous[1] is file or previous[1].key not in file.closure):
+            self.err(span, "duplicate-definition", f"{already} at {self._where(previous[0].span)}")
+            return False
+        return True
 
     def _replace_affordances(
         self, replacements: list[tuple[syntax.Affordance | syntax.DropAffordance, SourceFile]]
@@ -170,41 +203,22 @@ class DeclarationChecker(ConditionChecker):
         """
         latest: dict[str, tuple[syntax.Affordance | syntax.DropAffordance, SourceFile]] = {}
         for st, f in replacements:
-            dropping = isinstance(st, syntax.DropAffordance)
-            what = f"`{'drop' if dropping else 'override'} affordance {st.name}`"
-            base_file = self._aff_file.get(st.name)
-            if base_file is None:
-                self.err(
-                    st.name_span,
-                    "bad-override",
-                    f"{what}: no included file defines affordance `{st.name}`"
-                    + did_you_mean(st.name, self._aff_by_name),
-                )
-                continue
-            if base_file is f:
-                self.err(
-                    st.name_span,
-                    "bad-override",
-                    f"{what}: `{st.name}` is defined in this file "
-                    f"({self._where(self._aff_by_name[st.name].span)}); edit it there instead",
-                )
-                continue
-            if base_file.key not in f.closure:
-                self.err(
-                    st.name_span,
-                    "bad-override",
-                    f"{what} must be in a file that includes {base_file.display}, where "
-                    f"`{st.name}` is defined; edit the affordance there instead",
-                )
-                continue
+            what = "drop" if isinstance(st, syntax.DropAffordance) else "override"
             prev = latest.get(st.name)
-            if prev is not None and (prev[1] is f or prev[1].key not in f.closure):
-                done = "dropped" if isinstance(prev[0], syntax.DropAffordance) else "overridden"
-                self.err(
-                    st.name_span,
-                    "duplicate-definition",
-                    f"affordance `{st.name}` is already {done} at {self._where(prev[0].span)}",
-                )
+            base = self._aff_by_name.get(st.name)
+            dropped = prev is not None and isinstance(prev[0], syntax.DropAffordance)
+            done = "dropped" if dropped else "overridden"
+            if not self._may_replace(
+                f"`{what} affordance {st.name}`",
+                "affordance",
+                st.name,
+                st.name_span,
+                f,
+                None if base is None else (base, self._aff_file[st.name]),
+                prev,
+                self._aff_by_name,
+                f"affordance `{st.name}` is already {done}",
+            ):
                 continue
             if prev is not None and isinstance(prev[0], syntax.Affordance):
                 self.replaced.append(prev)  # type: ignore[arg-type]

@@ -172,12 +172,27 @@ def test_summary_table_without_json(cloud_path, capsys):
     out = capsys.readouterr().out
     assert "plane" in out and "cylinder" in out and "primitives" in out
     assert not out.lstrip().startswith("{")
+    # without --rules: our rules (whole_body.aff), and the run says so
+    assert out.strip().splitlines()[-1].startswith("rules: the built-in whole_body.aff (")
+
+
+def test_no_rules_gives_primitives_only(cloud_path, tmp_path, capsys):
+    out = tmp_path / "out.json"
+    argv = ["extract", str(cloud_path), "--up", "0,0,1", "--no-rules", "--json", str(out)]
+    assert main(argv) == 0
+    assert "rules:" not in capsys.readouterr().out
+    doc = json.loads(out.read_text())
+    assert doc["hypotheses"] == [] and "rules" not in doc["input"]
+    assert main(["extract", str(cloud_path), "--rules", "x.aff", "--no-rules"]) == 2  # exclusive
 
 
 def test_json_dash_in_process_keeps_stdout_clean(cloud_path, capsys):
     assert main(["extract", str(cloud_path), "--up", "0,0,1", "--json", "-"]) == 0
     captured = capsys.readouterr()
-    assert json.loads(captured.out)["schema"] == "afford.extract/1"
+    doc = json.loads(captured.out)
+    assert doc["schema"] == "afford.extract/1"
+    assert doc["input"]["rules"].endswith("whole_body.aff") and doc["hypotheses"]
+    assert "afford: rules: the built-in whole_body.aff" in captured.err
 
 
 def test_millimetre_cloud_works_with_scale(cloud_path, tmp_path, capsys):
@@ -343,6 +358,7 @@ def test_demo_writes_its_outputs(tmp_path, capsys, monkeypatch):
     assert main(["demo", "--out", str(out), "--views", "1", "-q"]) == 0
     text = capsys.readouterr().out
     assert "F1" in text
+    assert "\nrules: " in text and "whole_body.aff" in text
     for name in (
         "extract.json",
         "labels.npy",

@@ -65,6 +65,8 @@ def run(args: argparse.Namespace) -> int:
         f"{rec.recall:.3f}; {len(rec.matches)} of {rec.n_ground_truth} ground-truth primitives "
         f"matched by type and IoU >= 0.5, {rec.n_predicted} predicted)"
     )
+    rules = demo.result.rules_path
+    print(f"rules: {rules if rules else 'none (afford.engine or the built-in rules missing)'}")
     for key in ("json", "labels", "figure", "segments_figure", "recovery", "scene"):
         if key in demo.files:
             print(f"  {key:<15s} {demo.files[key]}")

@@ -13,6 +13,7 @@ from typing import Any
 from afford.cli._args import CliError, check_output, count, positive_float, up
 from afford.cli._common import PROG, HelpFormatter, add_quiet, save_npy, stdout_to_stderr
 from afford.progress import Progress
+from afford.resources import DEFAULT_RULES, default_rules_path
 
 __all__ = ["format_summary", "register", "run"]
 
@@ -87,8 +88,16 @@ def register(subparsers: Any) -> None:
         metavar="S",
         help="file units to metres, e.g. 0.001 for a cloud in millimetres",
     )
-    p.add_argument(
-        "--rules", metavar="FILE", default=None, help="affordance rules (.aff) to evaluate"
+    rules = p.add_mutually_exclusive_group()
+    rules.add_argument(
+        "--rules",
+        metavar="FILE",
+        default=None,
+        help=f"affordance rules (.aff) to evaluate (default: the built-in {DEFAULT_RULES}, "
+        "Table I with our changes; rules/table1.aff is the table as printed)",
+    )
+    rules.add_argument(
+        "--no-rules", action="store_true", help="primitives only, no affordance hypotheses"
     )
     p.add_argument(
         "--voxel",
@@ -195,6 +204,15 @@ def run(args: argparse.Namespace) -> int:
         )
         if value is not None
     }
+    rules_path = args.rules
+    note = None
+    if rules_path is None and not args.no_rules:
+        rules_path = default_rules_path()
+        if rules_path is not None:
+            note = (
+                f"rules: the built-in {DEFAULT_RULES} ({rules_path}); --rules FILE for another "
+                "file, --no-rules for none"
+            )
     to_stdout = args.json == "-"
     guard = stdout_to_stderr() if to_stdout else contextlib.nullcontext()
     progress = Progress(enabled=not args.quiet)
@@ -205,7 +223,7 @@ def run(args: argparse.Namespace) -> int:
                 up=args.up,
                 scale=args.scale,
                 seed=args.seed,
-                rules=args.rules,
+                rules=rules_path,
                 params=overrides or None,
                 segmentation=args.segmentation,
                 progress=progress,
@@ -244,6 +262,10 @@ def run(args: argparse.Namespace) -> int:
     if to_stdout:
         sys.stdout.write(text)
         sys.stdout.flush()
+        if note is not None and not args.quiet:
+            print(f"{PROG}: {note}", file=sys.stderr)
     else:
         print(format_summary(result))
+        if note is not None:
+            print(note)
     return 0

@@ -14,8 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from afford.errors import AffordError
-
-DEFAULT_RULES = "table1.aff"  # built-in, see afford.resources.builtin_rules
+from afford.resources import DEFAULT_RULES
 
 
 def _out(msg: str) -> None:

@@ -8,7 +8,7 @@ import pytest
 from afford.engine import load_rules, load_rules_text
 from engine_helpers import PRELUDE, RULES
 
-RS = load_rules(RULES / "table1.aff")
+RS = load_rules(RULES / "whole_body.aff")  # our rules: Push also on cylinders and spheres
 ONTO = RS.ontology
 
 

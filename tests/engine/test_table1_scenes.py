@@ -1,4 +1,6 @@
-"""rules/table1.aff on the generated scenes: expected affordances per part, precision / recall.
+"""Our rules (rules/whole_body.aff) and Table I as printed (rules/table1.aff) on the generated
+scenes: expected affordances per part, precision / recall. The figures asserted are our rules';
+the printed table's are reported beside them (``-s`` prints both tables).
 
 Runs on the *ground-truth* primitives of `afford.geometry.synthetic` (exact parameters). The same
 `score()` can be re-run on extracted primitives (match them to parts by label majority first):
@@ -100,8 +102,8 @@ def scenes():
 
 
 @pytest.fixture(scope="module")
-def table1():
-    return load_rules(RULES / "table1.aff")
+def whole_body():
+    return load_rules(RULES / "whole_body.aff")
 
 
 def test_every_part_has_an_expectation(scenes):
@@ -110,21 +112,22 @@ def test_every_part_has_an_expectation(scenes):
             expected_for(part)
 
 
-def test_table1_precision_recall_with_attachment(scenes, table1):
-    counts, mismatches = score(table1, scenes, attachment=True)
+def test_whole_body_precision_recall_with_attachment(scenes, whole_body):
+    counts, mismatches = score(whole_body, scenes, attachment=True)
     rows, table = pr_table(counts)
-    print("\nrules/table1.aff on ground-truth primitives (attachment given)\n" + table)
+    print("\nrules/whole_body.aff on ground-truth primitives (attachment given)\n" + table)
     print("\n".join(mismatches))
     for a, (p, r) in rows.items():
         assert p >= 0.9 and r >= 0.9, f"{a}: precision {p:.2f}, recall {r:.2f}\n{table}"
     assert sum(c[0] for c in counts.values()) >= 40  # the scenes really exercise the rules
 
 
-def test_table1_without_attachment(scenes, table1):
-    counts, mismatches = score(table1, scenes, attachment=False)
+def test_whole_body_without_attachment(scenes, whole_body):
+    counts, mismatches = score(whole_body, scenes, attachment=False)
     rows, table = pr_table(counts)
     print(
-        "\nrules/table1.aff on ground-truth primitives (no attachment: all free-standing)\n" + table
+        "\nrules/whole_body.aff on ground-truth primitives (no attachment: all free-standing)\n"
+        + table
     )
     print("\n".join(mismatches))
     for a in ("Support", "Lean", "Grasp", "Hold"):  # no free_standing condition
@@ -132,3 +135,25 @@ def test_table1_without_attachment(scenes, table1):
         assert p >= 0.9 and r >= 0.9, f"{a}: precision {p:.2f}, recall {r:.2f}\n{table}"
     # Push / Lift need attachment: without it they fire on risers, doors, handles
     assert rows["Push"][0] < 0.9
+
+
+def test_printed_table_figures(scenes):
+    """Table I as printed, for the record beside ours: what each of our changes buys.
+
+    Measured (attachment given; precision / recall): Support 1.00 / 1.00, Lean 0.33 / 1.00
+    (stair side, doors, sideboard: no height condition), Grasp 1.00 / 0.44 (the length cap
+    misses pipes, posts, handrails), Hold 0.69 / 1.00 (chair legs: no height band), Push
+    0.29 / 0.67 (risers, doors: no free-standing condition; balls: planes only), Lift
+    0.42 / 1.00 (treads, seats, box tops: the planar cell bounds only the area). The printed
+    table has no free-standing condition, so attachment changes nothing.
+    """
+    table1 = load_rules(RULES / "table1.aff")
+    with_att, _ = score(table1, scenes, attachment=True)
+    without, _ = score(table1, scenes, attachment=False)
+    rows, table = pr_table(with_att)
+    print("\nrules/table1.aff (as printed) on ground-truth primitives\n" + table)
+    assert with_att == without
+    assert rows["Support"] == (1.0, 1.0)  # the one cell our rules keep unchanged
+    for a in ("Lean", "Hold", "Push", "Lift"):  # what whole_body.aff's changes fix
+        assert rows[a][0] < 0.9, f"{a}: the printed table is now precise?\n{table}"
+    assert rows["Grasp"][1] < 0.9
