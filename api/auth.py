@@ -1,0 +1,54 @@
+"""Bearer-token access: writes need the token, reads too unless ``--public-read``.
+
+No token → 401 (with ``WWW-Authenticate: Bearer``); a wrong token → 403. Tokens are compared
+in constant time (`hmac.compare_digest`).
+"""
+
+from __future__ import annotations
+
+import hmac
+from typing import Annotated
+
+from fastapi import Depends, Request
+
+from .problems import Problem
+
+
+def _check(request: Request, *, write: bool) -> None:
+    settings = request.app.state.settings
+    if not write and settings.public_read:
+        return
+    header = request.headers.get("authorization", "")
+    scheme, _, value = header.partition(" ")
+    if not header or scheme.lower() != "bearer" or not value.strip():
+        raise Problem(
+            401,
+            "Unauthorized",
+            "this request needs 'Authorization: Bearer <token>'"
+            + ("" if write else " (the server was started without --public-read)"),
+            headers={"WWW-Authenticate": 'Bearer realm="afford"'},
+        )
+    token = settings.token
+    if token is None:
+        raise Problem(
+            403,
+            "Forbidden",
+            "this server has no token configured (start it with --token-file or AFFORD_TOKEN), "
+            "so it accepts no writes",
+        )
+    if not hmac.compare_digest(value.strip().encode(), token.encode()):
+        raise Problem(403, "Forbidden", "the bearer token is not this server's token")
+
+
+def require_read(request: Request) -> None:
+    """Dependency of every read route."""
+    _check(request, write=False)
+
+
+def require_write(request: Request) -> None:
+    """Dependency of every write route."""
+    _check(request, write=True)
+
+
+Reader = Annotated[None, Depends(require_read)]
+Writer = Annotated[None, Depends(require_write)]

@@ -1,0 +1,66 @@
+"""Dependencies shared by the routers: the running service's parts, paging parameters."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Annotated
+
+from fastapi import Depends, Query, Request
+from fastapi import Path as PathParam
+
+from .jobs import JobRunner
+from .problems import Problem
+from .rules import RuleRegistry
+from .settings import Settings
+from .storage import Database, repo
+
+
+@dataclass(frozen=True)
+class Service:
+    """What one app holds: settings, database, rule sets, worker, folders."""
+
+    settings: Settings
+    db: Database
+    rules: RuleRegistry
+    runner: JobRunner | None
+    scenes_dir: Path
+    tmp_dir: Path
+    schema_revision: str
+
+
+def get_service(request: Request) -> Service:
+    return request.app.state.service
+
+
+ServiceDep = Annotated[Service, Depends(get_service)]
+
+
+@dataclass(frozen=True)
+class Page:
+    after: int | None
+    limit: int
+
+
+def page(
+    cursor: Annotated[
+        str | None, Query(max_length=200, description="the 'next' of the previous page")
+    ] = None,
+    limit: Annotated[int, Query(ge=1, le=1000, description="items per page")] = 100,
+) -> Page:
+    try:
+        after = repo.decode_cursor(cursor)
+    except ValueError as exc:
+        raise Problem(
+            422,
+            "Invalid request",
+            f"query.cursor: {exc}",
+            errors=[{"field": "query.cursor", "message": str(exc), "type": "value_error"}],
+        ) from None
+    return Page(after, limit)
+
+
+PageDep = Annotated[Page, Depends(page)]
+
+MAX_ID = 2**31 - 1  # PostgreSQL INTEGER
+Id = Annotated[int, PathParam(ge=1, le=MAX_ID)]

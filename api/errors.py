@@ -1,0 +1,7 @@
+"""Errors of the service's own configuration (bad ``--db``, unreadable token file, ...)."""
+
+from __future__ import annotations
+
+
+class ServiceConfigError(ValueError):
+    """The service cannot start as configured; the message names the option and what is wrong."""

@@ -1,0 +1,5 @@
+"""Storage: SQLAlchemy models (`models`), engine and sessions (`db`), queries (`repo`)."""
+
+from .db import Database
+
+__all__ = ["Database"]
