@@ -79,7 +79,7 @@ def create_app(settings: Settings) -> FastAPI:
 
     @contextlib.asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
-        service = open_service(settings)
+        service = getattr(app.state, "preopened", None) or open_service(settings)
         app.state.service = service
         if service.runner is not None:
             service.runner.start()

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from afford.errors import AffordError
 
-class ServiceConfigError(ValueError):
+
+class ServiceConfigError(AffordError):
     """The service cannot start as configured; the message names the option and what is wrong."""

@@ -21,7 +21,7 @@ from afford import __version__
 from afford.cli._common import PROG
 from afford.errors import AffordError
 
-COMMANDS = ("extract", "demo", "rules", "register", "validate", "oac")
+COMMANDS = ("extract", "demo", "rules", "register", "validate", "oac", "serve")
 """Modules of :mod:`afford.cli` that each add one command (or a group of them)."""
 
 __all__ = ["COMMANDS", "build_parser", "main"]

@@ -1,1 +1,0 @@
-"""Alembic migrations of the service schema (package data)."""
