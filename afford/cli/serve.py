@@ -81,7 +81,6 @@ def run(args: argparse.Namespace) -> int:
     """``afford serve``."""
     try:
         import uvicorn
-
         from afford.api import Settings, create_app
         from afford.api.app import open_service
     except ImportError as exc:

@@ -14,12 +14,11 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from afford.api import Settings, create_app
 from api_helpers import AUTH, TOKEN, LocalPostgres
 from fastapi.testclient import TestClient
 from sqlalchemy import create_engine, text
 from sqlalchemy.engine import make_url
-
-from afford.api import Settings, create_app
 
 BACKENDS = ["sqlite", "postgresql"]
 

@@ -5,12 +5,11 @@ from __future__ import annotations
 import io
 import time
 
+import afford
 import numpy as np
 import pytest
-from api_helpers import AUTH, zip_folder
-
-import afford
 from afford.geometry.synthetic import make_scene, save_scene
+from api_helpers import AUTH, zip_folder
 
 PROBLEM = "application/problem+json"
 

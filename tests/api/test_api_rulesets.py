@@ -2,9 +2,8 @@
 
 from __future__ import annotations
 
-from api_helpers import AUTH
-
 from afford.resources import builtin_rules
+from api_helpers import AUTH
 
 TEXT = builtin_rules("table1.aff").read_text()
 
