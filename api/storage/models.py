@@ -104,7 +104,6 @@ class Hypothesis(Base):
     rule: Mapped[str] = mapped_column(String(255))
     validation: Mapped[dict[str, Any]] = mapped_column(JSON)  # the rules' validation plan
     explanation: Mapped[list[Any]] = mapped_column(JSON)
-    belief: Mapped[dict[str, Any] | None] = mapped_column(JSON, nullable=True)
     n_evidence: Mapped[int] = mapped_column(Integer, default=0)
     version: Mapped[int] = mapped_column(Integer, default=1)  # +1 per committed update
     updated_at: Mapped[dt.datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
@@ -121,6 +120,8 @@ class Evidence(Base):
     decision: Mapped[str | None] = mapped_column(String(16), nullable=True)
     confidence_before: Mapped[float] = mapped_column(Float)
     confidence_after: Mapped[float] = mapped_column(Float)
+    log_likelihood_ratio: Mapped[float] = mapped_column(Float)
+    evidence: Mapped[dict[str, Any]] = mapped_column(JSON)  # afford.validation Evidence.to_json
     result: Mapped[dict[str, Any]] = mapped_column(JSON)  # the afford.validation/1 document
     created_at: Mapped[dt.datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
 

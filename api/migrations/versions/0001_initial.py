@@ -1,8 +1,8 @@
-"""initial schema
+"""Initial schema: scenes, jobs, primitives, hypotheses, evidence, OACs, rule sets, idem. keys.
 
 Revision ID: 0001
 Revises: (none)
-Create Date: 2026-12-17 11:04:40.624447
+Create Date: 2026-12-17 11:17:46.890454
 """
 
 import sqlalchemy as sa
@@ -73,7 +73,6 @@ def upgrade() -> None:
         sa.Column("rule", sa.String(length=255), nullable=False),
         sa.Column("validation", sa.JSON(), nullable=False),
         sa.Column("explanation", sa.JSON(), nullable=False),
-        sa.Column("belief", sa.JSON(), nullable=True),
         sa.Column("n_evidence", sa.Integer(), nullable=False),
         sa.Column("version", sa.Integer(), nullable=False),
         sa.Column("updated_at", sa.DateTime(timezone=True), nullable=False),
@@ -131,6 +130,8 @@ def upgrade() -> None:
         sa.Column("decision", sa.String(length=16), nullable=True),
         sa.Column("confidence_before", sa.Float(), nullable=False),
         sa.Column("confidence_after", sa.Float(), nullable=False),
+        sa.Column("log_likelihood_ratio", sa.Float(), nullable=False),
+        sa.Column("evidence", sa.JSON(), nullable=False),
         sa.Column("result", sa.JSON(), nullable=False),
         sa.Column("created_at", sa.DateTime(timezone=True), nullable=False),
         sa.ForeignKeyConstraint(["hypothesis_id"], ["hypotheses.id"], ondelete="CASCADE"),

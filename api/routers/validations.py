@@ -1,0 +1,229 @@
+"""``POST /v1/hypotheses/{id}/validations``: a force series or a robot's own evidence updates
+the hypothesis' confidence (``afford.validation``: decision, then a log-odds Bayes update)."""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Annotated, Any, Literal
+
+from afford import validation as V
+from afford.extract import jsonable
+from fastapi import APIRouter, Header, Response
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+from sqlalchemy import select
+from starlette.concurrency import run_in_threadpool
+
+from ..auth import Writer
+from ..deps import Id, ServiceDep
+from ..problems import PROBLEM_RESPONSES, Problem, not_found
+from ..storage.models import Evidence, Hypothesis, utcnow
+from ..storage.updates import Answer, KeyReused, request_digest, run_update, select_for_update
+
+router = APIRouter(tags=["validations"], responses=PROBLEM_RESPONSES)
+SCHEMA = "afford.validation/1"
+MAX_SAMPLES = 1_000_000
+
+Column = Annotated[list[float | None], Field(max_length=MAX_SAMPLES)]
+
+
+class ValidationIn(BaseModel):
+    """One validation trial: measured ``forces`` (the columns of ``afford validate``) or the
+    ``evidence`` a robot computed itself (``strategy``, ``decision``, ``reason``, ...)."""
+
+    model_config = ConfigDict(extra="forbid")
+    forces: dict[str, Column] | None = Field(
+        default=None, description="{'t': [s], 'fx', 'fy', 'fz': [N], optional 'tx', 'ty', 'tz'}"
+    )
+    evidence: dict[str, Any] | None = Field(
+        default=None, description="an afford.validation Evidence record"
+    )
+    direction: tuple[float, float, float] | None = Field(
+        default=None, description="push/pull direction (world frame); default the rule's"
+    )
+    frame: Literal["world", "sensor"] = "world"
+    orientation: tuple[float, float, float, float] | None = Field(
+        default=None, description="q_world_sensor as x, y, z, w (with frame 'sensor')"
+    )
+    sign: Literal["action", "reaction"] = "action"
+    force_limit_n: float | None = Field(default=None, gt=0, allow_inf_nan=False)
+    weight: float = Field(default=1.0, gt=0, le=1)
+
+    @model_validator(mode="after")
+    def _one_of(self) -> ValidationIn:
+        if (self.forces is None) == (self.evidence is None):
+            raise ValueError("send exactly one of 'forces' and 'evidence'")
+        return self
+
+
+class ValidationOut(BaseModel):
+    """The ``afford.validation/1`` result."""
+
+    model_config = ConfigDict(extra="allow")
+    schema_: Literal["afford.validation/1"] = Field(alias="schema")
+    hypothesis: str
+    hypothesis_id: int
+    strategy: str
+    decision: str
+    reason: str
+    confidence_before: float
+    confidence_after: float
+    state: str
+    evidence: dict[str, Any]
+
+
+def _evidence(body: ValidationIn, plan: dict[str, Any], key: str) -> V.Evidence:
+    """Decide the trial (pure: no database)."""
+    try:
+        if body.evidence is not None:
+            ev = V.Evidence.from_json(body.evidence, source="body.evidence")
+            if ev.hypothesis not in (None, key):
+                raise V.ValidationInputError(
+                    f"body.evidence: field 'hypothesis' is {ev.hypothesis!r}, not {key!r}"
+                )
+            return ev
+        series = V.ForceSeries.from_columns(body.forces or {}, source="body.forces")
+        return V.validate(
+            series,
+            plan,
+            direction=body.direction,
+            frame=body.frame,
+            q_world_sensor_xyzw=body.orientation,
+            sign=body.sign,
+            force_limit_n=body.force_limit_n,
+            hypothesis=key,
+            weight=body.weight,
+        )
+    except V.ValidationInputError as exc:
+        raise Problem(422, "Invalid validation", str(exc)) from None
+
+
+def _belief(s: Any, h: Hypothesis) -> V.Belief:
+    """The hypothesis' belief: its plan's policy and every evidence record so far."""
+    plan = V.plans_of(h.validation)[0]
+    rows = s.execute(
+        select(Evidence.evidence, Evidence.log_likelihood_ratio)
+        .where(Evidence.hypothesis_id == h.id)
+        .order_by(Evidence.id)
+    ).all()
+    history = tuple(V.Update(V.Evidence.from_json(ev, source="stored"), llr) for ev, llr in rows)
+    belief = V.Belief.from_plan(h.key, plan, affordance=h.affordance, primitive=h.primitive)
+    return dataclasses.replace(belief, history=history)
+
+
+def _result(h: Hypothesis, ev: V.Evidence, before: V.Belief, after: V.Belief) -> dict[str, Any]:
+    resist = ev.measure == "resistance"
+    upd = after.history[-1]
+    return jsonable(
+        {
+            "schema": SCHEMA,
+            "hypothesis": h.key,
+            "hypothesis_id": h.id,
+            "scene": h.scene_id,
+            "affordance": h.affordance,
+            "primitive": h.primitive,
+            "strategy": ev.strategy,
+            "decision": ev.decision,
+            "reason": ev.reason,
+            "resistance_N": ev.value if resist else None,
+            "threshold_N": ev.threshold if resist else None,
+            "displacement_m": None if resist else ev.value,
+            "threshold_m": None if resist else ev.threshold,
+            "confidence_before": before.confidence,
+            "confidence_after": after.confidence,
+            "state_before": before.status,
+            "state": after.status,
+            "log_likelihood_ratio": upd.log_likelihood_ratio,
+            "counts": after.counts(),
+            "evidence": ev.to_json(),
+        }
+    )
+
+
+def _post(service: Any, hypothesis_id: int, body: ValidationIn, key: str | None) -> Answer:
+    route = f"POST /v1/hypotheses/{hypothesis_id}/validations"
+    with service.db.read() as s:
+        h = s.get(Hypothesis, hypothesis_id)
+        if h is None:
+            raise not_found("hypothesis", hypothesis_id)
+        plan, hkey = h.validation, h.key
+    if plan.get("strategy") is None:
+        raise Problem(422, "Invalid validation", f"hypothesis {hypothesis_id} has no strategy")
+    digest = request_digest(route, body.model_dump(mode="json"))
+
+    def lock(s: Any) -> Hypothesis:
+        row = s.scalar(select_for_update(service.db, Hypothesis, hypothesis_id))
+        if row is None:
+            raise not_found("hypothesis", hypothesis_id)
+        return row
+
+    evidence: list[V.Evidence] = []
+
+    def apply(s: Any, h: Hypothesis) -> Answer:
+        if not evidence:
+            evidence.append(_evidence(body, plan, hkey))
+        ev = evidence[0]
+        try:
+            before = _belief(s, h)
+            after = V.update_confidence(before, ev)
+        except V.ValidationInputError as exc:
+            raise Problem(422, "Invalid validation", str(exc)) from None
+        result = _result(h, ev, before, after)
+        row = Evidence(
+            hypothesis_id=h.id,
+            kind="forces" if body.forces is not None else "evidence",
+            decision=ev.decision,
+            confidence_before=before.confidence,
+            confidence_after=after.confidence,
+            log_likelihood_ratio=after.history[-1].log_likelihood_ratio,
+            evidence=jsonable(ev.to_json()),
+            result=result,
+            created_at=utcnow(),
+        )
+        s.add(row)
+        h.confidence, h.state = after.confidence, after.status
+        h.n_evidence += 1
+        h.version += 1
+        h.updated_at = utcnow()
+        s.flush()
+        result = {**result, "evidence_id": row.id, "version": h.version}
+        row.result = result
+        return Answer(201, result)
+
+    try:
+        return run_update(service.db, route=route, key=key, digest=digest, lock=lock, apply=apply)
+    except KeyReused as exc:
+        raise Problem(
+            422,
+            "Idempotency-Key reused",
+            f"this Idempotency-Key was first sent with another request ({exc.route})",
+        ) from None
+
+
+@router.post(
+    "/hypotheses/{hypothesis_id}/validations",
+    status_code=201,
+    response_model=ValidationOut,
+    response_model_by_alias=True,
+)
+async def post_validation(
+    hypothesis_id: Id,
+    body: ValidationIn,
+    response: Response,
+    service: ServiceDep,
+    _: Writer,
+    idempotency_key: Annotated[
+        str | None,
+        Header(max_length=128, description="a retry with the same key returns the first answer"),
+    ] = None,
+) -> Any:
+    """Decide a validation trial and update the hypothesis' confidence (committed first).
+
+    Returns the ``afford.validation/1`` result. With an ``Idempotency-Key``, a retry returns the
+    first answer (header ``Idempotent-Replayed: true``) and is not counted again.
+    """
+    answer = await run_in_threadpool(_post, service, hypothesis_id, body, idempotency_key)
+    response.status_code = answer.status
+    response.headers["Location"] = f"/v1/hypotheses/{hypothesis_id}"
+    if answer.replayed:
+        response.headers["Idempotent-Replayed"] = "true"
+    return answer.body
