@@ -1,0 +1,196 @@
+"""A live server (``afford serve`` in a subprocess on a loopback port): SIGKILL mid-upload and
+after acknowledged updates, restart, check; many clients updating one hypothesis at once."""
+
+from __future__ import annotations
+
+import threading
+import time
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import httpx2
+import pytest
+from afford.api.rules import RuleRegistry
+from afford.api.storage import Database
+from afford.api.storage.seed import insert_scene, synthetic_doc
+from api_helpers import AUTH, LiveServer
+
+pytestmark = pytest.mark.slow
+
+
+def seed_database(db_url: str) -> int:
+    """Schema, rule sets and one 20-primitive scene, written before the server starts."""
+    db = Database(db_url)
+    try:
+        db.upgrade()
+        rules = RuleRegistry(None)
+        rules.seed(db)
+        compiled = rules.get(db)
+        doc = synthetic_doc(20, compiled.ruleset)
+        return insert_scene(
+            db, doc, name="grid", ruleset=compiled.name, ruleset_version=compiled.version
+        )
+    finally:
+        db.dispose()
+
+
+def evidence(i: int) -> dict:
+    decision = "validated" if i % 3 else "refuted"
+    return {"evidence": {"strategy": "1a", "decision": decision, "reason": f"trial {i}"}}
+
+
+@pytest.fixture
+def server(db_url: str, tmp_path: Path):
+    scene = seed_database(db_url)
+    live = LiveServer(db_url, tmp_path / "data").start()
+    yield live, scene
+    live.stop()
+
+
+def support_ids(url: str, scene: int) -> list[int]:
+    r = httpx2.get(
+        f"{url}/v1/scenes/{scene}/hypotheses", headers=AUTH, params={"affordance": "Support"}
+    )
+    return [h["id"] for h in r.json()["items"]]
+
+
+def test_sigkill_mid_upload_and_restart(server, tmp_path: Path) -> None:
+    live, scene = server
+    hids = support_ids(live.url, scene)[:3]
+    acknowledged: dict[int, list[dict]] = {h: [] for h in hids}
+    with httpx2.Client(base_url=live.url, headers=AUTH, timeout=30) as c:
+        for i in range(30):
+            hid = hids[i % len(hids)]
+            r = c.post(f"/v1/hypotheses/{hid}/validations", json=evidence(i),
+                       headers={"Idempotency-Key": f"ack-{i}"})  # fmt: skip
+            assert r.status_code == 201, r.text
+            acknowledged[hid].append(r.json())
+
+    # an upload that stalls half-way; SIGKILL the server while it streams
+    halfway = threading.Event()
+    boundary = "b0undary"
+
+    def body():
+        yield (f'--{boundary}\r\nContent-Disposition: form-data; name="file"; '
+               'filename="big.npy"\r\n\r\n').encode()  # fmt: skip
+        for k in range(400):
+            yield b"\0" * 65536
+            if k == 100:
+                halfway.set()
+                time.sleep(0.3)
+        yield f"\r\n--{boundary}--\r\n".encode()
+
+    def upload() -> None:
+        try:
+            httpx2.post(
+                f"{live.url}/v1/scenes",
+                headers={**AUTH, "Content-Type": f"multipart/form-data; boundary={boundary}"},
+                content=body(),
+                timeout=30,
+            )
+        except httpx2.HTTPError:
+            pass  # the server died under it: expected
+
+    thread = threading.Thread(target=upload)
+    thread.start()
+    assert halfway.wait(30)
+    time.sleep(0.1)
+    tmp_dir = live.data / "tmp"
+    assert any(tmp_dir.iterdir()), "the upload should be on its way to disk"
+    live.kill()
+    thread.join(30)
+    assert any(tmp_dir.iterdir())  # the half-written temp file is left behind by SIGKILL
+
+    live.start()  # same port, database and data folder
+    assert list(tmp_dir.iterdir()) == []  # stale temp files cleaned at start
+    with httpx2.Client(base_url=live.url, headers=AUTH, timeout=30) as c:
+        scenes = c.get("/v1/scenes").json()["items"]
+        assert [s["id"] for s in scenes] == [scene]  # no half-registered scene
+        assert [p.name for p in (live.data / "scenes").iterdir()] == []
+        for hid, acks in acknowledged.items():
+            detail = c.get(f"/v1/hypotheses/{hid}").json()
+            assert detail["n_evidence"] == len(acks)
+            assert [e["id"] for e in detail["evidence"]] == [a["evidence_id"] for a in acks]
+            assert detail["confidence"] == acks[-1]["confidence_after"]
+        # a retry after the restart is still recognised
+        again = c.post(f"/v1/hypotheses/{hids[0]}/validations", json=evidence(0),
+                       headers={"Idempotency-Key": "ack-0"})  # fmt: skip
+        assert again.headers.get("idempotent-replayed") == "true"
+        assert again.json() == acknowledged[hids[0]][0]
+
+
+def test_sigkill_after_acknowledged_updates(server) -> None:
+    """Updates from many clients, SIGKILL while they run: each answered one is there after."""
+    live, scene = server
+    hid = support_ids(live.url, scene)[0]
+    acked: list[dict] = []
+    lock = threading.Lock()
+    stop = threading.Event()
+
+    def client(k: int) -> None:
+        with httpx2.Client(base_url=live.url, headers=AUTH, timeout=10) as c:
+            for i in range(200):
+                if stop.is_set():
+                    return
+                try:
+                    r = c.post(f"/v1/hypotheses/{hid}/validations", json=evidence(i))
+                except httpx2.HTTPError:
+                    return
+                if r.status_code == 201:
+                    with lock:
+                        acked.append(r.json())
+
+    with ThreadPoolExecutor(4) as pool:
+        futures = [pool.submit(client, k) for k in range(4)]
+        deadline = time.monotonic() + 30
+        while len(acked) < 20 and time.monotonic() < deadline:
+            time.sleep(0.02)
+        live.kill()
+        stop.set()
+        for f in futures:
+            f.result()
+    assert len(acked) >= 20
+    live.start()
+    detail = httpx2.get(f"{live.url}/v1/hypotheses/{hid}", headers=AUTH).json()
+    stored = {e["id"] for e in detail["evidence"]}
+    assert {a["evidence_id"] for a in acked} <= stored
+    assert len(stored) in (
+        len(acked),
+        len(acked) + 1,
+        len(acked) + 2,
+        len(acked) + 3,
+        len(acked) + 4,
+    )  # committed, but killed before answering: <= 1 each
+
+
+def test_many_clients_update_one_hypothesis(server) -> None:
+    live, scene = server
+    hid = support_ids(live.url, scene)[0]
+    n_clients, per_client = 8, 10
+
+    def client(k: int) -> list[dict]:
+        out = []
+        with httpx2.Client(base_url=live.url, headers=AUTH, timeout=30) as c:
+            for i in range(per_client):
+                key = f"c{k}-{i}"
+                for _ in range(2):  # every request sent twice: the retry must not count
+                    r = c.post(f"/v1/hypotheses/{hid}/validations", json=evidence(k + i),
+                               headers={"Idempotency-Key": key})  # fmt: skip
+                    assert r.status_code == 201, r.text
+                out.append(r.json())
+        return out
+
+    with ThreadPoolExecutor(n_clients) as pool:
+        results = [r for rs in pool.map(client, range(n_clients)) for r in rs]
+    detail = httpx2.get(f"{live.url}/v1/hypotheses/{hid}", headers=AUTH).json()
+    n = n_clients * per_client
+    assert detail["n_evidence"] == n
+    assert detail["version"] == 1 + n
+    chain = detail["evidence"]
+    assert len({e["id"] for e in chain}) == n
+    # serialised: each update started from the confidence the previous one left
+    assert chain[0]["confidence_before"] == pytest.approx(0.5)
+    for prev, cur in zip(chain, chain[1:], strict=False):
+        assert cur["confidence_before"] == pytest.approx(prev["confidence_after"])
+    assert detail["confidence"] == pytest.approx(chain[-1]["confidence_after"])
+    assert sorted(r["evidence_id"] for r in results) == sorted(e["id"] for e in chain)
