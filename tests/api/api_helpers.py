@@ -68,6 +68,26 @@ class LocalPostgres:
             shutil.rmtree(self.dir, ignore_errors=True)
 
 
+def seed_database(db_url: str) -> int:
+    """Schema, rule sets and one 20-primitive scene, written before a server starts."""
+    from afford.api.rules import RuleRegistry
+    from afford.api.storage import Database
+    from afford.api.storage.seed import insert_scene, synthetic_doc
+
+    db = Database(db_url)
+    try:
+        db.upgrade()
+        rules = RuleRegistry(None)
+        rules.seed(db)
+        compiled = rules.get(db)
+        doc = synthetic_doc(20, compiled.ruleset)
+        return insert_scene(
+            db, doc, name="grid", ruleset=compiled.name, ruleset_version=compiled.version
+        )
+    finally:
+        db.dispose()
+
+
 def npy_bytes(points: np.ndarray) -> bytes:
     buf = io.BytesIO()
     np.save(buf, np.asarray(points, dtype=np.float32))

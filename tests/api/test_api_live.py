@@ -3,6 +3,7 @@ after acknowledged updates, restart, check; many clients updating one hypothesis
 
 from __future__ import annotations
 
+import itertools
 import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
@@ -10,28 +11,9 @@ from pathlib import Path
 
 import httpx2
 import pytest
-from afford.api.rules import RuleRegistry
-from afford.api.storage import Database
-from afford.api.storage.seed import insert_scene, synthetic_doc
-from api_helpers import AUTH, LiveServer
+from api_helpers import AUTH, LiveServer, seed_database
 
 pytestmark = pytest.mark.slow
-
-
-def seed_database(db_url: str) -> int:
-    """Schema, rule sets and one 20-primitive scene, written before the server starts."""
-    db = Database(db_url)
-    try:
-        db.upgrade()
-        rules = RuleRegistry(None)
-        rules.seed(db)
-        compiled = rules.get(db)
-        doc = synthetic_doc(20, compiled.ruleset)
-        return insert_scene(
-            db, doc, name="grid", ruleset=compiled.name, ruleset_version=compiled.version
-        )
-    finally:
-        db.dispose()
 
 
 def evidence(i: int) -> dict:
@@ -154,13 +136,8 @@ def test_sigkill_after_acknowledged_updates(server) -> None:
     detail = httpx2.get(f"{live.url}/v1/hypotheses/{hid}", headers=AUTH).json()
     stored = {e["id"] for e in detail["evidence"]}
     assert {a["evidence_id"] for a in acked} <= stored
-    assert len(stored) in (
-        len(acked),
-        len(acked) + 1,
-        len(acked) + 2,
-        len(acked) + 3,
-        len(acked) + 4,
-    )  # committed, but killed before answering: <= 1 each
+    # committed but killed before its answer went out: at most one per client
+    assert len(acked) <= len(stored) <= len(acked) + 4
 
 
 def test_many_clients_update_one_hypothesis(server) -> None:
@@ -190,7 +167,7 @@ def test_many_clients_update_one_hypothesis(server) -> None:
     assert len({e["id"] for e in chain}) == n
     # serialised: each update started from the confidence the previous one left
     assert chain[0]["confidence_before"] == pytest.approx(0.5)
-    for prev, cur in zip(chain, chain[1:], strict=False):
+    for prev, cur in itertools.pairwise(chain):
         assert cur["confidence_before"] == pytest.approx(prev["confidence_after"])
     assert detail["confidence"] == pytest.approx(chain[-1]["confidence_after"])
     assert sorted(r["evidence_id"] for r in results) == sorted(e["id"] for e in chain)
