@@ -22,7 +22,7 @@ from . import problems
 from .deps import Service
 from .errors import ServiceConfigError
 from .jobs import JobRunner
-from .routers import health, hypotheses, jobs, ontology, rulesets, scenes, validations
+from .routers import health, hypotheses, jobs, oacs, ontology, rulesets, scenes, validations
 from .rules import RuleRegistry
 from .schemas import ProblemOut
 from .settings import Settings
@@ -100,7 +100,7 @@ def create_app(settings: Settings) -> FastAPI:
     )
     app.state.settings = settings
     problems.install(app)
-    for module in (health, scenes, jobs, hypotheses, validations, rulesets, ontology):
+    for module in (health, scenes, jobs, hypotheses, validations, oacs, rulesets, ontology):
         app.include_router(module.router, prefix="/v1")
     _add_problem_schema(app)
     return app

@@ -3,17 +3,16 @@ the hypothesis' confidence (``afford.validation``: decision, then a log-odds Bay
 
 from __future__ import annotations
 
-import dataclasses
 from typing import Annotated, Any, Literal
 
 from afford import validation as V
 from afford.extract import jsonable
 from fastapi import APIRouter, Header, Response
 from pydantic import BaseModel, ConfigDict, Field, model_validator
-from sqlalchemy import select
 from starlette.concurrency import run_in_threadpool
 
 from ..auth import Writer
+from ..beliefs import belief_of
 from ..deps import Id, ServiceDep
 from ..problems import PROBLEM_RESPONSES, Problem, not_found
 from ..storage.models import Evidence, Hypothesis, utcnow
@@ -97,19 +96,6 @@ def _evidence(body: ValidationIn, plan: dict[str, Any], key: str) -> V.Evidence:
         raise Problem(422, "Invalid validation", str(exc)) from None
 
 
-def _belief(s: Any, h: Hypothesis) -> V.Belief:
-    """The hypothesis' belief: its plan's policy and every evidence record so far."""
-    plan = V.plans_of(h.validation)[0]
-    rows = s.execute(
-        select(Evidence.evidence, Evidence.log_likelihood_ratio)
-        .where(Evidence.hypothesis_id == h.id)
-        .order_by(Evidence.id)
-    ).all()
-    history = tuple(V.Update(V.Evidence.from_json(ev, source="stored"), llr) for ev, llr in rows)
-    belief = V.Belief.from_plan(h.key, plan, affordance=h.affordance, primitive=h.primitive)
-    return dataclasses.replace(belief, history=history)
-
-
 def _result(h: Hypothesis, ev: V.Evidence, before: V.Belief, after: V.Belief) -> dict[str, Any]:
     resist = ev.measure == "resistance"
     upd = after.history[-1]
@@ -163,7 +149,7 @@ def _post(service: Any, hypothesis_id: int, body: ValidationIn, key: str | None)
             evidence.append(_evidence(body, plan, hkey))
         ev = evidence[0]
         try:
-            before = _belief(s, h)
+            before = belief_of(s, h)
             after = V.update_confidence(before, ev)
         except V.ValidationInputError as exc:
             raise Problem(422, "Invalid validation", str(exc)) from None
