@@ -8,7 +8,7 @@ from typing import Annotated
 from fastapi import APIRouter, Query
 
 from ..auth import Reader
-from ..deps import Id, PageDep, ServiceDep
+from ..deps import Id, PageDep, ServiceDep, json_response
 from ..problems import PROBLEM_RESPONSES, Problem, not_found
 from ..schemas import HypothesisDetail, HypothesisOut, HypothesisPage, HypothesisState, Shape
 from ..storage import repo
@@ -67,12 +67,12 @@ def list_hypotheses(
         raise _bad("near" if near is None else "radius", "near and radius go together")
     point = _near(near) if near is not None else None
     with service.db.read() as s:
-        scene = repo.get_scene(s, scene_id)
-        if scene is None:
+        exists, ruleset = repo.scene_ruleset(s, scene_id)
+        if not exists:
             raise not_found("scene", scene_id)
     classes = None
     if class_ is not None:
-        compiled = service.rules.get(service.db, scene["ruleset"])
+        compiled = service.rules.get(service.db, ruleset)
         onto = compiled.ruleset.ontology if compiled is not None else None
         if onto is None or class_ not in onto:
             known = ", ".join(sorted(onto.classes)) if onto is not None else ""
@@ -89,7 +89,8 @@ def list_hypotheses(
     )
     with service.db.read() as s:
         items, nxt = repo.list_hypotheses(s, scene_id, filt, after=page.after, limit=page.limit)
-    return HypothesisPage(items=[HypothesisOut.model_validate(i) for i in items], next=nxt)
+    out = HypothesisPage(items=[HypothesisOut.model_validate(i) for i in items], next=nxt)
+    return json_response(out)  # type: ignore[return-value]
 
 
 @router.get("/hypotheses/{hypothesis_id}", response_model=HypothesisDetail)

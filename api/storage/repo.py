@@ -324,7 +324,32 @@ def list_primitives(
     ], nxt
 
 
-def hypothesis_dict(h: Hypothesis) -> dict[str, Any]:
+_LIST_COLUMNS = (
+    Hypothesis.id,
+    Hypothesis.key,
+    Hypothesis.scene_id,
+    Hypothesis.affordance,
+    Hypothesis.class_,
+    Hypothesis.primitive,
+    Hypothesis.shape,
+    Hypothesis.confidence,
+    Hypothesis.prior,
+    Hypothesis.state,
+    Hypothesis.rule,
+    Hypothesis.validation,
+    Hypothesis.n_evidence,
+    Hypothesis.version,
+    Hypothesis.updated_at,
+)
+
+
+def scene_ruleset(s: Session, scene_id: int) -> tuple[bool, str | None]:
+    """(whether the scene exists, the rule set its hypotheses came from): one small query."""
+    row = s.execute(select(Scene.ruleset).where(Scene.id == scene_id)).first()
+    return (False, None) if row is None else (True, row[0])
+
+
+def hypothesis_dict(h: Any) -> dict[str, Any]:
     return {
         "id": h.id,
         "key": h.key,
@@ -360,7 +385,7 @@ class HypothesisFilter:
 def list_hypotheses(
     s: Session, scene_id: int, f: HypothesisFilter, *, after: int | None, limit: int
 ) -> tuple[list[dict[str, Any]], str | None]:
-    q = select(Hypothesis).where(Hypothesis.scene_id == scene_id)
+    q = select(*_LIST_COLUMNS).where(Hypothesis.scene_id == scene_id)
     if f.affordance is not None:
         q = q.where(func.lower(Hypothesis.affordance) == f.affordance.lower())
     if f.classes is not None:
@@ -386,7 +411,7 @@ def list_hypotheses(
         )
     if after is not None:
         q = q.where(Hypothesis.id > after)
-    rows, nxt = _page(list(s.scalars(q.order_by(Hypothesis.id).limit(limit + 1))), limit)
+    rows, nxt = _page(s.execute(q.order_by(Hypothesis.id).limit(limit + 1)).all(), limit)
     return [hypothesis_dict(h) for h in rows], nxt
 
 

@@ -123,3 +123,23 @@ def insert_scene(
             s, job_id, scene_id, doc, ruleset=ruleset, ruleset_version=ruleset_version
         )
     return scene_id
+
+
+def seed_database(db_url: str, n_primitives: int = 20, *, rules: Any = None) -> int:
+    """Upgrade the schema at ``db_url``, seed its rule sets and insert one synthetic scene of
+    ``n_primitives`` (before a server starts on it); returns the scene's id."""
+    from ..rules import RuleRegistry
+
+    db = Database(db_url)
+    try:
+        db.upgrade()
+        registry = RuleRegistry(rules)
+        registry.seed(db)
+        compiled = registry.get(db)
+        assert compiled is not None
+        doc = synthetic_doc(n_primitives, compiled.ruleset)
+        return insert_scene(
+            db, doc, name="grid", ruleset=compiled.name, ruleset_version=compiled.version
+        )
+    finally:
+        db.dispose()

@@ -15,9 +15,12 @@ import zipfile
 from pathlib import Path
 
 import numpy as np
+from afford.api.storage.seed import seed_database
 
 TOKEN = "test-token-0123456789"
 AUTH = {"Authorization": f"Bearer {TOKEN}"}
+
+__all__ = ["AUTH", "TOKEN", "LiveServer", "LocalPostgres", "seed_database"]
 
 
 def _pg_bin() -> str | None:
@@ -66,26 +69,6 @@ class LocalPostgres:
             self._run(f"{self.bin}/pg_ctl", "-D", os.path.join(self.dir, "data"), "-m", "fast",
                       "-w", "stop")  # fmt: skip
             shutil.rmtree(self.dir, ignore_errors=True)
-
-
-def seed_database(db_url: str) -> int:
-    """Schema, rule sets and one 20-primitive scene, written before a server starts."""
-    from afford.api.rules import RuleRegistry
-    from afford.api.storage import Database
-    from afford.api.storage.seed import insert_scene, synthetic_doc
-
-    db = Database(db_url)
-    try:
-        db.upgrade()
-        rules = RuleRegistry(None)
-        rules.seed(db)
-        compiled = rules.get(db)
-        doc = synthetic_doc(20, compiled.ruleset)
-        return insert_scene(
-            db, doc, name="grid", ruleset=compiled.name, ruleset_version=compiled.version
-        )
-    finally:
-        db.dispose()
 
 
 def npy_bytes(points: np.ndarray) -> bytes:
