@@ -66,7 +66,8 @@ class ValidationOut(BaseModel):
     reason: str
     confidence_before: float
     confidence_after: float
-    state: str
+    status_before: str
+    status_after: str
     evidence: dict[str, Any]
 
 
@@ -116,8 +117,11 @@ def _result(h: Hypothesis, ev: V.Evidence, before: V.Belief, after: V.Belief) ->
             "threshold_m": None if resist else ev.threshold,
             "confidence_before": before.confidence,
             "confidence_after": after.confidence,
-            "state_before": before.status,
-            "state": after.status,
+            "status_before": before.status,
+            "status_after": after.status,
+            "validated_at": after.validated_at,
+            "refuted_at": after.refuted_at,
+            "state": None,  # afford validate's --state file: here the database keeps it
             "log_likelihood_ratio": upd.log_likelihood_ratio,
             "counts": after.counts(),
             "evidence": ev.to_json(),

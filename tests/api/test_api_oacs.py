@@ -29,7 +29,7 @@ def test_refused_before_validation(client, support: dict) -> None:
     assert "no evidence yet" in r.json()["detail"]
     assert r.json()["hypothesis_state"] == "hypothesis"
     once = validate(client, support["id"], 1)
-    assert once["state"] == "hypothesis"
+    assert once["status_after"] == "hypothesis"
     r = client.post(f"/v1/hypotheses/{support['id']}/oac", headers=AUTH)
     assert r.status_code == 409
     assert "not validated" in r.json()["detail"]
@@ -45,7 +45,7 @@ def test_refuted_is_refused(client, support: dict) -> None:
 
 
 def test_instantiate_and_outcomes(client, support: dict) -> None:
-    assert validate(client, support["id"], 3)["state"] == "validated"
+    assert validate(client, support["id"], 3)["status_after"] == "validated"
     r = client.post(f"/v1/hypotheses/{support['id']}/oac", headers=AUTH)
     assert r.status_code == 201, r.text
     oac = r.json()

@@ -61,7 +61,7 @@ def test_weak_push_refutes_and_evidence_accumulates(client, support: dict) -> No
                                                       "reason": "slid"}})  # fmt: skip
         confidences.append(r.json()["confidence_after"])
     assert confidences == sorted(confidences, reverse=True)
-    assert r.json()["state"] == "refuted"
+    assert r.json()["status_after"] == "refuted"
     refuted = client.get(
         f"/v1/scenes/{support['scene']}/hypotheses", headers=AUTH, params={"state": "refuted"}
     ).json()["items"]
