@@ -11,7 +11,7 @@ from fastapi import Path as PathParam
 from pydantic import BaseModel
 
 from .jobs import JobRunner
-from .problems import Problem
+from .problems import field_error
 from .rules import RuleRegistry
 from .settings import Settings
 from .storage import Database, repo
@@ -52,12 +52,7 @@ def page(
     try:
         after = repo.decode_cursor(cursor)
     except ValueError as exc:
-        raise Problem(
-            422,
-            "Invalid request",
-            f"query.cursor: {exc}",
-            errors=[{"field": "query.cursor", "message": str(exc), "type": "value_error"}],
-        ) from None
+        raise field_error("query.cursor", str(exc)) from None
     return Page(after, limit)
 
 

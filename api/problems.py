@@ -124,6 +124,25 @@ def install(app: FastAPI) -> None:
     app.add_exception_handler(Exception, _on_error)
 
 
+def field_error(field: str, message: str) -> Problem:
+    """422 for one bad request field (``query.near``, ``form.up``), as validation errors read."""
+    return Problem(
+        422,
+        "Invalid request",
+        f"{field}: {message}",
+        errors=[{"field": field, "message": message, "type": "value_error"}],
+    )
+
+
+def key_reused(route: str) -> Problem:
+    """422 for an ``Idempotency-Key`` first sent with another request."""
+    return Problem(
+        422,
+        "Idempotency-Key reused",
+        f"this Idempotency-Key was first sent with another request ({route})",
+    )
+
+
 def not_found(what: str, ident: object) -> Problem:
     """404 for a missing resource, naming it."""
     return Problem(404, f"{what.capitalize()} not found", f"no {what} {ident}")

@@ -9,7 +9,7 @@ from fastapi import APIRouter, Query
 
 from ..auth import Reader
 from ..deps import Id, PageDep, ServiceDep, json_response
-from ..problems import PROBLEM_RESPONSES, Problem, not_found
+from ..problems import PROBLEM_RESPONSES, Problem, field_error, not_found
 from ..schemas import HypothesisDetail, HypothesisOut, HypothesisPage, HypothesisState, Shape
 from ..storage import repo
 
@@ -17,12 +17,7 @@ router = APIRouter(tags=["hypotheses"], responses=PROBLEM_RESPONSES)
 
 
 def _bad(field: str, message: str) -> Problem:
-    return Problem(
-        422,
-        "Invalid request",
-        f"query.{field}: {message}",
-        errors=[{"field": f"query.{field}", "message": message, "type": "value_error"}],
-    )
+    return field_error(f"query.{field}", message)
 
 
 def _near(text: str) -> tuple[float, float, float]:

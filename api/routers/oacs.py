@@ -15,7 +15,7 @@ from starlette.concurrency import run_in_threadpool
 from ..auth import Reader, Writer
 from ..beliefs import belief_of
 from ..deps import Id, ServiceDep
-from ..problems import PROBLEM_RESPONSES, Problem, not_found
+from ..problems import PROBLEM_RESPONSES, Problem, key_reused, not_found
 from ..storage.models import Hypothesis, Oac, OacOutcome, utcnow
 from ..storage.repo import utc
 from ..storage.updates import Answer, KeyReused, request_digest, run_update, select_for_update
@@ -197,11 +197,7 @@ def _outcome(service: Any, oac_id: int, body: OutcomeIn, key: str | None) -> Ans
             apply=apply,
         )
     except KeyReused as exc:
-        raise Problem(
-            422,
-            "Idempotency-Key reused",
-            f"this Idempotency-Key was first sent with another request ({exc.route})",
-        ) from None
+        raise key_reused(exc.route) from None
 
 
 @router.post("/oacs/{oac_id}/outcomes", status_code=201, response_model=OacOut)

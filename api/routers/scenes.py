@@ -15,7 +15,7 @@ from starlette.concurrency import run_in_threadpool
 from .. import uploads
 from ..auth import Reader, Writer
 from ..deps import Id, PageDep, ServiceDep
-from ..problems import PROBLEM_RESPONSES, Problem, not_found
+from ..problems import PROBLEM_RESPONSES, Problem, field_error, not_found
 from ..rules import NAME_RE
 from ..schemas import PrimitivePage, SceneCreated, SceneOut, ScenePage, SceneState
 from ..storage import repo
@@ -50,12 +50,7 @@ _UPLOAD_BODY: dict[str, Any] = {
 
 
 def _fail(field: str, message: str) -> Problem:
-    return Problem(
-        422,
-        "Invalid request",
-        f"form.{field}: {message}",
-        errors=[{"field": f"form.{field}", "message": message, "type": "value_error"}],
-    )
+    return field_error(f"form.{field}", message)
 
 
 def _options(fields: dict[str, str], service: Any) -> tuple[dict[str, Any], str]:

@@ -14,7 +14,7 @@ from starlette.concurrency import run_in_threadpool
 from ..auth import Writer
 from ..beliefs import belief_of
 from ..deps import Id, ServiceDep
-from ..problems import PROBLEM_RESPONSES, Problem, not_found
+from ..problems import PROBLEM_RESPONSES, Problem, key_reused, not_found
 from ..storage.models import Evidence, Hypothesis, utcnow
 from ..storage.updates import Answer, KeyReused, request_digest, run_update, select_for_update
 
@@ -182,11 +182,7 @@ def _post(service: Any, hypothesis_id: int, body: ValidationIn, key: str | None)
     try:
         return run_update(service.db, route=route, key=key, digest=digest, lock=lock, apply=apply)
     except KeyReused as exc:
-        raise Problem(
-            422,
-            "Idempotency-Key reused",
-            f"this Idempotency-Key was first sent with another request ({exc.route})",
-        ) from None
+        raise key_reused(exc.route) from None
 
 
 @router.post(
