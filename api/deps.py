@@ -6,9 +6,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated
 
-from fastapi import Depends, Query, Request, Response
+from fastapi import Depends, Query, Request
 from fastapi import Path as PathParam
-from pydantic import BaseModel
 
 from .jobs import JobRunner
 from .problems import field_error
@@ -60,10 +59,3 @@ PageDep = Annotated[Page, Depends(page)]
 
 MAX_ID = 2**31 - 1  # PostgreSQL INTEGER
 Id = Annotated[int, PathParam(ge=1, le=MAX_ID)]
-
-
-def json_response(model: BaseModel, status_code: int = 200) -> Response:
-    """``model`` as JSON, serialised once (FastAPI would validate a returned model again)."""
-    return Response(
-        model.model_dump_json(by_alias=True), status_code=status_code, media_type="application/json"
-    )

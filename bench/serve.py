@@ -11,7 +11,9 @@ the storage layer) is served by ``afford serve`` in a subprocess on 127.0.0.1; t
 each from ``--clients`` keep-alive clients in threads, bounded by ``--requests`` and
 ``--seconds``. One JSON line per measurement: requests, errors, req/s, p50 / p99 ms, and the
 targets (reads >= 500 req/s with p99 <= 20 ms; updates >= 100/s with p99 <= 50 ms; 0 errors).
-The client runs on the same cores as the server, so its own cost is part of the figures.
+The client runs on the same cores as the server, so its own cost is part of the figures;
+``server_cpu_ms_per_request`` (the server process's CPU time over the requests) is the figure
+that does not depend on how busy the machine is.
 
 Run: ``.venv/bin/python bench/serve.py [--db URL] [--clients 4] [--requests 3000]``.
 """
@@ -20,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import statistics
 import sys
 import tempfile
@@ -40,7 +43,15 @@ TARGETS = {
 }
 
 
-def run(name: str, url: str, make_request, *, clients: int, requests: int, seconds: float):
+def cpu_seconds(pid: int) -> float:
+    """User + system CPU time of process ``pid`` (Linux /proc), seconds."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def run(
+    name: str, url: str, make_request, *, clients: int, requests: int, seconds: float, pid: int
+):
     latencies: list[float] = []
     errors = [0]
     lock = threading.Lock()
@@ -65,12 +76,14 @@ def run(name: str, url: str, make_request, *, clients: int, requests: int, secon
                     errors[0] += 0 if ok else 1
 
     threads = [threading.Thread(target=worker) for _ in range(clients)]
+    cpu0 = cpu_seconds(pid)
     t0 = time.perf_counter()
     for t in threads:
         t.start()
     for t in threads:
         t.join()
     wall = time.perf_counter() - t0
+    cpu = cpu_seconds(pid) - cpu0
     lat = sorted(latencies)
     p = lambda q: 1000 * lat[min(len(lat) - 1, int(q * len(lat)))]  # noqa: E731
     out = {
@@ -83,6 +96,9 @@ def run(name: str, url: str, make_request, *, clients: int, requests: int, secon
         "p50_ms": round(p(0.50), 2),
         "p99_ms": round(p(0.99), 2),
         "mean_ms": round(1000 * statistics.fmean(lat), 2),
+        # the server's own CPU per request: 1000 / this is what one free core would serve
+        "server_cpu_ms_per_request": round(1000 * cpu / max(1, len(lat)), 3),
+        "load_average_1m": round(os.getloadavg()[0], 2),
         "target": TARGETS[name],
     }
     tgt = TARGETS[name]
@@ -115,7 +131,12 @@ def main() -> None:
             print(json.dumps({"bench": "serve.setup", "primitives": args.primitives,
                               "hypotheses": len(ids), "db": db_url.split(":")[0]}))  # fmt: skip
             path = f"/v1/scenes/{scene}/hypotheses"
-            common = {"clients": args.clients, "requests": args.requests, "seconds": args.seconds}
+            common = {
+                "clients": args.clients,
+                "requests": args.requests,
+                "seconds": args.seconds,
+                "pid": server.proc.pid,  # type: ignore[union-attr]
+            }
             run("serve.read", server.url, lambda c, i: c.get(path).status_code == 200, **common)
             run(
                 "serve.read_all",

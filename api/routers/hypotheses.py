@@ -2,15 +2,16 @@
 
 from __future__ import annotations
 
+import json
 import math
 from typing import Annotated
 
-from fastapi import APIRouter, Query
+from fastapi import APIRouter, Query, Response
 
 from ..auth import Reader
-from ..deps import Id, PageDep, ServiceDep, json_response
+from ..deps import Id, PageDep, ServiceDep
 from ..problems import PROBLEM_RESPONSES, Problem, field_error, not_found
-from ..schemas import HypothesisDetail, HypothesisOut, HypothesisPage, HypothesisState, Shape
+from ..schemas import HypothesisDetail, HypothesisPage, HypothesisState, Shape
 from ..storage import repo
 
 router = APIRouter(tags=["hypotheses"], responses=PROBLEM_RESPONSES)
@@ -65,27 +66,26 @@ def list_hypotheses(
         exists, ruleset = repo.scene_ruleset(s, scene_id)
         if not exists:
             raise not_found("scene", scene_id)
-    classes = None
-    if class_ is not None:
-        compiled = service.rules.get(service.db, ruleset)
-        onto = compiled.ruleset.ontology if compiled is not None else None
-        if onto is None or class_ not in onto:
-            known = ", ".join(sorted(onto.classes)) if onto is not None else ""
-            raise _bad("class", f"no class {class_!r} in the ontology (classes: {known})")
-        classes = [class_, *onto.subclasses(class_)]
-    filt = repo.HypothesisFilter(
-        affordance=affordance,
-        classes=classes,
-        min_confidence=min_confidence,
-        state=state,
-        shape=shape,
-        near=point,
-        radius=radius,
-    )
-    with service.db.read() as s:
+        classes = None
+        if class_ is not None:
+            compiled = service.rules.get(service.db, ruleset)
+            onto = compiled.ruleset.ontology if compiled is not None else None
+            if onto is None or class_ not in onto:
+                known = ", ".join(sorted(onto.classes)) if onto is not None else ""
+                raise _bad("class", f"no class {class_!r} in the ontology (classes: {known})")
+            classes = [class_, *onto.subclasses(class_)]
+        filt = repo.HypothesisFilter(
+            affordance=affordance,
+            classes=classes,
+            min_confidence=min_confidence,
+            state=state,
+            shape=shape,
+            near=point,
+            radius=radius,
+        )
         items, nxt = repo.list_hypotheses(s, scene_id, filt, after=page.after, limit=page.limit)
-    out = HypothesisPage(items=[HypothesisOut.model_validate(i) for i in items], next=nxt)
-    return json_response(out)  # type: ignore[return-value]
+    body = f'{{"items":[{",".join(items)}],"next":{json.dumps(nxt)}}}'
+    return Response(body, media_type="application/json")  # type: ignore[return-value]
 
 
 @router.get("/hypotheses/{hypothesis_id}", response_model=HypothesisDetail)

@@ -12,7 +12,7 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from sqlalchemy import delete, func, select, update
+from sqlalchemy import Text, cast, delete, func, select, update
 from sqlalchemy.orm import Session
 
 from .models import Evidence, Hypothesis, Job, Primitive, Scene, utcnow
@@ -336,7 +336,6 @@ _LIST_COLUMNS = (
     Hypothesis.prior,
     Hypothesis.state,
     Hypothesis.rule,
-    Hypothesis.validation,
     Hypothesis.n_evidence,
     Hypothesis.version,
     Hypothesis.updated_at,
@@ -384,8 +383,14 @@ class HypothesisFilter:
 
 def list_hypotheses(
     s: Session, scene_id: int, f: HypothesisFilter, *, after: int | None, limit: int
-) -> tuple[list[dict[str, Any]], str | None]:
-    q = select(*_LIST_COLUMNS).where(Hypothesis.scene_id == scene_id)
+) -> tuple[list[str], str | None]:
+    """One page of hypotheses, each already as JSON text (the shape of `HypothesisOut`).
+
+    The hot read of the service: the stored ``validation`` JSON is spliced in as text, never
+    decoded and encoded again, and no model is built per row.
+    """
+    q = select(*_LIST_COLUMNS, cast(Hypothesis.validation, Text).label("validation_text"))
+    q = q.where(Hypothesis.scene_id == scene_id)
     if f.affordance is not None:
         q = q.where(func.lower(Hypothesis.affordance) == f.affordance.lower())
     if f.classes is not None:
@@ -412,7 +417,36 @@ def list_hypotheses(
     if after is not None:
         q = q.where(Hypothesis.id > after)
     rows, nxt = _page(s.execute(q.order_by(Hypothesis.id).limit(limit + 1)).all(), limit)
-    return [hypothesis_dict(h) for h in rows], nxt
+    return [_hypothesis_json(h) for h in rows], nxt
+
+
+def _hypothesis_json(h: Any) -> str:
+    head = json.dumps(
+        {
+            "id": h.id,
+            "key": h.key,
+            "scene": h.scene_id,
+            "affordance": h.affordance,
+            "class": h.class_,
+            "primitive": h.primitive,
+            "shape": h.shape,
+            "confidence": h.confidence,
+            "prior": h.prior,
+            "state": h.state,
+            "rule": h.rule,
+            "n_evidence": h.n_evidence,
+            "version": h.version,
+            "updated_at": iso(h.updated_at),
+        },
+        separators=(",", ":"),
+    )
+    return f'{head[:-1]},"validation":{h.validation_text}}}'
+
+
+def iso(t: dt.datetime | None) -> str | None:
+    """ISO 8601 in UTC with ``Z``, as pydantic writes datetimes."""
+    u = utc(t)
+    return None if u is None else u.isoformat().replace("+00:00", "Z")
 
 
 def evidence_dict(e: Evidence) -> dict[str, Any]:

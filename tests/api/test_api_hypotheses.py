@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import pytest
+from afford.api.schemas import HypothesisPage
 from api_helpers import AUTH
 
 
@@ -16,6 +17,7 @@ def all_items(client, scene: int, **params) -> list[dict]:
         r = client.get(f"/v1/scenes/{scene}/hypotheses", headers=AUTH, params=q)
         assert r.status_code == 200, r.text
         page = r.json()
+        HypothesisPage.model_validate(page)  # the documented response model
         items += page["items"]
         cursor = page["next"]
         if cursor is None:
