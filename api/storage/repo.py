@@ -420,8 +420,11 @@ def list_hypotheses(
     return [_hypothesis_json(h) for h in rows], nxt
 
 
+_COMPACT = json.JSONEncoder(separators=(",", ":"))
+
+
 def _hypothesis_json(h: Any) -> str:
-    head = json.dumps(
+    head = _COMPACT.encode(
         {
             "id": h.id,
             "key": h.key,
@@ -437,8 +440,7 @@ def _hypothesis_json(h: Any) -> str:
             "n_evidence": h.n_evidence,
             "version": h.version,
             "updated_at": iso(h.updated_at),
-        },
-        separators=(",", ":"),
+        }
     )
     return f'{head[:-1]},"validation":{h.validation_text}}}'
 
