@@ -348,7 +348,8 @@ def scene_ruleset(s: Session, scene_id: int) -> tuple[bool, str | None]:
     return (False, None) if row is None else (True, row[0])
 
 
-def hypothesis_dict(h: Any) -> dict[str, Any]:
+def _hypothesis_fields(h: Any) -> dict[str, Any]:
+    """The fields of a hypothesis item but ``validation`` and ``updated_at``."""
     return {
         "id": h.id,
         "key": h.key,
@@ -361,9 +362,15 @@ def hypothesis_dict(h: Any) -> dict[str, Any]:
         "prior": h.prior,
         "state": h.state,
         "rule": h.rule,
-        "validation": h.validation,
         "n_evidence": h.n_evidence,
         "version": h.version,
+    }
+
+
+def hypothesis_dict(h: Hypothesis) -> dict[str, Any]:
+    return {
+        **_hypothesis_fields(h),
+        "validation": h.validation,
         "updated_at": utc(h.updated_at),
     }
 
@@ -424,24 +431,7 @@ _COMPACT = json.JSONEncoder(separators=(",", ":"))
 
 
 def _hypothesis_json(h: Any) -> str:
-    head = _COMPACT.encode(
-        {
-            "id": h.id,
-            "key": h.key,
-            "scene": h.scene_id,
-            "affordance": h.affordance,
-            "class": h.class_,
-            "primitive": h.primitive,
-            "shape": h.shape,
-            "confidence": h.confidence,
-            "prior": h.prior,
-            "state": h.state,
-            "rule": h.rule,
-            "n_evidence": h.n_evidence,
-            "version": h.version,
-            "updated_at": iso(h.updated_at),
-        }
-    )
+    head = _COMPACT.encode({**_hypothesis_fields(h), "updated_at": iso(h.updated_at)})
     return f'{head[:-1]},"validation":{h.validation_text}}}'
 
 
