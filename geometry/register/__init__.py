@@ -13,11 +13,13 @@
 Importing this package imports open3d.
 """
 
+from typing import Any
+
 from ._cloud import RegisterInputError
 from .frames import fuse_registered, register_frames, subsample_frames
 from .fusion import fuse_tsdf, fuse_voxels, write_ply
 from .global_ import GlobalRegistration, global_register
-from .odometry import FrameStatus, LoopClosure, OdometryConfig, OdometryResult, rgbd_odometry
+from .odometry import FrameStatus, LoopClosure, OdometryParams, OdometryResult, rgbd_odometry
 from .trajectory import (
     AteResult,
     RpeResult,
@@ -35,7 +37,7 @@ __all__ = [
     "FrameStatus",
     "GlobalRegistration",
     "LoopClosure",
-    "OdometryConfig",
+    "OdometryParams",
     "OdometryResult",
     "RegisterInputError",
     "RpeResult",
@@ -55,3 +57,11 @@ __all__ = [
     "write_ply",
     "write_tum",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    if name == "OdometryConfig":  # deprecated: odometry warns and hands out OdometryParams
+        from . import odometry
+
+        return getattr(odometry, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
