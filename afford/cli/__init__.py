@@ -31,6 +31,7 @@ COMMANDS = (
     "oac",
     "test",
     "experiment",
+    "serve",
 )
 """Modules of :mod:`afford.cli` that each add one command (or a group of them)."""
 
