@@ -22,7 +22,17 @@ from . import problems
 from .deps import Service
 from .errors import ServiceConfigError
 from .jobs import JobRunner
-from .routers import health, hypotheses, jobs, oacs, ontology, rulesets, scenes, validations
+from .routers import (
+    health,
+    hypotheses,
+    jobs,
+    oacs,
+    ontology,
+    rulesets,
+    scenes,
+    validations,
+    viewer,
+)
 from .rules import RuleRegistry
 from .schemas import ProblemOut
 from .settings import Settings
@@ -102,6 +112,7 @@ def create_app(settings: Settings) -> FastAPI:
     problems.install(app)
     for module in (health, scenes, jobs, hypotheses, validations, oacs, rulesets, ontology):
         app.include_router(module.router, prefix="/v1")
+    app.include_router(viewer.router)  # GET /: the viewer page
     _add_problem_schema(app)
     return app
 
