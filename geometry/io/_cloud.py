@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["CloudData", "colors_from_columns", "unpack_rgb"]
+__all__ = ["CloudData", "colors_from_columns", "points_from_columns", "typed_column", "unpack_rgb"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -65,8 +65,54 @@ def unpack_rgb(packed: np.ndarray) -> npt.NDArray[np.uint8]:
 def colors_from_columns(cols: np.ndarray) -> npt.NDArray[np.uint8]:
     """(N, 3) colour columns in 0..255 or 0..1 (floats) -> uint8 RGB."""
     raw = np.asarray(cols)
-    c = raw.astype(np.float64)
+    with np.errstate(invalid="ignore"):  # a signalling NaN sets FE_INVALID when widened
+        c = raw.astype(np.float64)
     finite = c[np.isfinite(c)]
     if raw.dtype.kind == "f" and finite.size and finite.max() <= 1.0:
         c = c * 255.0
     return np.clip(np.rint(np.nan_to_num(c)), 0, 255).astype(np.uint8)
+
+
+def points_from_columns(*columns: np.ndarray) -> npt.NDArray[np.float64]:
+    """(N,) x, y, z columns (any numeric dtype) -> (N, 3) float64, non-finite rows all NaN.
+
+    A signalling NaN in float32 data (a flipped bit can make one) raises the FPU's invalid
+    flag when widened, which numpy reports as a RuntimeWarning; it is an invalid point like any
+    other NaN, so the flag is ignored for this one cast.
+    """
+    with np.errstate(invalid="ignore"):
+        xyz = np.stack(columns, axis=-1).astype(np.float64)
+    bad = ~np.isfinite(xyz).all(axis=-1)
+    if bad.any():
+        xyz[bad] = np.nan
+    return xyz
+
+
+def typed_column(path, values: np.ndarray, dtype: np.dtype, *, name: str, what: str) -> np.ndarray:
+    """Float64 values parsed from text -> the file's declared ``dtype``, refusing misfits.
+
+    Integers must be finite, whole and within ``dtype``'s range (a cast would wrap them or
+    warn); floats must be NaN / inf or within its range (a cast would overflow with a warning).
+    Raises `SceneReadError` naming the field and the first point that does not fit.
+    """
+    from ._errors import SceneReadError
+
+    dtype = np.dtype(dtype)
+    with np.errstate(invalid="ignore"):
+        if dtype.kind == "f":
+            ok = ~np.isfinite(values) | (np.abs(values) <= np.finfo(dtype).max)
+        else:
+            info = np.iinfo(dtype)
+            ok = np.isfinite(values) & (values >= info.min) & (values <= info.max)
+            ok &= values == np.round(values)
+    if not ok.all():
+        flat_ok = ok.reshape(len(values), -1)
+        first = int(np.flatnonzero(~flat_ok.all(axis=1))[0])
+        bad = values.reshape(len(values), -1)[first][~flat_ok[first]][0]
+        raise SceneReadError(
+            path,
+            f"{what} point {first}: field {name!r} holds {bad:g}, which does not fit its type "
+            f"{dtype.name}",
+            field=name,
+        )
+    return values.astype(dtype)

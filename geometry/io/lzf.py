@@ -20,7 +20,10 @@ from __future__ import annotations
 
 from afford.errors import AffordError
 
-__all__ = ["LZFError", "lzf_decompress"]
+__all__ = ["MAX_RATIO", "LZFError", "lzf_decompress"]
+
+MAX_RATIO = 88
+"""Largest expansion of an LZF stream: a 3-byte back reference yields at most 264 bytes."""
 
 
 class LZFError(AffordError):
@@ -51,6 +54,11 @@ def lzf_decompress(data: bytes | bytearray | memoryview, expected_size: int) -> 
     """
     src = bytes(data)
     n_in = len(src)
+    if not 0 <= expected_size <= MAX_RATIO * n_in:  # refused before allocating the output
+        raise LZFError(
+            f"{n_in} compressed bytes cannot expand to {expected_size} (LZF expands at most "
+            f"{MAX_RATIO}x)"
+        )
     out = bytearray(expected_size)
     ip = 0
     op = 0

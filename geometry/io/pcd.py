@@ -12,9 +12,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ._cloud import CloudData, unpack_rgb
+from ._cloud import CloudData, points_from_columns, typed_column, unpack_rgb
 from ._errors import SceneReadError
-from .lzf import LZFError, lzf_decompress
+from .lzf import MAX_RATIO, LZFError, lzf_decompress
 
 __all__ = ["read_pcd"]
 
@@ -88,6 +88,36 @@ def _header_ints(path: Path, values, lines, key: str, n: int | None = None) -> l
     return ints
 
 
+def _header_int(path: Path, values, lines, key: str) -> int:
+    """The single non-negative integer of a WIDTH / HEIGHT / POINTS line."""
+    (value,) = _header_ints(path, values, lines, key, 1)
+    if value < 0:
+        raise SceneReadError(
+            path, f"PCD {key} must be >= 0, got {value}", line=lines[key], field=key
+        )
+    return value
+
+
+def _viewpoint(path: Path, values, lines) -> list[float] | None:
+    """VIEWPOINT tx ty tz qw qx qy qz: seven finite numbers, or None when absent."""
+    tokens = values.get("VIEWPOINT")
+    if tokens is None:
+        return None
+    try:
+        vp = [float(t) for t in tokens]
+    except ValueError:
+        vp = []
+    if len(vp) != 7 or not np.isfinite(vp).all():
+        raise SceneReadError(
+            path,
+            f"PCD VIEWPOINT must be 7 finite numbers 'tx ty tz qw qx qy qz', got "
+            f"{' '.join(tokens)!r}",
+            line=lines["VIEWPOINT"],
+            field="VIEWPOINT",
+        )
+    return vp
+
+
 def read_pcd(path: str | Path) -> CloudData:
     """Read a PCD file (PCL point cloud data, versions 0.6/0.7).
 
@@ -137,12 +167,12 @@ def read_pcd(path: str | Path) -> CloudData:
         if "COUNT" in values
         else [1] * n_fields
     )
-    width = _header_ints(path, values, lines, "WIDTH")[0] if values.get("WIDTH") else None
-    if width is None:
+    if "WIDTH" not in values:
         raise SceneReadError(path, "PCD header has no WIDTH line", field="WIDTH")
-    height = _header_ints(path, values, lines, "HEIGHT")[0] if values.get("HEIGHT") else 1
+    width = _header_int(path, values, lines, "WIDTH")
+    height = _header_int(path, values, lines, "HEIGHT") if "HEIGHT" in values else 1
     if "POINTS" in values:
-        n_points = _header_ints(path, values, lines, "POINTS")[0]
+        n_points = _header_int(path, values, lines, "POINTS")
         if n_points != width * height:
             raise SceneReadError(
                 path,
@@ -152,8 +182,6 @@ def read_pcd(path: str | Path) -> CloudData:
             )
     else:
         n_points = width * height
-    if n_points < 0 or width < 0 or height < 0:
-        raise SceneReadError(path, "PCD WIDTH/HEIGHT/POINTS must be >= 0", field="POINTS")
     encoding = (values["DATA"] or [""])[0].lower()
     if encoding not in _ENCODINGS:
         raise SceneReadError(
@@ -175,9 +203,12 @@ def read_pcd(path: str | Path) -> CloudData:
                 line=lines["TYPE"],
                 field=name,
             )
-        if count < 1:
+        if not 1 <= count <= len(blob):  # an element takes at least a byte of the file
             raise SceneReadError(
-                path, f"PCD field {name!r} has COUNT {count}", line=lines.get("COUNT"), field=name
+                path,
+                f"PCD field {name!r} has COUNT {count}, expected 1 to {len(blob)} (the file size)",
+                line=lines.get("COUNT"),
+                field="COUNT",
             )
         key = name
         if key in seen:
@@ -196,6 +227,8 @@ def read_pcd(path: str | Path) -> CloudData:
                 field="FIELDS",
             )
 
+    _check_size(path, blob, data_start, dtype, n_points, encoding, lines)
+    viewpoint = _viewpoint(path, values, lines)
     columns: dict[str, np.ndarray]
     if encoding == "binary":
         need = n_points * dtype.itemsize
@@ -215,10 +248,7 @@ def read_pcd(path: str | Path) -> CloudData:
     else:
         columns = _read_ascii(path, blob, data_start, dtype, n_points, lines)
 
-    xyz = np.stack([columns["x"], columns["y"], columns["z"]], axis=1).astype(np.float64)
-    bad = ~np.isfinite(xyz).all(axis=1)
-    if bad.any():
-        xyz[bad] = np.nan
+    xyz = points_from_columns(columns["x"], columns["y"], columns["z"])
     colors = None
     extra: dict[str, np.ndarray] = {}
     for key in dtype.names:
@@ -229,7 +259,6 @@ def read_pcd(path: str | Path) -> CloudData:
             colors = unpack_rgb(col)
             continue
         extra[key] = np.ascontiguousarray(col)
-    viewpoint = values.get("VIEWPOINT")
     meta = {
         "format": "pcd",
         "encoding": encoding,
@@ -238,9 +267,33 @@ def read_pcd(path: str | Path) -> CloudData:
         "width": width,
         "height": height,
         "organized": height > 1,
-        "viewpoint": [float(v) for v in viewpoint] if viewpoint else None,
+        "viewpoint": viewpoint,
     }
     return CloudData(points=xyz, colors=colors, fields=extra, meta=meta)
+
+
+def _check_size(path, blob, start, dtype, n_points, encoding, lines) -> None:
+    """Refuse a header that claims more points than the file can hold, before any allocation.
+
+    Binary data needs ``itemsize`` bytes a point, ascii at least 2 a value (a digit and a
+    separator), LZF data at least 1 byte per `MAX_RATIO` uncompressed bytes.
+    """
+    have = len(blob) - start
+    if encoding == "binary":
+        return  # its exact check below says how many bytes are missing
+    if encoding == "ascii":
+        per_point = sum(int(np.prod(dtype.fields[k][0].shape or (1,))) for k in dtype.names)
+        need, what = 2 * per_point * n_points - 1, f"{per_point} values"
+    else:
+        need, what = -(-n_points * dtype.itemsize // MAX_RATIO) + 8, f"{dtype.itemsize} bytes"
+    if need > have:
+        raise SceneReadError(
+            path,
+            f"PCD POINTS {n_points} x {what} cannot fit in the {have} bytes after the header "
+            f"({encoding} data needs at least {need})",
+            line=lines.get("POINTS", lines.get("WIDTH")),
+            field="POINTS",
+        )
 
 
 def _read_compressed(path, blob, start, dtype, n_points, lines) -> dict[str, np.ndarray]:
@@ -321,10 +374,12 @@ def _read_ascii(path, blob, start, dtype, n_points, lines) -> dict[str, np.ndarr
         block = values[:, col : col + k]
         col += k
         base = sub.base if shape else sub
-        if key.lower() in ("rgb", "rgba") and base.kind == "f":
-            block = block.astype(np.float32)  # bits reinterpreted by unpack_rgb
+        if key.lower() in ("rgb", "rgba") and base.kind == "f":  # bits reinterpreted later
+            block = typed_column(path, block, np.float32, name=key, what="PCD ascii data,")
         elif base.kind in "ui":
-            block = block.astype(base.newbyteorder("="))
+            block = typed_column(
+                path, block, base.newbyteorder("="), name=key, what="PCD ascii data,"
+            )
         columns[key] = block.reshape(n_points, *shape) if shape else block[:, 0]
     return columns
 

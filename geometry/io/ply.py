@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ._cloud import CloudData, colors_from_columns
+from ._cloud import CloudData, colors_from_columns, points_from_columns, typed_column
 from ._errors import SceneReadError
 
 __all__ = ["read_ply"]
@@ -85,14 +85,17 @@ def read_ply(path: str | Path) -> CloudData:
             fmt = tokens[1]
         elif key == "element":
             try:
-                elements.append((tokens[1], int(tokens[2]), [], False, lineno))
+                count = int(tokens[2])
             except (IndexError, ValueError):
+                count = -1
+            if count < 0 or len(tokens) != 3:
                 raise SceneReadError(
                     path,
-                    f"PLY element line {raw.strip()!r} needs a name and a count",
+                    f"PLY element line {raw.strip()!r} needs a name and a count >= 0",
                     line=lineno,
                     field="element",
-                ) from None
+                )
+            elements.append((tokens[1], count, [], False, lineno))
         elif key == "property":
             if not elements:
                 raise SceneReadError(path, "PLY property before any element", line=lineno)
@@ -130,7 +133,7 @@ def read_ply(path: str | Path) -> CloudData:
                 line=eline,
                 field=name,
             )
-        offset += n * np.dtype([(p, order + t) for p, t in props]).itemsize
+        offset += n * sum(np.dtype(t).itemsize for _, t in props)
         skip_lines += n
     if vertex is None:
         raise SceneReadError(path, "PLY file has no 'vertex' element", field="vertex")
@@ -167,10 +170,7 @@ def read_ply(path: str | Path) -> CloudData:
         rec = np.frombuffer(blob, dtype=dtype, count=n, offset=offset)
         columns = {p: rec[p] for p in names}
 
-    xyz = np.stack([columns["x"], columns["y"], columns["z"]], axis=1).astype(np.float64)
-    bad = ~np.isfinite(xyz).all(axis=1)
-    if bad.any():
-        xyz[bad] = np.nan
+    xyz = points_from_columns(columns["x"], columns["y"], columns["z"])
     colors = None
     if all(c in columns for c in ("red", "green", "blue")):
         colors = colors_from_columns(
@@ -210,4 +210,7 @@ def _ascii_vertices(path, data: bytes, skip_lines: int, n: int, props, eline) ->
         raise SceneReadError(
             path, "PLY ascii vertex data holds a non-number", field="vertex"
         ) from None
-    return {p: values[:, i].astype(t) for i, (p, t) in enumerate(props)}
+    return {
+        p: typed_column(path, values[:, i], np.dtype(t), name=p, what="PLY ascii vertex data,")
+        for i, (p, t) in enumerate(props)
+    }

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ._cloud import CloudData, colors_from_columns
+from ._cloud import CloudData, colors_from_columns, points_from_columns
 from ._errors import SceneReadError
 
 __all__ = ["read_npy", "read_xyz"]
@@ -40,10 +40,7 @@ def _from_table(path: Path, arr: np.ndarray, fmt: str) -> CloudData:
             path,
             f"expected an N x 3 (xyz) or N x 6 (xyz rgb) table, got shape {arr.shape}",
         )
-    xyz = arr[:, :3].astype(np.float64)
-    bad = ~np.isfinite(xyz).all(axis=1)
-    if bad.any():
-        xyz[bad] = np.nan
+    xyz = points_from_columns(arr[:, 0], arr[:, 1], arr[:, 2])
     colors = colors_from_columns(arr[:, 3:6]) if arr.shape[1] == 6 else None
     return CloudData(points=xyz, colors=colors, meta={"format": fmt, "columns": int(arr.shape[1])})
 
@@ -87,6 +84,32 @@ def read_xyz(path: str | Path) -> CloudData:
     return _from_table(path, arr, "xyz")
 
 
+def _check_npy_header(path: Path) -> None:
+    """Refuse an ``.npy`` header whose shape needs more bytes than the file has (before numpy
+    allocates them) or that is not an ``.npy`` header at all."""
+    try:
+        with path.open("rb") as fh:
+            version = np.lib.format.read_magic(fh)
+            if version == (1, 0):
+                shape, _, dtype = np.lib.format.read_array_header_1_0(fh)
+            else:
+                shape, _, dtype = np.lib.format.read_array_header_2_0(fh)
+            data_start = fh.tell()
+        size = path.stat().st_size
+    except Exception as exc:  # ValueError, SyntaxError, TokenError, OSError... on bad headers
+        raise SceneReadError(path, f"not a readable .npy array: {exc}") from None
+    if dtype.hasobject:
+        return  # pickled: np.load refuses it (allow_pickle=False)
+    need = int(np.prod(shape, dtype=object)) * dtype.itemsize
+    if need != size - data_start:
+        raise SceneReadError(
+            path,
+            f".npy header says shape {shape} of {dtype} ({need} bytes), the file holds "
+            f"{size - data_start} bytes of data",
+            field="shape",
+        )
+
+
 def read_npy(path: str | Path) -> CloudData:
     """Read an ``.npy`` array: (N, 3) xyz or (N, 6) xyz + rgb (0..255 or 0..1).
 
@@ -99,9 +122,10 @@ def read_npy(path: str | Path) -> CloudData:
         A pickled object array, a file numpy cannot read, or any other shape.
     """
     path = Path(path)
+    _check_npy_header(path)
     try:
         arr = np.load(path, allow_pickle=False)
-    except (OSError, ValueError, EOFError) as exc:
+    except Exception as exc:  # numpy raises many types (ValueError, TokenError...) on bad headers
         raise SceneReadError(path, f"not a readable .npy array: {exc}") from None
     if isinstance(arr, np.lib.npyio.NpzFile):  # pragma: no cover - .npz is not dispatched here
         raise SceneReadError(path, "an .npz archive, expected a single .npy array")
@@ -109,9 +133,15 @@ def read_npy(path: str | Path) -> CloudData:
         names = arr.dtype.names
         if not {"x", "y", "z"} <= set(names):
             raise SceneReadError(path, f"structured array has no x, y, z fields: {names}")
-        xyz = np.stack([arr["x"], arr["y"], arr["z"]], axis=-1).astype(np.float64).reshape(-1, 3)
-        bad = ~np.isfinite(xyz).all(axis=1)
-        xyz[bad] = np.nan
+        if arr.ndim != 1:
+            raise SceneReadError(path, f"structured array must be 1-D, got shape {arr.shape}")
+        for key in names:
+            sub = arr.dtype[key]
+            if sub.kind not in "fiub" or (key in "xyz" and sub.shape):
+                raise SceneReadError(
+                    path, f"structured field {key!r} has dtype {sub}, expected a number", field=key
+                )
+        xyz = points_from_columns(arr["x"], arr["y"], arr["z"])
         colors = None
         for trio in (("red", "green", "blue"), ("r", "g", "b")):
             if set(trio) <= set(names):
