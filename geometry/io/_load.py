@@ -12,17 +12,16 @@ from ..scene import Scene
 from ..up import resolve_up_info
 from ._cloud import CloudData
 from ._errors import SceneReadError, UnitsError
+from .manifest import (
+    frames_from_manifest,
+    load_manifest,
+    manifest_camera_origins,
+    manifest_entry,
+    up_from_manifest,
+)
 from .pcd import read_pcd
 from .ply import read_ply
-from .rgbd import (
-    DEFAULT_DEPTH_SCALE_M,
-    Intrinsics,
-    RGBDFrames,
-    find_frames,
-    fuse_frames,
-    read_intrinsics,
-    read_pose,
-)
+from .rgbd import RGBDFrames, find_frames, fuse_frames
 from .text import read_npy, read_xyz
 
 __all__ = ["MIN_VALID_POINTS", "SUPPORTED_INPUTS", "load_scene", "read_cloud"]
@@ -94,191 +93,6 @@ def _check_points(path: Path, points: np.ndarray, valid: np.ndarray, *, scale_gi
         )  # fmt: skip
 
 
-def _manifest_up(up_block: Any, key: str | None, fused: bool) -> npt.NDArray[np.float64] | None:
-    """The manifest's up vector when its status is known / estimated, else None."""
-    if not isinstance(up_block, dict):
-        return None
-    status = str(up_block.get("status", "")).lower()
-    if not (status.startswith("known") or status.startswith("estimated")):
-        return None
-    vec = up_block.get("vector_world") if fused else None
-    if vec is None:
-        vec = up_block.get("vector")
-    if vec is None and key is not None and isinstance(up_block.get(key), dict):
-        vec = up_block[key].get("vector")  # per-file vectors (3DMatch pair: src / ref)
-    if vec is None:
-        return None
-    arr = np.asarray(vec, dtype=np.float64).reshape(-1)
-    return arr if arr.shape == (3,) and np.linalg.norm(arr) > 0 else None
-
-
-def _parse_depth_scale(fmt: Any) -> float | None:
-    if not isinstance(fmt, dict) or "depth_scale" not in fmt:
-        return None
-    try:
-        return float(str(fmt["depth_scale"]).split()[0])
-    except ValueError:
-        return None
-
-
-def _parse_invalid(fmt: Any) -> tuple[int, ...] | None:
-    if not isinstance(fmt, dict) or "invalid_values" not in fmt:
-        return None
-    tokens = str(fmt["invalid_values"]).replace(",", " ").replace("and", " ").split()
-    try:
-        return tuple(int(t) for t in tokens)
-    except ValueError:
-        return None
-
-
-def _manifest_intrinsics(block: Any) -> dict[str, float] | None:
-    """fx, fy, cx, cy (and depth scale) from the manifest's intrinsics block, if it has them."""
-    if not isinstance(block, dict):
-        return None
-    for cand in (block, block.get("depth_ir"), block.get("depth")):
-        if isinstance(cand, dict) and all(k in cand for k in ("fx", "fy", "cx", "cy")):
-            out = {k: float(cand[k]) for k in ("fx", "fy", "cx", "cy")}
-            for key in ("depth_scale_m_per_unit", "depth_scale_m"):
-                if key in block:
-                    out["depth_scale_m"] = float(block[key])
-            return out
-    return None
-
-
-def _load_manifest(folder: Path, *, max_frames: int | None) -> dict[str, Any]:
-    import yaml
-
-    mpath = folder / "scene.yaml"
-    loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
-    try:
-        doc = yaml.load(mpath.read_text(encoding="utf-8"), Loader=loader)
-    except yaml.MarkedYAMLError as exc:
-        line = exc.problem_mark.line + 1 if exc.problem_mark is not None else None
-        raise SceneReadError(mpath, f"invalid YAML: {exc.problem}", line=line) from None
-    except (OSError, yaml.YAMLError) as exc:
-        raise SceneReadError(mpath, f"cannot read the manifest: {exc}") from None
-    if not isinstance(doc, dict):
-        raise SceneReadError(mpath, "manifest must be a mapping")
-    files = doc.get("files")
-    if not isinstance(files, list) or not files:
-        raise SceneReadError(mpath, "manifest has no files list", field="files")
-
-    def by_role(role: str) -> list[dict[str, Any]]:
-        out = [f for f in files if isinstance(f, dict) and f.get("role") == role]
-        for f in out:
-            if "path" not in f:
-                raise SceneReadError(mpath, f"a {role} entry has no path", field="files")
-        return sorted(out, key=lambda f: f.get("frame", 0) if f.get("frame") is not None else 0)
-
-    frame = (doc.get("coordinate_frame") or {}).get("name")
-    return {"doc": doc, "path": mpath, "by_role": by_role, "frame": frame}
-
-
-def _manifest_entry(path: Path) -> tuple[dict[str, Any], dict[str, Any]] | None:
-    """The manifest of the file's folder and the file's entry, if the folder has one listing it."""
-    folder = path.parent
-    if not (folder / "scene.yaml").is_file():
-        return None
-    try:
-        man = _load_manifest(folder, max_frames=None)
-    except SceneReadError:
-        return None  # a broken manifest beside a readable file does not stop the file
-    for f in man["by_role"]("cloud"):
-        if (folder / f["path"]).resolve() == path.resolve():
-            return man, f
-    return None
-
-
-def _frames_from_manifest(folder: Path, man: dict[str, Any]) -> RGBDFrames:
-    doc, by_role, mpath = man["doc"], man["by_role"], man["path"]
-    depth = by_role("depth")
-    notes: list[str] = []
-    colour = {f.get("frame", 0): folder / f["path"] for f in by_role("color")}
-    pose = {f.get("frame", 0): folder / f["path"] for f in by_role("pose")}
-    keys = [f.get("frame", 0) for f in depth]
-    depth_paths = tuple(folder / f["path"] for f in depth)
-    for p in depth_paths:
-        if not p.is_file():
-            raise SceneReadError(p, "depth file listed in the manifest is missing")
-    color_paths = tuple(colour.get(k) for k in keys) if colour else None
-    quirk = str((depth[0].get("format") or {}).get("quirk", "")).lower()
-    if color_paths is not None and "not" in quirk and "registered" in quirk:
-        color_paths = None
-        notes.append("colour not used: the manifest says depth and colour are not registered")
-    poses = None
-    if pose:
-        missing = [folder / f["path"] for f, k in zip(depth, keys, strict=True) if k not in pose]
-        if missing:
-            raise SceneReadError(missing[0], "manifest lists poses, but none for this frame")
-        poses = np.stack([read_pose(pose[k]) for k in keys])
-    from .rgbd import _read_image_array
-
-    first = _read_image_array(depth_paths[0])
-    height, width = first.shape[:2]
-    intr = _manifest_intrinsics(doc.get("intrinsics"))
-    scale = (intr or {}).get("depth_scale_m") or _parse_depth_scale(depth[0].get("format"))
-    intr_file = None
-    if intr is None:
-        for f in by_role("intrinsics"):
-            intr_file = folder / f["path"]
-            intrinsics, file_scale = read_intrinsics(intr_file, width=width, height=height)
-            scale = scale or file_scale
-            break
-        else:
-            raise SceneReadError(
-                mpath,
-                "RGB-D scene without intrinsics: the manifest has no fx, fy, cx, cy and "
-                "no role: intrinsics file",
-                field="intrinsics",
-            )
-    else:
-        intrinsics = Intrinsics(
-            fx=intr["fx"], fy=intr["fy"], cx=intr["cx"], cy=intr["cy"], width=width, height=height
-        )
-    if scale is None:
-        scale = DEFAULT_DEPTH_SCALE_M
-        notes.append(f"depth scale not given: assumed {scale} m per unit")
-    invalid = _parse_invalid(depth[0].get("format")) or (0,)
-    source = {"path": str(folder), "manifest": str(mpath), "notes": notes}
-    if intr_file is not None:
-        source["intrinsics_file"] = str(intr_file)
-    return RGBDFrames(
-        depth_paths=depth_paths,
-        color_paths=color_paths,
-        poses=poses,
-        intrinsics=intrinsics,
-        depth_scale_m=float(scale),
-        invalid_values=invalid,
-        source=source,
-    )
-
-
-def _manifest_camera_origins(folder: Path, man: dict[str, Any]) -> npt.NDArray[np.float64] | None:
-    """Sensor positions of a manifest cloud: ``sensor.camera_origins_world``, else the
-    translations of its ``role: pose`` files (camera-to-world), else None (sensor at the origin).
-    """
-    sensor = man["doc"].get("sensor") or {}
-    listed = sensor.get("camera_origins_world") if isinstance(sensor, dict) else None
-    if listed:
-        try:
-            origins = np.asarray(listed, dtype=np.float64).reshape(-1, 3)
-        except (TypeError, ValueError):
-            raise SceneReadError(
-                man["path"],
-                "sensor.camera_origins_world must be a list of [x, y, z] triples",
-                field="sensor.camera_origins_world",
-            ) from None
-        if np.isfinite(origins).all():
-            return origins
-        raise SceneReadError(
-            man["path"], "non-finite camera origin", field="sensor.camera_origins_world"
-        )
-    poses = man["by_role"]("pose")
-    if poses:
-        return np.stack([read_pose(folder / f["path"])[:3, 3] for f in poses])
-    return None
-
-
 def _concat_clouds(paths: list[Path]) -> tuple[CloudData, list[dict[str, Any]]]:
     clouds = [read_cloud(p) for p in paths]
     metas = [dict(c.meta, path=str(p), n_points=c.n_points) for c, p in
@@ -306,10 +120,10 @@ def load_frames(path: str | Path, *, max_frames: int | None = None) -> RGBDFrame
     if not path.is_dir():
         return None
     if (path / "scene.yaml").is_file():
-        man = _load_manifest(path, max_frames=max_frames)
+        man = load_manifest(path, max_frames=max_frames)
         if man["by_role"]("cloud") or not man["by_role"]("depth"):
             return None
-        return _frames_from_manifest(path, man).head(max_frames)
+        return frames_from_manifest(path, man).head(max_frames)
     return find_frames(path).head(max_frames)
 
 
@@ -375,7 +189,7 @@ def load_scene(
 
     if path.is_dir():
         man = (
-            _load_manifest(path, max_frames=max_frames) if (path / "scene.yaml").is_file() else None
+            load_manifest(path, max_frames=max_frames) if (path / "scene.yaml").is_file() else None
         )
         if man is not None:
             frame = man["frame"]
@@ -392,12 +206,12 @@ def load_scene(
                         "unless the manifest says they share one"
                     )
                 source["files"] = metas
-                cloud_cameras = _manifest_camera_origins(path, man)
+                cloud_cameras = manifest_camera_origins(path, man)
                 key = paths[0].stem
-                manifest_up = _manifest_up(man["doc"].get("up_direction"), key, fused=False)
+                manifest_up = up_from_manifest(man["doc"].get("up_direction"), key, fused=False)
             elif man["by_role"]("depth"):
-                rgbd = _frames_from_manifest(path, man).head(max_frames)
-                manifest_up = _manifest_up(
+                rgbd = frames_from_manifest(path, man).head(max_frames)
+                manifest_up = up_from_manifest(
                     man["doc"].get("up_direction"), None, fused=rgbd.poses is not None
                 )
                 if rgbd.poses is not None and manifest_up is not None:
@@ -420,13 +234,13 @@ def load_scene(
     else:
         cloud = read_cloud(path)
         source["files"] = [dict(cloud.meta, path=str(path), n_points=cloud.n_points)]
-        entry = _manifest_entry(path)
+        entry = manifest_entry(path)
         if entry is not None:  # a file of a manifest folder: take its frame and up from there
             man, _ = entry
             frame = man["frame"]
             source["manifest"] = str(man["path"])
-            cloud_cameras = _manifest_camera_origins(path.parent, man)
-            manifest_up = _manifest_up(man["doc"].get("up_direction"), path.stem, fused=False)
+            cloud_cameras = manifest_camera_origins(path.parent, man)
+            manifest_up = up_from_manifest(man["doc"].get("up_direction"), path.stem, fused=False)
 
     if rgbd is not None:
         if rgbd.poses is None and len(rgbd) > 1:
