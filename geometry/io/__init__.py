@@ -24,7 +24,7 @@ from .rgbd import (
     read_pose,
     voxel_filter,
 )
-from .text import read_npy, read_xyz
+from .text import parse_columns, read_bin, read_npy, read_xyz
 
 __all__ = [
     "DEFAULT_DEPTH_SCALE_M",
@@ -42,6 +42,8 @@ __all__ = [
     "load_frames",
     "load_scene",
     "lzf_decompress",
+    "parse_columns",
+    "read_bin",
     "read_cloud",
     "read_color",
     "read_depth",

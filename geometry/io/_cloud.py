@@ -7,7 +7,18 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["CloudData", "colors_from_columns", "points_from_columns", "typed_column", "unpack_rgb"]
+__all__ = [
+    "MAX_COORD_M",
+    "CloudData",
+    "colors_from_columns",
+    "points_from_columns",
+    "typed_column",
+    "unpack_rgb",
+]
+
+MAX_COORD_M = 1e4
+"""A coordinate or depth beyond this many metres is corrupt data, not a scene (any unit: the
+cloud readers check it after ``scale``)."""
 
 
 @dataclass(frozen=True, eq=False)

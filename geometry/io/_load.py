@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -10,7 +11,7 @@ import numpy.typing as npt
 
 from ..scene import Scene
 from ..up import resolve_up_info
-from ._cloud import CloudData
+from ._cloud import MAX_COORD_M, CloudData
 from ._errors import SceneReadError, UnitsError
 from .manifest import (
     frames_from_manifest,
@@ -22,16 +23,17 @@ from .manifest import (
 from .pcd import read_pcd
 from .ply import read_ply
 from .rgbd import RGBDFrames, find_frames, fuse_frames
-from .text import read_npy, read_xyz
+from .text import parse_columns, read_bin, read_npy, read_xyz
 
-__all__ = ["MIN_VALID_POINTS", "SUPPORTED_INPUTS", "load_scene", "read_cloud"]
+__all__ = ["MAX_COORD_M", "MIN_VALID_POINTS", "SUPPORTED_INPUTS", "load_scene", "read_cloud"]
 
 MIN_VALID_POINTS = 3
 """Fewer valid points than this is not a scene."""
 
 SUPPORTED_INPUTS = (
     "cloud files .ply (ascii/binary), .pcd (ascii/binary/binary_compressed), .xyz/.txt (N x 3 or "
-    "N x 6), .npy (N x 3 or N x 6); a folder with a scene.yaml manifest; a folder of RGB-D frames "
+    "N x 6), .npy (N x 3 or N x 6), .bin (raw float32, with --columns); a folder with a "
+    "scene.yaml manifest; a folder of RGB-D frames "
     "(*depth*.png/.tiff + camera-intrinsics.txt or intrinsics.json/yaml, optional *.pose.txt)"
 )
 
@@ -42,6 +44,7 @@ _READERS = {
     ".txt": read_xyz,
     ".csv": read_xyz,
     ".npy": read_npy,
+    ".bin": read_bin,
 }
 
 # Millimetre detection (robust: far outliers such as the sewer pipes' z = -65.535 m don't count).
@@ -49,8 +52,9 @@ _MM_SPREAD = 50.0  # median distance of valid points from their median, in file 
 _MM_ABS = 100.0  # median distance from the origin, in file units
 
 
-def read_cloud(path: str | Path) -> CloudData:
-    """Read one cloud file by its extension (see `SUPPORTED_INPUTS`)."""
+def read_cloud(path: str | Path, *, columns=None) -> CloudData:
+    """Read one cloud file by its extension (see `SUPPORTED_INPUTS`); ``columns`` is the
+    column layout of a raw ``.bin`` file (see `afford.geometry.io.text.read_bin`)."""
     path = Path(path)
     reader = _READERS.get(path.suffix.lower())
     if reader is None:
@@ -60,6 +64,13 @@ def read_cloud(path: str | Path) -> CloudData:
         )
     if not path.is_file():
         raise SceneReadError(path, "file not found")
+    if reader is read_bin:
+        return read_bin(path, columns=columns)
+    if columns is not None:
+        raise SceneReadError(
+            path, f"columns apply to raw .bin files only; a {path.suffix} file names its own",
+            field="columns",
+        )  # fmt: skip
     return reader(path)
 
 
@@ -75,6 +86,9 @@ def _check_points(path: Path, points: np.ndarray, valid: np.ndarray, *, scale_gi
             f"{n_valid} valid point{'s' if n_valid != 1 else ''} of {n}, need at least "
             f"{MIN_VALID_POINTS}",
         )
+    # unscaled coordinates may be millimetres (the units check below says so): first only
+    # refuse what is out of range even then, and keep the median norms from overflowing
+    _check_range(path, points, limit=MAX_COORD_M if scale_given else MAX_COORD_M * 1000)
     idx = np.flatnonzero(valid)
     if idx.size > 200_000:  # robust statistics need no more than a regular subsample
         idx = idx[:: idx.size // 200_000]
@@ -91,10 +105,33 @@ def _check_points(path: Path, points: np.ndarray, valid: np.ndarray, *, scale_gi
             "--scale 0.001 (scale=0.001)" + ("" if spread > _MM_SPREAD else
             ", or --scale 1 if they are metres far from the origin"),
         )  # fmt: skip
+    _check_range(path, points, limit=MAX_COORD_M)
 
 
-def _concat_clouds(paths: list[Path]) -> tuple[CloudData, list[dict[str, Any]]]:
-    clouds = [read_cloud(p) for p in paths]
+def _check_range(path: Path, points: np.ndarray, *, limit: float) -> None:
+    """Refuse a coordinate beyond ``limit`` (NaN rows are invalid points, not errors)."""
+    with np.errstate(invalid="ignore"):
+        big = np.abs(points) > limit
+    if big.any():
+        i, j = (int(k[0]) for k in np.nonzero(big))
+        axis = "xyz"[j]
+        raise SceneReadError(
+            path,
+            f"point {i}: {axis} = {points[i, j]:.4g} m is beyond +-{MAX_COORD_M:g} m, larger "
+            "than any scene (corrupt data, or a wrong --scale)",
+            field=axis,
+        )
+
+
+def _entry_columns(entry: dict[str, Any], mpath: Path, given: Any) -> Any:
+    """The column layout of a manifest's file entry (``columns:``), else the one given."""
+    if "columns" not in entry:
+        return given
+    return parse_columns(entry["columns"], path=mpath, field="files[].columns")
+
+
+def _concat_clouds(paths: list[Path], columns: list[Any]) -> tuple[CloudData, list[dict[str, Any]]]:
+    clouds = [read_cloud(p, columns=c) for p, c in zip(paths, columns, strict=True)]
     metas = [dict(c.meta, path=str(p), n_points=c.n_points) for c, p in
              zip(clouds, paths, strict=True)]  # fmt: skip
     if len(clouds) == 1:
@@ -134,6 +171,7 @@ def load_scene(
     scale: float | None = None,
     max_frames: int | None = None,
     voxel_m: float | None = None,
+    columns: str | Sequence[str] | None = None,
 ) -> Scene:
     """Load a scene from a cloud file, a manifest folder or a folder of RGB-D frames.
 
@@ -156,6 +194,11 @@ def load_scene(
         Use at most this many frames (clouds or depth images) of a sequence.
     voxel_m : float, optional
         Voxel-filter fused RGB-D frames at this size (clouds are never filtered).
+    columns : str or sequence of str, optional
+        Column layout of raw ``.bin`` files (``"x,y,z,intensity"``; see
+        `afford.geometry.io.text.read_bin`); a manifest's file entry may give its own
+        (``columns:``), which wins. Other formats name their columns: giving it for one is
+        an error.
 
     Returns
     -------
@@ -198,7 +241,8 @@ def load_scene(
             if clouds:
                 sel = clouds[:max_frames] if max_frames else clouds
                 paths = [path / f["path"] for f in sel]
-                cloud, metas = _concat_clouds(paths)
+                layouts = [_entry_columns(f, man["path"], columns) for f in sel]
+                cloud, metas = _concat_clouds(paths, layouts)
                 if len(paths) > 1:
                     notes.append(
                         f"{len(paths)} clouds concatenated in manifest order "
@@ -208,11 +252,16 @@ def load_scene(
                 source["files"] = metas
                 cloud_cameras = manifest_camera_origins(path, man)
                 key = paths[0].stem
-                manifest_up = up_from_manifest(man["doc"].get("up_direction"), key, fused=False)
+                manifest_up = up_from_manifest(
+                    man["doc"].get("up_direction"), key, fused=False, mpath=man["path"]
+                )
             elif man["by_role"]("depth"):
                 rgbd = frames_from_manifest(path, man).head(max_frames)
                 manifest_up = up_from_manifest(
-                    man["doc"].get("up_direction"), None, fused=rgbd.poses is not None
+                    man["doc"].get("up_direction"),
+                    None,
+                    fused=rgbd.poses is not None,
+                    mpath=man["path"],
                 )
                 if rgbd.poses is not None and manifest_up is not None:
                     blk = man["doc"].get("up_direction") or {}
@@ -232,15 +281,20 @@ def load_scene(
                     path, f"folder holds no scene ({exc.message}); supported: {SUPPORTED_INPUTS}"
                 ) from None
     else:
-        cloud = read_cloud(path)
-        source["files"] = [dict(cloud.meta, path=str(path), n_points=cloud.n_points)]
         entry = manifest_entry(path)
+        layout = columns
+        if entry is not None and path.suffix.lower() == ".bin":
+            layout = _entry_columns(entry[1], entry[0]["path"], columns)
+        cloud = read_cloud(path, columns=layout)
+        source["files"] = [dict(cloud.meta, path=str(path), n_points=cloud.n_points)]
         if entry is not None:  # a file of a manifest folder: take its frame and up from there
             man, _ = entry
             frame = man["frame"]
             source["manifest"] = str(man["path"])
             cloud_cameras = manifest_camera_origins(path.parent, man)
-            manifest_up = up_from_manifest(man["doc"].get("up_direction"), path.stem, fused=False)
+            manifest_up = up_from_manifest(
+                man["doc"].get("up_direction"), path.stem, fused=False, mpath=man["path"]
+            )
 
     if rgbd is not None:
         if rgbd.poses is None and len(rgbd) > 1:

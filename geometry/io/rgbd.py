@@ -25,6 +25,7 @@ import numpy.typing as npt
 
 from ..scene import Scene
 from ..voxel import voxel_downsample
+from ._cloud import MAX_COORD_M
 from ._errors import SceneReadError
 
 __all__ = [
@@ -176,8 +177,10 @@ def read_depth(
         Depth in metres; NaN where the raw value is invalid, non-finite or not positive.
     """
     path = Path(path)
-    if not depth_scale_m > 0:
-        raise SceneReadError(path, f"depth scale must be > 0 m per unit, got {depth_scale_m}")
+    if not 0 < depth_scale_m < MAX_COORD_M:
+        raise SceneReadError(
+            path, f"depth scale must be > 0 and < {MAX_COORD_M:g} m per unit, got {depth_scale_m}"
+        )
     raw = _read_image_array(path)
     if raw.ndim == 3 and raw.shape[2] == 1:
         raw = raw[:, :, 0]
@@ -190,8 +193,17 @@ def read_depth(
     invalid = ~np.isfinite(raw) if raw.dtype.kind == "f" else np.zeros(raw.shape, dtype=bool)
     if invalid_values:
         invalid |= np.isin(raw, np.asarray(invalid_values))
-    depth = raw.astype(np.float32) * np.float32(depth_scale_m)
-    invalid |= ~(depth > 0)
+    with np.errstate(invalid="ignore", over="ignore"):  # NaN / huge values: checked just below
+        depth = raw.astype(np.float32) * np.float32(depth_scale_m)
+        invalid |= ~(depth > 0)
+        far = ~invalid & (depth > MAX_COORD_M)
+    if far.any():
+        v, u = (int(k[0]) for k in np.nonzero(far))
+        raise SceneReadError(
+            path,
+            f"pixel (row {v}, column {u}): depth {depth[v, u]:.4g} m is beyond {MAX_COORD_M:g} m "
+            "(corrupt image, or a wrong depth scale)",
+        )
     depth[invalid] = np.nan
     return depth
 
@@ -250,6 +262,7 @@ def backproject(depth_m: npt.ArrayLike, intrinsics: Intrinsics) -> npt.NDArray[n
 
 # ----------------------------------------------------------------------------- intrinsics/poses
 _XML_TAG = r"<{tag}>\s*([^<]+?)\s*</{tag}>"
+_MAX_IMAGE_SIDE = 100_000  # pixels; a camera model claiming more is corrupt
 
 
 def _xml_value(text: str, tag: str) -> float | None:
@@ -340,15 +353,40 @@ def read_intrinsics(
                 )
     except SceneReadError:
         raise
-    except (ValueError, TypeError, KeyError) as exc:
-        raise SceneReadError(path, f"cannot read the camera model: {exc}") from None
+    except (ValueError, TypeError, KeyError, OverflowError, RecursionError) as exc:
+        raise SceneReadError(path, f"cannot read the camera model: {exc}"[:300]) from None
     if None in (fx, fy, cx, cy):
         raise SceneReadError(path, "camera model lacks one of fx, fy, cx, cy")
+    if not all(np.isfinite([fx, fy, cx, cy])):
+        raise SceneReadError(path, f"camera model is not finite: fx={fx} fy={fy} cx={cx} cy={cy}")
     if not (fx > 0 and fy > 0):
         raise SceneReadError(path, f"focal lengths must be > 0, got fx={fx}, fy={fy}")
+    if scale is not None and not (np.isfinite(scale) and scale > 0):
+        raise SceneReadError(
+            path, f"depth scale must be a number > 0, got {scale}", field="depth_scale"
+        )
     if width is None or height is None:
         raise SceneReadError(path, "image size unknown: give width and height")
+    for key, value in (("width", width), ("height", height)):
+        if not 0 < value <= _MAX_IMAGE_SIDE:
+            raise SceneReadError(
+                path, f"image {key} must be 1 to {_MAX_IMAGE_SIDE} px, got {value}", field=key
+            )
     return Intrinsics(float(fx), float(fy), float(cx), float(cy), int(width), int(height)), scale
+
+
+def intrinsics_for_image(path: Path, *, width: int, height: int) -> tuple[Intrinsics, float | None]:
+    """`read_intrinsics` for frames of ``width`` x ``height`` px: a camera model that states
+    another size is refused (before anything is allocated for it)."""
+    intrinsics, scale = read_intrinsics(path, width=width, height=height)
+    if (intrinsics.width, intrinsics.height) != (width, height):
+        raise SceneReadError(
+            path,
+            f"camera model is for {intrinsics.width} x {intrinsics.height} px, the depth images "
+            f"are {width} x {height} px",
+            field="width" if intrinsics.width != width else "height",
+        )
+    return intrinsics, scale
 
 
 def read_pose(path: str | Path) -> npt.NDArray[np.float64]:
@@ -362,6 +400,11 @@ def read_pose(path: str | Path) -> npt.NDArray[np.float64]:
         raise SceneReadError(path, f"a pose is a 4 x 4 matrix, got shape {T.shape}")
     if not np.isfinite(T).all():
         raise SceneReadError(path, "pose has non-finite entries (tracking lost?)")
+    if np.abs(T[:3, 3]).max() > MAX_COORD_M:
+        raise SceneReadError(
+            path,
+            f"pose translation {T[:3, 3].tolist()} is beyond {MAX_COORD_M:g} m (corrupt pose?)",
+        )
     R = T[:3, :3]
     if np.abs(R.T @ R - np.eye(3)).max() > 1e-3 or np.abs(T[3] - [0, 0, 0, 1]).max() > 1e-9:
         raise SceneReadError(path, "pose is not a rigid transform (rotation not orthonormal)")
@@ -454,7 +497,7 @@ def find_frames(folder: str | Path) -> RGBDFrames:
             "RGB-D frames need intrinsics: add camera-intrinsics.txt (3 x 3) or "
             "intrinsics.json/yaml with fx, fy, cx, cy, depth_scale",
         )
-    intrinsics, scale = read_intrinsics(intr_path, width=width, height=height)
+    intrinsics, scale = intrinsics_for_image(intr_path, width=width, height=height)
     if scale is None:
         scale = DEFAULT_DEPTH_SCALE_M
         notes.append(f"depth scale not given: assumed {scale} m per unit (uint16 millimetres)")

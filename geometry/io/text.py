@@ -1,4 +1,5 @@
-"""Plain arrays: ``.xyz`` / ``.txt`` text (N x 3 or N x 6, whitespace or comma) and ``.npy``."""
+"""Plain arrays: ``.xyz`` / ``.txt`` text (N x 3 or N x 6, whitespace or comma), ``.npy`` and raw
+little-endian float32 ``.bin`` (KITTI, mmdetection3d demo data) with a given column layout."""
 
 from __future__ import annotations
 
@@ -10,7 +11,9 @@ import numpy as np
 from ._cloud import CloudData, colors_from_columns, points_from_columns
 from ._errors import SceneReadError
 
-__all__ = ["read_npy", "read_xyz"]
+__all__ = ["parse_columns", "read_bin", "read_npy", "read_xyz"]
+
+_COLOR_NAMES = (("r", "g", "b"), ("red", "green", "blue"))
 
 
 def _first_bad_line(path: Path, delimiter: str | None) -> tuple[int | None, str]:
@@ -143,13 +146,13 @@ def read_npy(path: str | Path) -> CloudData:
                 )
         xyz = points_from_columns(arr["x"], arr["y"], arr["z"])
         colors = None
-        for trio in (("red", "green", "blue"), ("r", "g", "b")):
+        for trio in _COLOR_NAMES[::-1]:  # red green blue first
             if set(trio) <= set(names):
                 colors = colors_from_columns(
                     np.stack([arr[c] for c in trio], axis=-1).reshape(-1, 3)
                 )
                 break
-        used = {"x", "y", "z", "red", "green", "blue", "r", "g", "b"}
+        used = {"x", "y", "z", *_COLOR_NAMES[0], *_COLOR_NAMES[1]}
         fields = {
             k: np.ascontiguousarray(arr[k]).reshape(len(xyz), *arr.dtype[k].shape)
             for k in names
@@ -159,3 +162,92 @@ def read_npy(path: str | Path) -> CloudData:
     if arr.dtype.kind not in "fiu":
         raise SceneReadError(path, f"expected a numeric array, got dtype {arr.dtype}")
     return _from_table(path, arr, "npy")
+
+
+def parse_columns(spec, *, path: str | Path, field: str = "columns") -> tuple[str, ...]:
+    """A column layout ``"x,y,z,intensity"`` (or a list of names) -> validated names.
+
+    Names are letters, digits and ``_``; ``_`` alone is padding (skipped, may repeat); ``x``,
+    ``y``, ``z`` are required; other names may not repeat. Raises `SceneReadError` naming
+    ``path`` and ``field``.
+    """
+    if isinstance(spec, str):
+        names = tuple(t.strip() for t in spec.split(","))
+    elif isinstance(spec, (list, tuple)) and all(isinstance(t, str) for t in spec):
+        names = tuple(t.strip() for t in spec)
+    else:
+        raise SceneReadError(
+            path, f"columns must be names like x,y,z,intensity, got {spec!r}"[:200], field=field
+        )
+    bad = [
+        n for n in names if not (n.replace("_", "a").isascii() and n.replace("_", "a").isalnum())
+    ]
+    named = [n for n in names if n != "_"]
+    missing = [a for a in "xyz" if a not in names]
+    if bad or missing or len(set(named)) != len(named):
+        why = (
+            f"bad name {bad[0]!r}" if bad else f"no {missing[0]!r}" if missing
+            else "a name repeats"
+        )  # fmt: skip
+        raise SceneReadError(
+            path,
+            f"columns {','.join(names)!r}: {why} (expected names like x,y,z,r,g,b or "
+            "x,y,z,intensity)",
+            field=field,
+        )
+    return names
+
+
+def read_bin(path: str | Path, *, columns=None) -> CloudData:
+    """Read a raw point file: little-endian float32 rows, one column per name in ``columns``.
+
+    Parameters
+    ----------
+    path : str or Path
+        A ``.bin`` file (KITTI velodyne scans are ``x,y,z,intensity``); no header, so the layout
+        must be given.
+    columns : str or sequence of str
+        The column names in file order (see `parse_columns`): ``x``, ``y``, ``z`` required;
+        ``r,g,b`` or ``red,green,blue`` become colours (0..255, or 0..1); ``_`` is padding;
+        every other column goes to ``fields``.
+
+    Raises
+    ------
+    SceneReadError
+        No column layout given, or a file size that is not a whole number of rows.
+    """
+    path = Path(path)
+    if columns is None:
+        raise SceneReadError(
+            path,
+            "a raw .bin point file does not say its columns: pass --columns x,y,z,... "
+            "(columns=...), or give columns: in the manifest's file entry",
+            field="columns",
+        )
+    names = parse_columns(columns, path=path)
+    try:
+        blob = path.read_bytes()
+    except OSError as exc:
+        raise SceneReadError(path, f"cannot read: {exc.strerror or exc}") from None
+    row = 4 * len(names)
+    if len(blob) % row:
+        raise SceneReadError(
+            path,
+            f"file size {len(blob)} bytes is not a multiple of the row size {row} bytes "
+            f"({len(names)} float32 columns {','.join(names)}): wrong --columns, or a "
+            "truncated file",
+            field="columns",
+        )
+    table = np.frombuffer(blob, dtype="<f4").reshape(-1, len(names))
+    col = {n: table[:, i] for i, n in enumerate(names) if n != "_"}
+    xyz = points_from_columns(col["x"], col["y"], col["z"])
+    colors = None
+    used = {"x", "y", "z"}
+    for trio in _COLOR_NAMES:
+        if set(trio) <= set(col):
+            colors = colors_from_columns(np.stack([col[c] for c in trio], axis=1))
+            used |= set(trio)
+            break
+    fields = {n: np.ascontiguousarray(c) for n, c in col.items() if n not in used}
+    meta = {"format": "bin", "columns": list(names)}
+    return CloudData(points=xyz, colors=colors, fields=fields, meta=meta)

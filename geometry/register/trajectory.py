@@ -14,6 +14,7 @@ Conventions
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -21,6 +22,8 @@ import numpy as np
 import numpy.typing as npt
 from afford.errors import AffordError
 from scipy.spatial.transform import Rotation
+
+from ..io._cloud import MAX_COORD_M as _MAX_COORD_M
 
 __all__ = [
     "AteResult",
@@ -105,9 +108,11 @@ def read_tum(path: str | Path) -> tuple[npt.NDArray[np.float64], Poses]:
     """
     path = Path(path)
     try:
-        text = path.read_text()
+        text = path.read_text(encoding="utf-8")
     except OSError as exc:
         raise TrajectoryFormatError(f"{path}: cannot read ({exc.strerror})") from None
+    except UnicodeDecodeError as exc:
+        raise TrajectoryFormatError(f"{path}: not UTF-8 text (byte {exc.start})") from None
     rows = []
     for lineno, line in enumerate(text.splitlines(), start=1):
         s = line.split("#", 1)[0].replace(",", " ").split()
@@ -123,9 +128,18 @@ def read_tum(path: str | Path) -> tuple[npt.NDArray[np.float64], Poses]:
             raise TrajectoryFormatError(
                 f"{path}:{lineno}: not a number in {line.strip()!r}"
             ) from None
-        qn = float(np.linalg.norm(vals[4:8]))
-        if not np.isfinite(vals).all() or qn < 1e-9:
-            raise TrajectoryFormatError(f"{path}:{lineno}: non-finite value or zero quaternion")
+        if not np.isfinite(vals).all():
+            raise TrajectoryFormatError(f"{path}:{lineno}: non-finite value in {line.strip()!r}")
+        if max(abs(v) for v in vals[1:4]) > _MAX_COORD_M:
+            raise TrajectoryFormatError(
+                f"{path}:{lineno}: position beyond {_MAX_COORD_M:g} m (corrupt trajectory?)"
+            )
+        qn = math.hypot(*vals[4:8])  # no overflow for huge components, unlike a sum of squares
+        if not 1e-6 < qn < 1e6:
+            raise TrajectoryFormatError(
+                f"{path}:{lineno}: quaternion qx qy qz qw has norm {qn:.3g}, not a rotation "
+                "(a zero quaternion?)"
+            )
         rows.append(vals)
     return poses_from_tum_rows(np.array(rows).reshape(-1, 8))
 
