@@ -195,17 +195,19 @@ def _with_up(scene: Scene, up: str | tuple[float, float, float] | None) -> Scene
     return dataclasses.replace(scene, up=vec / np.linalg.norm(vec), up_source="given")
 
 
-def _load(path: Path, *, up, scale, progress) -> Scene:
+def _load(path: Path, *, up, scale, columns, progress) -> Scene:
     """Load a scene; RGB-D frames without camera poses are registered first (afford register)."""
     from afford.geometry.io import SceneReadError, load_frames, load_scene
 
     frames = load_frames(path) if path.is_dir() else None
     if frames is None or frames.poses is not None or len(frames) < 2:
-        return load_scene(path, up=up, scale=scale)
+        return load_scene(path, up=up, scale=scale, columns=columns)
     if scale is not None:
         raise SceneReadError(
             path, "scale applies to cloud files; depth frames carry their own depth scale"
         )
+    if columns is not None:
+        raise SceneReadError(path, "columns apply to raw .bin cloud files, not to depth frames")
     from afford.geometry.register import fuse_registered, register_frames
 
     n = len(frames)
@@ -235,6 +237,7 @@ def run_extract(
     *,
     up: UpArg = None,
     scale: float | None = None,
+    columns: str | Sequence[str] | None = None,
     seed: int = 0,
     rules: str | os.PathLike[str] | Any | None = None,
     params: ExtractParams | Mapping[str, Any] | None = None,
@@ -256,6 +259,9 @@ def run_extract(
         estimates it from the dominant horizontal support plane, a vector is used as given.
     scale : float, optional
         Factor from file units to metres (0.001 for millimetres); only with a path.
+    columns : str or sequence of str, optional
+        Column layout of a raw little-endian float32 ``.bin`` cloud, e.g. ``"x,y,z,intensity"``
+        (see :func:`afford.geometry.io.load_scene`); only with a path.
     seed : int
         RANSAC seed; the same seed gives the same output.
     rules : path or rule set, optional
@@ -342,10 +348,12 @@ def run_extract(
     report("load", 0.0)
     t0 = time.perf_counter()
     if isinstance(scene, (str, os.PathLike)):
-        loaded = _load(Path(scene), up=up_arg, scale=scale, progress=report)
+        loaded = _load(Path(scene), up=up_arg, scale=scale, columns=columns, progress=report)
     else:
         if scale is not None:
             raise AffordError("scale applies when reading a file; this scene is already loaded")
+        if columns is not None:
+            raise AffordError("columns apply when reading a file; this scene is already loaded")
         loaded = _with_up(scene, up_arg)
     timings["load"] = time.perf_counter() - t0
     report("load", 1.0)

@@ -33,7 +33,8 @@ def register(subparsers: Any) -> None:
         description=(
             "Load SCENE, extract typed primitives (planes, cylinders, spheres) with Algorithm 1 "
             "and write the afford.extract/1 JSON, per-point labels and a figure. SCENE is a cloud "
-            "file (.ply, .pcd, .xyz/.txt, .npy with N x 3 or N x 6) or a folder with a scene.yaml "
+            "file (.ply, .pcd, .xyz/.txt, .npy with N x 3 or N x 6, raw float32 .bin with "
+            "--columns) or a folder with a scene.yaml "
             "manifest (also for RGB-D frames). Without --json a summary table is printed."
         ),
         formatter_class=HelpFormatter,
@@ -94,6 +95,13 @@ def register(subparsers: Any) -> None:
         default=None,
         metavar="S",
         help="file units to metres, e.g. 0.001 for a cloud in millimetres",
+    )
+    p.add_argument(
+        "--columns",
+        metavar="X,Y,Z,...",
+        default=None,
+        help="column layout of a raw little-endian float32 .bin cloud, e.g. x,y,z,intensity "
+        "(KITTI) or x,y,z,r,g,b; a manifest's file entry may give its own (columns:)",
     )
     rules = p.add_mutually_exclusive_group()
     rules.add_argument(
@@ -245,6 +253,7 @@ def run(args: argparse.Namespace) -> int:
                 args.scene,
                 up=args.up,
                 scale=args.scale,
+                columns=args.columns,
                 seed=args.seed,
                 rules=rules_path,
                 params=overrides or None,

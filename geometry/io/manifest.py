@@ -14,7 +14,14 @@ import numpy as np
 import numpy.typing as npt
 
 from ._errors import SceneReadError
-from .rgbd import DEFAULT_DEPTH_SCALE_M, Intrinsics, RGBDFrames, intrinsics_for_image, read_pose
+from .rgbd import (
+    DEFAULT_DEPTH_SCALE_M,
+    Intrinsics,
+    RGBDFrames,
+    check_camera_model,
+    intrinsics_for_image,
+    read_pose,
+)
 
 __all__ = [
     "frames_from_manifest",
@@ -105,9 +112,7 @@ def _manifest_intrinsics(block: Any, mpath: Path) -> dict[str, float] | None:
         if isinstance(cand, dict) and all(k in cand for k in ("fx", "fy", "cx", "cy")):
             at = f"intrinsics.{sub + '.' if sub else ''}"
             out = {k: _number(mpath, cand, k, at + k) for k in ("fx", "fy", "cx", "cy")}
-            for k in ("fx", "fy"):
-                if out[k] <= 0:
-                    raise SceneReadError(mpath, f"{at}{k} must be > 0, got {out[k]}", field=at + k)
+            check_camera_model(mpath, **out, field_prefix=at)
             for key in ("depth_scale_m_per_unit", "depth_scale_m"):
                 if key in block:
                     out["depth_scale_m"] = _number(mpath, block, key, f"intrinsics.{key}")

@@ -263,6 +263,7 @@ def backproject(depth_m: npt.ArrayLike, intrinsics: Intrinsics) -> npt.NDArray[n
 # ----------------------------------------------------------------------------- intrinsics/poses
 _XML_TAG = r"<{tag}>\s*([^<]+?)\s*</{tag}>"
 _MAX_IMAGE_SIDE = 100_000  # pixels; a camera model claiming more is corrupt
+_FOCAL_RANGE_PX = (1e-3, 1e6)
 
 
 def _xml_value(text: str, tag: str) -> float | None:
@@ -302,7 +303,15 @@ def read_intrinsics(
             else:
                 import yaml
 
-                doc = yaml.safe_load(text)
+                try:
+                    doc = yaml.safe_load(text)
+                except yaml.YAMLError as exc:  # not a ValueError
+                    mark = getattr(exc, "problem_mark", None)
+                    raise SceneReadError(
+                        path,
+                        f"invalid YAML: {getattr(exc, 'problem', None) or exc}",
+                        line=None if mark is None else mark.line + 1,
+                    ) from None
             if not isinstance(doc, dict):
                 raise SceneReadError(path, "intrinsics file must hold a mapping")
             if "intrinsic_matrix" in doc:
@@ -357,10 +366,7 @@ def read_intrinsics(
         raise SceneReadError(path, f"cannot read the camera model: {exc}"[:300]) from None
     if None in (fx, fy, cx, cy):
         raise SceneReadError(path, "camera model lacks one of fx, fy, cx, cy")
-    if not all(np.isfinite([fx, fy, cx, cy])):
-        raise SceneReadError(path, f"camera model is not finite: fx={fx} fy={fy} cx={cx} cy={cy}")
-    if not (fx > 0 and fy > 0):
-        raise SceneReadError(path, f"focal lengths must be > 0, got fx={fx}, fy={fy}")
+    check_camera_model(path, fx=fx, fy=fy, cx=cx, cy=cy)
     if scale is not None and not (np.isfinite(scale) and scale > 0):
         raise SceneReadError(
             path, f"depth scale must be a number > 0, got {scale}", field="depth_scale"
@@ -373,6 +379,23 @@ def read_intrinsics(
                 path, f"image {key} must be 1 to {_MAX_IMAGE_SIDE} px, got {value}", field=key
             )
     return Intrinsics(float(fx), float(fy), float(cx), float(cy), int(width), int(height)), scale
+
+
+def check_camera_model(path: Path, *, fx, fy, cx, cy, field_prefix: str = "") -> None:
+    """Refuse a pinhole model out of any sane range (pixels): focal lengths
+    `_FOCAL_RANGE_PX`, principal point within +-`_FOCAL_RANGE_PX[1]` (beyond, the rays
+    overflow in the back-projection)."""
+    lo, hi = _FOCAL_RANGE_PX
+    for key, value in (("fx", fx), ("fy", fy), ("cx", cx), ("cy", cy)):
+        ok = lo <= value <= hi if key in ("fx", "fy") else abs(value) <= hi
+        if not ok:  # NaN fails both tests
+            want = f"{lo:g} to {hi:g} px" if key in ("fx", "fy") else f"within +-{hi:g} px"
+            raise SceneReadError(
+                path,
+                f"camera model {field_prefix}{key} = {value} is not {want} (fx={fx} fy={fy} "
+                f"cx={cx} cy={cy})",
+                field=field_prefix + key,
+            )
 
 
 def intrinsics_for_image(path: Path, *, width: int, height: int) -> tuple[Intrinsics, float | None]:
@@ -393,11 +416,20 @@ def read_pose(path: str | Path) -> npt.NDArray[np.float64]:
     """Read a 4 x 4 camera-to-world pose (whitespace text); rejects non-rigid or non-finite ones."""
     path = Path(path)
     try:
-        T = np.loadtxt(path, dtype=np.float64, ndmin=2)
-    except (OSError, ValueError) as exc:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
         raise SceneReadError(path, f"cannot read the pose: {exc}") from None
-    if T.shape != (4, 4):
-        raise SceneReadError(path, f"a pose is a 4 x 4 matrix, got shape {T.shape}")
+    rows = [ln.split("#", 1)[0].split() for ln in text.splitlines()]
+    rows = [r for r in rows if r]
+    if len(rows) != 4 or any(len(r) != 4 for r in rows):
+        shape = " / ".join(str(len(r)) for r in rows) or "no"
+        raise SceneReadError(
+            path, f"a pose is a 4 x 4 matrix, got {len(rows)} rows of {shape} values"
+        )
+    try:
+        T = np.array([[float(v) for v in r] for r in rows])
+    except ValueError as exc:
+        raise SceneReadError(path, f"cannot read the pose: {exc}") from None
     if not np.isfinite(T).all():
         raise SceneReadError(path, "pose has non-finite entries (tracking lost?)")
     if np.abs(T[:3, 3]).max() > MAX_COORD_M:
