@@ -1,8 +1,9 @@
 """Scene input: cloud files (PCD, PLY, XYZ/TXT, NPY), manifest folders and RGB-D frames.
 
 `load_scene` is the entry point; it returns an `afford.geometry.scene.Scene`. Bad input raises
-`SceneReadError` (a `ValueError`) whose message is one line ``"<path>:<line>: <message>"``;
-clouds in millimetres raise its subclass `UnitsError`.
+`SceneReadError` (an `afford.errors.AffordError`) whose message is one line
+``"<path>: line <line> (<field>): <message>"``; clouds in millimetres raise its subclass
+`UnitsError`.
 """
 
 from ._cloud import CloudData, unpack_rgb

@@ -12,8 +12,10 @@ __all__ = ["SceneReadError", "UnitsError"]
 class SceneReadError(AffordError):
     """An input that cannot be read as a scene.
 
-    ``str(err)`` is one line, ``"<path>:<line>: <message>"`` (``"<path>: <message>"`` when the
-    line is unknown); ``path``, ``line``, ``field`` and ``message`` stay available as attributes.
+    ``str(err)`` is one line, ``"<path>: line <line> (<field>): <message>"``, e.g.
+    ``scan.pcd: line 7 (VIEWPOINT): PCD VIEWPOINT must be 7 finite numbers ...``; the line part
+    is left out when unknown, the field part when unknown or when the message already names it.
+    ``path``, ``line``, ``field`` and ``message`` stay available as attributes.
 
     Parameters
     ----------
@@ -42,7 +44,9 @@ class SceneReadError(AffordError):
         super().__init__(self.__str__())
 
     def __str__(self) -> str:
-        where = self.path if self.line is None else f"{self.path}:{self.line}"
+        where = self.path if self.line is None else f"{self.path}: line {self.line}"
+        if self.field and self.field not in self.message:
+            where += f" ({self.field})"
         return f"{where}: {self.message}"
 
     def __reduce__(self):  # keep keyword-only arguments through pickling

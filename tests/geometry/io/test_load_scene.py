@@ -149,7 +149,7 @@ def test_error_pickles_with_fields():
     import pickle
 
     err = SceneReadError("a.pcd", "bad\nthing", line=3, field="POINTS")
-    assert str(err) == "a.pcd:3: bad thing"
+    assert str(err) == "a.pcd: line 3 (POINTS): bad thing"
     back = pickle.loads(pickle.dumps(err))
     assert (back.path, back.line, back.field, str(back)) == ("a.pcd", 3, "POINTS", str(err))
     assert str(SceneReadError("a.pcd", "x")) == "a.pcd: x"

@@ -70,7 +70,7 @@ def test_points_differ_from_width_height(tmp_path):
     path = write_pcd(tmp_path / "p.pcd", _xyz_cols(), header_override={"POINTS": "11"})
     with pytest.raises(SceneReadError, match="POINTS 11 differs") as err:
         read_pcd(path)
-    assert err.value.line == 10 and f"{path}:10:" in str(err.value)
+    assert err.value.line == 10 and f"{path}: line 10:" in str(err.value)
 
 
 @pytest.mark.parametrize("encoding", ["ascii", "binary"])
