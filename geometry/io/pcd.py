@@ -83,7 +83,11 @@ def _header_ints(path: Path, values, lines, key: str, n: int | None = None) -> l
         ) from None
     if n is not None and len(ints) != n:
         raise SceneReadError(
-            path, f"PCD {key} has {len(ints)} entries, FIELDS has {n}", line=lines[key], field=key
+            path,
+            f"PCD {key} has {len(ints)} entries, "
+            + (f"FIELDS has {n}" if key in ("SIZE", "COUNT") else f"expected {n}"),
+            line=lines[key],
+            field=key,
         )
     return ints
 
