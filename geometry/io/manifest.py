@@ -14,14 +14,8 @@ import numpy as np
 import numpy.typing as npt
 
 from ._errors import SceneReadError
-from .rgbd import (
-    DEFAULT_DEPTH_SCALE_M,
-    Intrinsics,
-    RGBDFrames,
-    check_camera_model,
-    intrinsics_for_image,
-    read_pose,
-)
+from .camera import Intrinsics, check_camera_model, intrinsics_for_image, read_pose
+from .rgbd import DEFAULT_DEPTH_SCALE_M, RGBDFrames
 
 __all__ = [
     "frames_from_manifest",
