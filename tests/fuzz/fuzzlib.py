@@ -393,6 +393,15 @@ def _scene_links(scene: str) -> dict[str, bytes | Path]:
     return {p.name: p for p in folder.iterdir() if p.is_file() and p.name != "scene.yaml"}
 
 
+def _camera_target(key: str, name: str, seeds: list[bytes], real: str = "") -> Target:
+    """A camera model file, the only one in a folder with one RGB-D frame."""
+    return Target(
+        key, name, lambda: seeds, _load_folder,
+        folder=lambda: _frames_files(intrinsics=False),
+        real=lambda: _real(real) if real else [],
+    )  # fmt: skip
+
+
 TARGETS: dict[str, Target] = {
     t.key: t
     for t in [
@@ -462,35 +471,19 @@ TARGETS: dict[str, Target] = {
             _load_folder,
             folder=lambda: {k: v for k, v in _frames_files().items() if "depth" not in k},
         ),
-        Target(
+        _camera_target(
             "intrinsics_txt",
             "camera-intrinsics.txt",
-            lambda: [_k_text(), b"30 30 15.5 11.5\n"],
-            _load_folder,
-            folder=lambda: _frames_files(intrinsics=False),
-            real=lambda: _real("sevenscenes_redkitchen/camera-intrinsics.txt"),
+            [_k_text(), b"30 30 15.5 11.5\n"],
+            "sevenscenes_redkitchen/camera-intrinsics.txt",
         ),
-        Target(
-            "intrinsics_json",
-            "intrinsics.json",
-            lambda: [_INTR_JSON, _INTR_O3D],
-            _load_folder,
-            folder=lambda: _frames_files(intrinsics=False),
-        ),
-        Target(
-            "intrinsics_yaml",
-            "intrinsics.yaml",
-            lambda: [_INTR_YAML],
-            _load_folder,
-            folder=lambda: _frames_files(intrinsics=False),
-        ),
-        Target(
+        _camera_target("intrinsics_json", "intrinsics.json", [_INTR_JSON, _INTR_O3D]),
+        _camera_target("intrinsics_yaml", "intrinsics.yaml", [_INTR_YAML]),
+        _camera_target(
             "intrinsics_xml",
             "calib_params.xml",
-            lambda: [_INTR_XML_OPENCV, _INTR_XML_PCL],
-            _load_folder,
-            folder=lambda: _frames_files(intrinsics=False),
-            real=lambda: _real("cape_tunnel/calib_params.xml"),
+            [_INTR_XML_OPENCV, _INTR_XML_PCL],
+            "cape_tunnel/calib_params.xml",
         ),
         Target(
             "pose",
