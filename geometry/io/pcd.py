@@ -357,7 +357,7 @@ def _read_ascii(path, blob, start, dtype, n_points, lines) -> dict[str, np.ndarr
         raise SceneReadError(
             path,
             f"PCD POINTS says {n_points} points of {per_point} values, the ascii data has "
-            f"{len(tokens)} values ({len(tokens) / max(per_point, 1):.0f} points)",
+            f"{len(tokens)} values ({len(tokens) // max(per_point, 1)} whole points)",
             line=lines.get("POINTS"),
             field="POINTS",
         )
