@@ -2,17 +2,20 @@
 
 The targets and mutations are those of the test suite (``tests/fuzz/fuzzlib.py``), with many
 more examples: hypothesis draws a seed file (generated, or recorded under ``../shared/scenes``
-when present) and 1-3 mutations, and each mutant is read with warnings turned into errors. A
-mutant that raises anything but afford's own error (or whose error does not name the file), or
-emits a warning, is a *crash*; crashes are grouped into *sites* (exception type + the innermost
-frame in afford's code) and the smallest mutant of each site is written to ``--out``.
+when present) and 1-3 mutations, and each mutant is read with warnings and log records
+recorded. A mutant that raises anything but afford's own error (or one that does not name the
+file in one line) is a *crash*; one that emits a warning or a WARNING log record (even one a
+reader then catches) a *leaked warning*. Both are grouped into *sites* (type + the innermost
+frame in afford's code, or where the warning was emitted) and the smallest mutant of each site
+is written to ``--out``.
 
 Each line: ``target``, ``mutants``, ``seconds``, ``mutants_per_s``, ``loaded`` (mutants that
-still loaded), ``rejected`` (afford errors), ``crash_sites`` and ``leaked_warnings`` (sites that
-were a warning), ``sites`` (site -> count and the smallest mutant's file).
+still loaded), ``rejected`` (afford errors), ``crash_sites``, ``leaked_warnings`` (sites that
+were a warning), ``sites`` (site -> count, message and the smallest mutant's file).
 
 Run: ``nice -n 10 .venv/bin/python bench/fuzz.py [--examples 10000] [--targets pcd_ascii,...]
-[--out /tmp/afford-fuzz]``. Every crash it finds becomes a regression test in ``tests/fuzz``.
+[--out /tmp/afford-fuzz]``. Every crash it finds becomes a regression test in
+``tests/fuzz/test_regressions.py``.
 """
 
 from __future__ import annotations
@@ -28,7 +31,15 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "tests" / "fuzz"))
 
-from fuzzlib import MUTATIONS, TARGETS, apply_mutations, prepare, run_mutant, seeds_of  # noqa: E402
+from fuzzlib import (  # noqa: E402
+    MUTATIONS,
+    TARGETS,
+    LeakedWarning,
+    apply_mutations,
+    prepare,
+    run_mutant,
+    seeds_of,
+)
 from hypothesis import HealthCheck, Phase, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
@@ -75,8 +86,10 @@ def campaign(key: str, examples: int, root: Path, out: Path) -> dict:
             site = _site(exc)
             if isinstance(exc, AssertionError):
                 site = f"AssertionError ({str(exc)[:60]}) at {_site(exc).split(' at ')[-1]}"
+            elif isinstance(exc, LeakedWarning):
+                site = f"{exc.category} at {exc.site.replace(str(REPO) + '/', '')}"
             rec = sites.setdefault(
-                site, {"count": 0, "warning": isinstance(exc, Warning), "index": len(sites)}
+                site, {"count": 0, "warning": isinstance(exc, LeakedWarning), "index": len(sites)}
             )
             rec["count"] += 1
             if "size" not in rec or len(data) < rec["size"]:

@@ -277,6 +277,8 @@ def load_scene(
             try:
                 rgbd = find_frames(path).head(max_frames)
             except SceneReadError as exc:
+                if Path(exc.path) != path:  # about one of its files (a corrupt image...)
+                    raise
                 raise SceneReadError(
                     path, f"folder holds no scene ({exc.message}); supported: {SUPPORTED_INPUTS}"
                 ) from None

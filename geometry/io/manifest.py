@@ -15,6 +15,7 @@ import numpy.typing as npt
 
 from ._errors import SceneReadError
 from .camera import Intrinsics, check_camera_model, intrinsics_for_image, read_pose
+from .images import read_depth_raw
 from .rgbd import DEFAULT_DEPTH_SCALE_M, RGBDFrames
 
 __all__ = [
@@ -213,10 +214,7 @@ def frames_from_manifest(folder: Path, man: dict[str, Any]) -> RGBDFrames:
         if missing:
             raise SceneReadError(missing[0], "manifest lists poses, but none for this frame")
         poses = np.stack([read_pose(pose[k]) for k in keys])
-    from .rgbd import _read_image_array
-
-    first = _read_image_array(depth_paths[0])
-    height, width = first.shape[:2]
+    height, width = read_depth_raw(depth_paths[0]).shape
     intr = _manifest_intrinsics(doc.get("intrinsics"), mpath)
     scale = (intr or {}).get("depth_scale_m") or _parse_depth_scale(fmt)
     intr_file = None

@@ -12,6 +12,7 @@ error naming the file; no warning is emitted.
 from __future__ import annotations
 
 import json
+import logging
 import sys
 import warnings
 from collections.abc import Callable
@@ -216,6 +217,17 @@ def _depth_png() -> bytes:
     d[0, 0] = 0
     buf = io.BytesIO()
     Image.fromarray(d).save(buf, format="PNG")
+    return buf.getvalue()
+
+
+def _depth_tiff() -> bytes:
+    import io
+
+    import tifffile
+    from PIL import Image
+
+    buf = io.BytesIO()
+    tifffile.imwrite(buf, np.asarray(Image.open(io.BytesIO(_depth_png()))))
     return buf.getvalue()
 
 
@@ -465,6 +477,14 @@ TARGETS: dict[str, Target] = {
             extras={"links": "cape_tunnel"},
         ),
         Target(
+            "depth_tiff",
+            "frame_depth.tiff",
+            lambda: [_depth_tiff()],
+            _load_folder,
+            folder=lambda: {"camera-intrinsics.txt": _k_text()},
+            real=lambda: _real("pcl_grabber_sequence/tiff/frame_20121214T142255.814212_depth.tiff"),
+        ),
+        Target(
             "depth_png",
             "frame-000000.depth.png",
             lambda: [_depth_png()],
@@ -534,24 +554,58 @@ def prepare(key: str, root: Path) -> Path:
     return folder / t.name
 
 
-def run_mutant(key: str, path: Path, data: bytes) -> BaseException | None:
-    """Write ``data`` to ``path`` and read it as target ``key`` with warnings as errors.
+class LeakedWarning(Exception):
+    """A warning (or a log record of level WARNING and up) emitted while reading a mutant: it
+    would reach the user's terminal. ``site`` is ``file:line`` of where it was emitted."""
 
-    Returns the afford error raised (None when it loaded); anything else propagates: a crash
-    (another exception type) or a warning (raised as an exception).
+    def __init__(self, category: str, message: str, filename: str, lineno: int) -> None:
+        self.category, self.site = category, f"{filename}:{lineno}"
+        super().__init__(f"{category}: {message} ({self.site})")
+
+
+class _Records(logging.Handler):
+    def __init__(self) -> None:
+        super().__init__(logging.WARNING)
+        self.records: list[logging.LogRecord] = []
+
+    def emit(self, record: logging.LogRecord) -> None:
+        self.records.append(record)
+
+
+def run_mutant(key: str, path: Path, data: bytes) -> BaseException | None:
+    """Write ``data`` to ``path`` and read it as target ``key``.
+
+    Returns the afford error raised (None when it loaded). Anything else propagates: a crash
+    (another exception type, an error that does not name the file or is not one line), or
+    `LeakedWarning` when the read emitted a warning or logged one, even if the reader caught
+    it (warnings are recorded, not turned into exceptions that a broad ``except`` could hide).
     """
     t = TARGETS[key]
     path.write_bytes(data)
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")
-        try:
-            t.load(path)
-        except AFFORD_ERRORS as exc:
-            if t.names_file:
-                text = str(exc)
-                assert str(path.parent) in text or path.name in text, (
-                    f"error does not name the file: {text}"
-                )
-            assert "\n" not in str(exc), f"error is not one line: {exc!r}"
-            return exc
-    return None
+    handler = _Records()
+    root = logging.getLogger()
+    root.addHandler(handler)
+    try:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            try:
+                t.load(path)
+            except AFFORD_ERRORS as exc:
+                if t.names_file:
+                    text = str(exc)
+                    assert str(path.parent) in text or path.name in text, (
+                        f"error does not name the file: {text}"
+                    )
+                assert "\n" not in str(exc), f"error is not one line: {exc!r}"
+                result: BaseException | None = exc
+            else:
+                result = None
+    finally:
+        root.removeHandler(handler)
+    if caught:
+        w = caught[0]
+        raise LeakedWarning(w.category.__name__, str(w.message), w.filename, w.lineno)
+    if handler.records:
+        r = handler.records[0]
+        raise LeakedWarning(f"log {r.levelname}", r.getMessage(), r.pathname, r.lineno)
+    return result

@@ -332,6 +332,37 @@ def test_depth_beyond_range(tmp_path):
     _raises(tmp_path, r"pixel \(row 0, column 0\): depth .* beyond 10000 m")
 
 
+# A TIFF cut after its tags (found by bench/fuzz.py): tifffile logs "invalid value offset" and
+# reads on; the log line went to the terminal.
+CUT_TIFF = bytes.fromhex(
+    "49492a00080000000e0000010400010000002000000001010400010000001800000002010300010000001000"
+    "00000301030001000000010000000601030001000000010000000e01020014000000b6000000110104000100"
+    "0000000100001501030001000000010000001601040001000000180000001701040001000000000600001a01"
+    "050001000000da0000001b01050001000000e2000000280103000100000001000000310102000c000000ea00"
+    "0000000000007b227368617065223a205b32"
+)
+
+
+def _tiff_frames(tmp_path, blob: bytes):
+    _frames(tmp_path)
+    (tmp_path / "f.depth.png").unlink()
+    (tmp_path / "f_depth.tiff").write_bytes(blob)
+    return tmp_path
+
+
+def test_corrupt_tiff_is_an_error_not_a_log_line(tmp_path, caplog):
+    _raises(_tiff_frames(tmp_path, CUT_TIFF), "cannot read the image|corrupt TIFF")
+    assert not [r for r in caplog.records if r.name == "tifffile"]
+
+
+def test_one_dimensional_depth_image(tmp_path):  # was "not enough values to unpack"
+    import tifffile
+
+    buf = io.BytesIO()
+    tifffile.imwrite(buf, np.zeros(4, np.uint16))
+    _raises(_tiff_frames(tmp_path, buf.getvalue()), r"one channel, this one has shape \(4,\)")
+
+
 # -- TUM trajectories --------------------------------------------------------------------------
 @pytest.mark.parametrize(
     ("text", "match"),
