@@ -62,7 +62,9 @@ def _site(exc: BaseException) -> str:
     return f"{type(exc).__name__} at {where}"
 
 
-def campaign(key: str, examples: int, root: Path, out: Path) -> dict:
+def campaign(key: str, examples: int, root: Path, out: Path, *, every: int = 0) -> dict:
+    """Run ``examples`` mutants of target ``key``; with ``every``, print a ``"partial": true``
+    line every ``every`` mutants (a long campaign stopped early still says what it tried)."""
     path = prepare(key, root)
     seeds = seeds_of(key)
     stats = {"loaded": 0, "rejected": 0, "mutants": 0}
@@ -100,21 +102,27 @@ def campaign(key: str, examples: int, root: Path, out: Path) -> dict:
                 rec["file"] = str(f)
             return
         stats["loaded" if err is None else "rejected"] += 1
+        if every and stats["mutants"] % every == 0 and stats["mutants"] < examples:
+            print(json.dumps(summary(partial=True)), flush=True)
+
+    def summary(*, partial: bool = False) -> dict:
+        dt = time.perf_counter() - t0
+        return {
+            "target": key,
+            **({"partial": True} if partial else {}),
+            "mutants": stats["mutants"],
+            "seconds": round(dt, 1),
+            "mutants_per_s": round(stats["mutants"] / dt, 1),
+            "loaded": stats["loaded"],
+            "rejected": stats["rejected"],
+            "crash_sites": sum(not s["warning"] for s in sites.values()),
+            "leaked_warnings": sum(s["warning"] for s in sites.values()),
+            "sites": sites,
+        }
 
     t0 = time.perf_counter()
     run()
-    dt = time.perf_counter() - t0
-    return {
-        "target": key,
-        "mutants": stats["mutants"],
-        "seconds": round(dt, 1),
-        "mutants_per_s": round(stats["mutants"] / dt, 1),
-        "loaded": stats["loaded"],
-        "rejected": stats["rejected"],
-        "crash_sites": sum(not s["warning"] for s in sites.values()),
-        "leaked_warnings": sum(s["warning"] for s in sites.values()),
-        "sites": sites,
-    }
+    return summary()
 
 
 def main() -> None:
@@ -122,11 +130,15 @@ def main() -> None:
     ap.add_argument("--examples", type=int, default=10_000, help="mutants per target")
     ap.add_argument("--targets", default=",".join(TARGETS), help="comma-separated target names")
     ap.add_argument("--out", type=Path, default=Path(tempfile.gettempdir()) / "afford-fuzz")
+    ap.add_argument(
+        "--report-every", type=int, default=0, metavar="N", help="a partial line every N mutants"
+    )
     args = ap.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory() as d:
         for key in args.targets.split(","):
-            print(json.dumps(campaign(key, args.examples, Path(d), args.out)), flush=True)
+            result = campaign(key, args.examples, Path(d), args.out, every=args.report_every)
+            print(json.dumps(result), flush=True)
 
 
 if __name__ == "__main__":
