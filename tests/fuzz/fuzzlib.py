@@ -21,6 +21,7 @@ from functools import cache
 from pathlib import Path
 
 import numpy as np
+from afford.errors import AffordError
 from hypothesis import strategies as st
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "geometry" / "io"))
@@ -29,15 +30,8 @@ from _io_writers import pack_rgb_float, write_pcd, write_ply
 REPO = Path(__file__).resolve().parents[2]
 SCENES = REPO.parent / "shared" / "scenes"
 
-try:  # the one error base class of afford (the Layout change); the readers' own before it
-    from afford.errors import AffordError as _Base
-
-    AFFORD_ERRORS: tuple[type[BaseException], ...] = (_Base,)
-except ImportError:  # pragma: no cover - before the Layout change
-    from afford.geometry.io import SceneReadError
-    from afford.geometry.register.trajectory import TrajectoryFormatError
-
-    AFFORD_ERRORS = (SceneReadError, TrajectoryFormatError)
+AFFORD_ERRORS: tuple[type[BaseException], ...] = (AffordError,)
+"""What a reader may raise: afford's one error base class, nothing else."""
 
 # ------------------------------------------------------------------------------------ mutations
 GARBAGE = (
