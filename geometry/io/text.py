@@ -91,7 +91,11 @@ def _check_npy_header(path: Path) -> None:
     """Refuse an ``.npy`` header whose shape needs more bytes than the file has (before numpy
     allocates them) or that is not an ``.npy`` header at all."""
     try:
-        with path.open("rb") as fh:
+        with path.open("rb") as fh, warnings.catch_warnings():
+            # numpy parses the header as a Python literal: an escape such as "\\d" in it is a
+            # DeprecationWarning (SyntaxWarning from Python 3.12) on the terminal; refuse instead
+            warnings.simplefilter("error", DeprecationWarning)
+            warnings.simplefilter("error", SyntaxWarning)
             version = np.lib.format.read_magic(fh)
             if version == (1, 0):
                 shape, _, dtype = np.lib.format.read_array_header_1_0(fh)

@@ -178,6 +178,16 @@ def test_npy_header_that_does_not_parse(tmp_path):  # was tokenize.TokenError
     _raises(tmp_path / "scan.npy", r"not a readable \.npy array")
 
 
+def test_npy_header_with_a_backslash_escape(tmp_path):  # found by bench/fuzz.py: a warning
+    blob = _npy_bytes(np.zeros((4, 3), "<f4")).replace(b"'<f4'", b"'<f4\\d'")
+    (tmp_path / "scan.npy").write_bytes(blob)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        with pytest.raises(AffordError, match=r"not a readable \.npy array"):
+            load_scene(tmp_path / "scan.npy", up=(0, 0, 1))
+    assert not caught, [str(w.message) for w in caught]
+
+
 def test_npy_header_claiming_1e9_rows(tmp_path):
     blob = _npy_bytes(np.zeros((4, 3))).replace(b"(4, 3)", b"(1000000000, 3)")
     (tmp_path / "scan.npy").write_bytes(blob)
