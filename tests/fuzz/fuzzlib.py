@@ -511,7 +511,7 @@ TARGETS: dict[str, Target] = {
         Target(
             "rules",
             "table1.aff",
-            lambda: [(REPO / "rules" / "table1.aff").read_bytes()],
+            lambda: [(REPO / "rules" / n).read_bytes() for n in ("table1.aff", "whole_body.aff")],
             _check_rules,
             names_file=False,
         ),
