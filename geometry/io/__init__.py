@@ -1,8 +1,9 @@
 """Scene input: cloud files (PCD, PLY, XYZ/TXT, NPY), manifest folders and RGB-D frames.
 
 `load_scene` is the entry point; it returns an `afford.geometry.scene.Scene`. Bad input raises
-`SceneReadError` (a `ValueError`) whose message is one line ``"<path>:<line>: <message>"``;
-clouds in millimetres raise its subclass `UnitsError`.
+`SceneReadError` (an `afford.errors.AffordError`) whose message is one line
+``"<path>: line <line> (<field>): <message>"``; clouds in millimetres raise its subclass
+`UnitsError`.
 """
 
 from ._cloud import CloudData, unpack_rgb
@@ -24,7 +25,7 @@ from .rgbd import (
     read_pose,
     voxel_filter,
 )
-from .text import read_npy, read_xyz
+from .text import parse_columns, read_bin, read_npy, read_xyz
 
 __all__ = [
     "DEFAULT_DEPTH_SCALE_M",
@@ -42,6 +43,8 @@ __all__ = [
     "load_frames",
     "load_scene",
     "lzf_decompress",
+    "parse_columns",
+    "read_bin",
     "read_cloud",
     "read_color",
     "read_depth",

@@ -15,7 +15,6 @@ and calls `fuse_frames` with them.
 
 from __future__ import annotations
 
-import json
 import re
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -26,6 +25,8 @@ import numpy.typing as npt
 from ..scene import Scene
 from ..voxel import voxel_downsample
 from ._errors import SceneReadError
+from .camera import Intrinsics, intrinsics_for_image, read_intrinsics, read_pose
+from .images import read_color, read_depth, read_depth_raw
 
 __all__ = [
     "DEFAULT_DEPTH_SCALE_M",
@@ -49,44 +50,6 @@ _COLOR_EXT = (".jpg", ".jpeg", ".png", ".tif", ".tiff")
 _DEPTH_TOKEN = re.compile(r"depth", re.IGNORECASE)
 _COLOR_TOKEN = re.compile(r"colou?r|rgb", re.IGNORECASE)
 _POSE_TOKEN = re.compile(r"pose", re.IGNORECASE)
-
-
-@dataclass(frozen=True, slots=True)
-class Intrinsics:
-    """Pinhole camera model of a depth camera (pixels; no distortion).
-
-    Attributes
-    ----------
-    fx, fy : float
-        Focal lengths, pixels.
-    cx, cy : float
-        Principal point, pixels (column, row).
-    width, height : int
-        Image size, pixels.
-    """
-
-    fx: float
-    fy: float
-    cx: float
-    cy: float
-    width: int
-    height: int
-
-    @property
-    def matrix(self) -> npt.NDArray[np.float64]:
-        """The 3 x 3 camera matrix ``K``."""
-        return np.array([[self.fx, 0.0, self.cx], [0.0, self.fy, self.cy], [0.0, 0.0, 1.0]])
-
-    @classmethod
-    def from_matrix(cls, K: npt.ArrayLike, width: int, height: int) -> Intrinsics:
-        """Build from a 3 x 3 camera matrix ``K`` and the image size."""
-        k = np.asarray(K, dtype=np.float64)
-        if k.shape != (3, 3):
-            raise ValueError(f"camera matrix must be 3 x 3, got shape {k.shape}")
-        return cls(
-            fx=float(k[0, 0]), fy=float(k[1, 1]), cx=float(k[0, 2]), cy=float(k[1, 2]),
-            width=int(width), height=int(height),
-        )  # fmt: skip
 
 
 @dataclass(frozen=True, eq=False)
@@ -137,81 +100,6 @@ class RGBDFrames:
 
 
 # --------------------------------------------------------------------------------------- images
-def _read_image_array(path: Path) -> np.ndarray:
-    suffix = path.suffix.lower()
-    try:
-        if suffix in (".tif", ".tiff"):
-            import tifffile
-
-            return np.asarray(tifffile.imread(path))
-        if suffix == ".npy":
-            return np.load(path, allow_pickle=False)
-        from PIL import Image
-
-        with Image.open(path) as img:
-            return np.asarray(img)
-    except FileNotFoundError:
-        raise SceneReadError(path, "file not found") from None
-    except Exception as exc:  # PIL/tifffile raise many types for corrupt files
-        raise SceneReadError(path, f"cannot read the image: {exc}") from None
-
-
-def read_depth(
-    path: str | Path, *, depth_scale_m: float, invalid_values: tuple[int, ...] = (0,)
-) -> npt.NDArray[np.float32]:
-    """Read a depth image in metres.
-
-    Parameters
-    ----------
-    path : str or Path
-        16-bit PNG (Pillow), TIFF (tifffile) or ``.npy``; one channel.
-    depth_scale_m : float, > 0
-        Metres per raw unit (0.001 for millimetres; TUM uses 1/5000). No default on purpose.
-    invalid_values : tuple of int
-        Raw values meaning "no measurement" (0, and 65535 for 7-Scenes).
-
-    Returns
-    -------
-    (H, W) float32
-        Depth in metres; NaN where the raw value is invalid, non-finite or not positive.
-    """
-    path = Path(path)
-    if not depth_scale_m > 0:
-        raise SceneReadError(path, f"depth scale must be > 0 m per unit, got {depth_scale_m}")
-    raw = _read_image_array(path)
-    if raw.ndim == 3 and raw.shape[2] == 1:
-        raw = raw[:, :, 0]
-    if raw.ndim != 2:
-        raise SceneReadError(path, f"a depth image has one channel, this one has shape {raw.shape}")
-    if raw.dtype == np.uint8:
-        raise SceneReadError(path, "8-bit image: depth images are 16-bit (or float)")
-    if raw.dtype.kind not in "uif":
-        raise SceneReadError(path, f"depth image has dtype {raw.dtype}")
-    invalid = ~np.isfinite(raw) if raw.dtype.kind == "f" else np.zeros(raw.shape, dtype=bool)
-    if invalid_values:
-        invalid |= np.isin(raw, np.asarray(invalid_values))
-    depth = raw.astype(np.float32) * np.float32(depth_scale_m)
-    invalid |= ~(depth > 0)
-    depth[invalid] = np.nan
-    return depth
-
-
-def read_color(path: str | Path) -> npt.NDArray[np.uint8]:
-    """Read a colour image as (H, W, 3) uint8 RGB (grey repeated, alpha dropped, 16 bit scaled)."""
-    path = Path(path)
-    arr = _read_image_array(path)
-    if arr.ndim == 2:
-        arr = np.repeat(arr[:, :, None], 3, axis=2)
-    if arr.ndim != 3 or arr.shape[2] not in (3, 4):
-        raise SceneReadError(path, f"a colour image has 3 channels, this one has shape {arr.shape}")
-    arr = arr[:, :, :3]
-    if arr.dtype == np.uint16:
-        arr = (arr >> 8).astype(np.uint8)
-    elif arr.dtype.kind == "f":
-        arr = np.clip(np.rint(arr * (255.0 if np.nanmax(arr) <= 1.0 else 1.0)), 0, 255)
-    return np.ascontiguousarray(arr, dtype=np.uint8)
-
-
 def _rays(intrinsics: Intrinsics) -> npt.NDArray[np.float64]:
     """(H*W, 3) rays ``((u - cx)/fx, (v - cy)/fy, 1)`` in row-major pixel order."""
     u = (np.arange(intrinsics.width, dtype=np.float64) - intrinsics.cx) / intrinsics.fx
@@ -246,126 +134,6 @@ def backproject(depth_m: npt.ArrayLike, intrinsics: Intrinsics) -> npt.NDArray[n
     pts = _rays(intrinsics) * depth.reshape(-1, 1)
     pts[~np.isfinite(depth.reshape(-1))] = np.nan
     return pts
-
-
-# ----------------------------------------------------------------------------- intrinsics/poses
-_XML_TAG = r"<{tag}>\s*([^<]+?)\s*</{tag}>"
-
-
-def _xml_value(text: str, tag: str) -> float | None:
-    m = re.search(_XML_TAG.format(tag=tag), text)
-    return float(m.group(1)) if m else None
-
-
-def read_intrinsics(
-    path: str | Path, *, width: int | None = None, height: int | None = None
-) -> tuple[Intrinsics, float | None]:
-    """Read a camera model file; returns the intrinsics and the depth scale if the file has one.
-
-    Parameters
-    ----------
-    path : str or Path
-        One of: a text 3 x 3 camera matrix (``camera-intrinsics.txt``, 7-Scenes) or four numbers
-        ``fx fy cx cy``; JSON/YAML with ``fx fy cx cy`` (optional ``width height depth_scale``)
-        or Open3D's ``intrinsic_matrix`` (column-major) + ``width``/``height``; an OpenCV
-        FileStorage XML (``IR_intrinsic_params`` preferred for depth, as CAPE's
-        ``calib_params.xml``); a PCL grabber XML (``<depth><focal_length_x>...``,
-        ``z_multiplication_factor``).
-    width, height : int, optional
-        Image size when the file does not give it (taken from the depth images).
-    """
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8", errors="replace")
-    except OSError as exc:
-        raise SceneReadError(path, f"cannot read: {exc.strerror or exc}") from None
-    suffix = path.suffix.lower()
-    scale: float | None = None
-    fx = fy = cx = cy = None
-    try:
-        if suffix in (".json", ".yaml", ".yml"):
-            if suffix == ".json":
-                doc = json.loads(text)
-            else:
-                import yaml
-
-                doc = yaml.safe_load(text)
-            if not isinstance(doc, dict):
-                raise SceneReadError(path, "intrinsics file must hold a mapping")
-            if "intrinsic_matrix" in doc:
-                k = np.asarray(doc["intrinsic_matrix"], dtype=np.float64).reshape(3, 3).T
-                fx, fy, cx, cy = k[0, 0], k[1, 1], k[0, 2], k[1, 2]
-            else:
-                missing = [k for k in ("fx", "fy", "cx", "cy") if k not in doc]
-                if missing:
-                    raise SceneReadError(
-                        path, f"intrinsics file lacks {', '.join(missing)}", field=missing[0]
-                    )
-                fx, fy, cx, cy = (float(doc[k]) for k in ("fx", "fy", "cx", "cy"))
-            width = int(doc.get("width", width) or 0) or width
-            height = int(doc.get("height", height) or 0) or height
-            for key in ("depth_scale_m", "depth_scale_m_per_unit", "depth_scale"):
-                if key in doc:
-                    scale = float(doc[key])
-                    break
-        elif suffix == ".xml":
-            if "focal_length_x" in text:  # PCL grabber
-                block = re.search(r"<depth>(.*?)</depth>", text, re.S)
-                body = block.group(1) if block else text
-                fx, fy = _xml_value(body, "focal_length_x"), _xml_value(body, "focal_length_y")
-                cx, cy = (
-                    _xml_value(body, "principal_point_x"),
-                    _xml_value(body, "principal_point_y"),
-                )
-                scale = _xml_value(body, "z_multiplication_factor")
-            else:  # OpenCV FileStorage
-                mats = dict(
-                    re.findall(r"<(\w*intrinsic\w*)[^>]*>.*?<data>(.*?)</data>", text, re.S)
-                )
-                if not mats:
-                    raise SceneReadError(path, "no *intrinsic* matrix in this XML file")
-                name = next((k for k in mats if re.match(r"(ir|depth)", k, re.I)), next(iter(mats)))
-                k = np.array(mats[name].split(), dtype=np.float64).reshape(3, 3)
-                fx, fy, cx, cy = k[0, 0], k[1, 1], k[0, 2], k[1, 2]
-        else:
-            vals = np.array(text.replace(",", " ").split(), dtype=np.float64)
-            if vals.size == 9:
-                k = vals.reshape(3, 3)
-                fx, fy, cx, cy = k[0, 0], k[1, 1], k[0, 2], k[1, 2]
-            elif vals.size == 4:
-                fx, fy, cx, cy = vals
-            else:
-                raise SceneReadError(
-                    path, f"expected a 3 x 3 camera matrix or fx fy cx cy, got {vals.size} numbers"
-                )
-    except SceneReadError:
-        raise
-    except (ValueError, TypeError, KeyError) as exc:
-        raise SceneReadError(path, f"cannot read the camera model: {exc}") from None
-    if None in (fx, fy, cx, cy):
-        raise SceneReadError(path, "camera model lacks one of fx, fy, cx, cy")
-    if not (fx > 0 and fy > 0):
-        raise SceneReadError(path, f"focal lengths must be > 0, got fx={fx}, fy={fy}")
-    if width is None or height is None:
-        raise SceneReadError(path, "image size unknown: give width and height")
-    return Intrinsics(float(fx), float(fy), float(cx), float(cy), int(width), int(height)), scale
-
-
-def read_pose(path: str | Path) -> npt.NDArray[np.float64]:
-    """Read a 4 x 4 camera-to-world pose (whitespace text); rejects non-rigid or non-finite ones."""
-    path = Path(path)
-    try:
-        T = np.loadtxt(path, dtype=np.float64, ndmin=2)
-    except (OSError, ValueError) as exc:
-        raise SceneReadError(path, f"cannot read the pose: {exc}") from None
-    if T.shape != (4, 4):
-        raise SceneReadError(path, f"a pose is a 4 x 4 matrix, got shape {T.shape}")
-    if not np.isfinite(T).all():
-        raise SceneReadError(path, "pose has non-finite entries (tracking lost?)")
-    R = T[:3, :3]
-    if np.abs(R.T @ R - np.eye(3)).max() > 1e-3 or np.abs(T[3] - [0, 0, 0, 1]).max() > 1e-9:
-        raise SceneReadError(path, "pose is not a rigid transform (rotation not orthonormal)")
-    return T
 
 
 # ------------------------------------------------------------------------------------ discovery
@@ -439,8 +207,8 @@ def find_frames(folder: str | Path) -> RGBDFrames:
             )
         poses = np.stack([read_pose(p) for p in pose_files])
 
-    first = _read_image_array(depth[0])
-    height, width = first.shape[:2]
+    first = read_depth_raw(depth[0])
+    height, width = first.shape
     candidates = [
         folder / n
         for n in ("camera-intrinsics.txt", "intrinsics.json", "intrinsics.yaml", "intrinsics.yml",
@@ -454,7 +222,7 @@ def find_frames(folder: str | Path) -> RGBDFrames:
             "RGB-D frames need intrinsics: add camera-intrinsics.txt (3 x 3) or "
             "intrinsics.json/yaml with fx, fy, cx, cy, depth_scale",
         )
-    intrinsics, scale = read_intrinsics(intr_path, width=width, height=height)
+    intrinsics, scale = intrinsics_for_image(intr_path, width=width, height=height)
     if scale is None:
         scale = DEFAULT_DEPTH_SCALE_M
         notes.append(f"depth scale not given: assumed {scale} m per unit (uint16 millimetres)")
