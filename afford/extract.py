@@ -68,6 +68,9 @@ class ExtractResult:
     placements : dict of str to list, optional
         Per hypothesis id, with a robot and a map: the best floor placements
         (:func:`afford.grasping.placements_of`).
+    reachable_grasp_points : dict of str to list of int, optional
+        Per hypothesis id, with a robot, a map and where it stands: the indices of the
+        primitive's grasp points the hand reaches from there.
     """
 
     scene: Scene
@@ -77,6 +80,7 @@ class ExtractResult:
     rules_path: str | None = None
     grasp_points: dict[int, Any] | None = None
     placements: dict[str, list[dict[str, Any]]] | None = None
+    reachable_grasp_points: dict[str, list[int]] | None = None
 
     @property
     def primitives(self) -> tuple[Any, ...]:
@@ -126,6 +130,8 @@ class ExtractResult:
         doc = h.to_json()
         if self.placements is not None:
             doc["placements"] = self.placements.get(h.id, [])
+        if self.reachable_grasp_points is not None:
+            doc["reachable_grasp_points"] = self.reachable_grasp_points.get(h.id, [])
         return doc
 
 
@@ -246,6 +252,7 @@ def run_extract(
     startup_s: float | None = None,
     robot: str | os.PathLike[str] | Any | None = None,
     reach_map: str | os.PathLike[str] | None = None,
+    robot_base: Sequence[float] | None = None,
 ) -> ExtractResult:
     """Load a scene, extract its primitives (Algorithm 1) and, with rules, its hypotheses.
 
@@ -285,6 +292,10 @@ def run_extract(
     reach_map : path, optional
         A map from ``afford reach build`` for that robot (needs ``robot``): every hypothesis gets
         ``placements``, the best floor poses from which the hand reaches one of its grasp points.
+    robot_base : (x, y, yaw), optional
+        Where the robot stands now (metres and radians of its footprint in the floor frame of
+        ``placements``; needs ``reach_map``): every hypothesis gets ``reachable_grasp_points``,
+        the indices of its primitive's grasp points the hand reaches from there.
 
     Returns
     -------
@@ -329,6 +340,14 @@ def run_extract(
             rules_path = None if rules_path is None else os.fspath(rules_path)
         t_rules_load = time.perf_counter() - t0
     robot_ctx = None
+    if robot_base is not None:
+        base = tuple(float(v) for v in robot_base)
+        if len(base) != 3 or not all(math.isfinite(v) for v in base):
+            raise AffordError(
+                f"robot_base: expected x, y, yaw (3 finite numbers), got {robot_base!r}"
+            )
+        if reach_map is None:
+            raise AffordError("robot_base: where the robot stands needs a reachability map (--map)")
     if reach_map is not None and robot is None:
         raise AffordError(f"{os.fspath(reach_map)}: a reachability map needs a robot (--robot)")
     if robot is not None:
@@ -398,7 +417,7 @@ def run_extract(
         hypotheses = tuple(engine.evaluate(ruleset, extraction.primitives, up=loaded.up))
         timings["rules"] = t_rules_load + time.perf_counter() - t0
         report("rules", 1.0)
-    grasps, placements = None, None
+    grasps, placements, reachable = None, None, None
     if robot_ctx is not None:
         from afford.grasping import floor_frame, grasp_points_of, placements_of
 
@@ -418,6 +437,15 @@ def run_extract(
                         grasps[h.primitive], robot_ctx.reach_map, T_world_floor
                     )
                 placements[h.id] = per_primitive[h.primitive]
+            if robot_base is not None:
+                from afford.grasping import reachable_grasp_points
+
+                reachable = {
+                    h.id: reachable_grasp_points(
+                        grasps[h.primitive], robot_ctx.reach_map, T_world_floor, base
+                    )
+                    for h in hypotheses
+                }
             timings["placements"] = time.perf_counter() - t0
     timings["total"] = time.perf_counter() - t_start
     if startup_s is not None:
@@ -431,4 +459,5 @@ def run_extract(
         rules_path=rules_path,
         grasp_points=grasps,
         placements=placements,
+        reachable_grasp_points=reachable,
     )

@@ -18,7 +18,13 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["RobotContext", "floor_frame", "grasp_points_of", "placements_of"]
+__all__ = [
+    "RobotContext",
+    "floor_frame",
+    "grasp_points_of",
+    "placements_of",
+    "reachable_grasp_points",
+]
 
 
 @dataclass(frozen=True)
@@ -102,3 +108,17 @@ def placements_of(
             }
         )
     return out
+
+
+def reachable_grasp_points(
+    grasps: Any, reach_map: Any, T_world_floor: np.ndarray, base_xy_yaw: tuple[float, float, float]
+) -> list[int]:
+    """Indices of ``grasps`` the map's hand reaches with the robot standing at ``base_xy_yaw``
+    (x, y in metres and yaw in radians of its footprint in the floor frame F, as placements)."""
+    from afford.geometry.robot import base_transform, reachable_from
+
+    if len(grasps) == 0:
+        return []
+    T_floor_grasp = np.linalg.inv(T_world_floor) @ grasps.transforms()
+    ok = reachable_from(reach_map, base_transform(*base_xy_yaw), T_floor_grasp)
+    return [int(i) for i in np.flatnonzero(ok)]

@@ -7,8 +7,10 @@ Prints, side by side for both files, precision and recall per affordance:
 - on the primitives *extracted* from those scenes (3 views, seeds ``--seeds``; attachment as
   the extraction decided it, as in ``tests/engine/test_table1_extracted.py``; skip with
   ``--no-extract``, a few minutes on the 2-core machine),
-- on the recorded scenes with expectation files, once ``afford test`` (issue 13) provides them:
-  see `recorded_counts`, the hook.
+- on the recorded scenes with expectation files (``examples/expectations/*.yaml`` whose scene
+  is recorded), scored as ``afford test`` scores them: a ``must`` that holds is a true positive,
+  one that fails a false negative, a ``must_not`` that fires a false positive (`recorded_counts`;
+  extraction is cached by ``afford test``'s cache, so a second run costs only the rules).
 
 The expectations (which part of a generated scene should get which affordance for a
 human-sized robot) are the tests' own, imported from ``tests/engine``, so the bench and the
@@ -42,7 +44,7 @@ def truth_counts(ruleset) -> Counts:
 
 def extracted_counts(rulesets: dict, seeds: tuple[int, ...]) -> dict[str, Counts]:
     """Extracted primitives of every generated scene, each extraction scored with every file."""
-    from afford.geometry.extract import extract_primitives
+    from afford.geometry.decompose import extract_primitives
     from test_table1_extracted import score_extracted
 
     cache: dict = {}
@@ -59,14 +61,22 @@ def extracted_counts(rulesets: dict, seeds: tuple[int, ...]) -> dict[str, Counts
 
 
 def recorded_counts(rule_file: Path) -> Counts | None:
-    """The hook for the recorded scenes: per-affordance [tp, fp, fn] of ``rule_file`` over the
-    recorded scenes that have expectation files, or None while none can be scored.
+    """Per-affordance [tp, fp, fn] of ``rule_file`` over the recorded scenes' expectation files
+    (``afford test``'s tallies: ``must`` held / failed, ``must_not`` fired), or None when the
+    recorded scenes are absent."""
+    from afford.expectations import metrics, run_tests
 
-    Issue 13 adds ``afford test`` (expectation files beside recorded scenes); fill this in with
-    its scoring function, returning the same counts as `truth_counts`, and the table below gets
-    a third block. Until then it returns None and the bench says so.
-    """
-    return None
+    files = sorted(p for p in (REPO / "examples" / "expectations").glob("*.yaml")
+                   if not p.name.startswith("generated_"))  # fmt: skip
+    run = run_tests(rule_file, files)
+    if len(run.skipped) == len(run.files):
+        return None
+    tallies = metrics(run)
+    return {
+        a: [tallies.get(a, {}).get("tp", 0), tallies.get(a, {}).get("fp", 0),
+            tallies.get(a, {}).get("fn", 0)]
+        for a in AFFORDANCES
+    }  # fmt: skip
 
 
 def main() -> None:
@@ -115,7 +125,7 @@ def main() -> None:
             cells = "".join(f"{rows[k][a][0]:>14.2f} / {rows[k][a][1]:.2f}" for k in RULE_FILES)
             print(f"{a:12s}{cells}")
     if "recorded scenes" not in blocks:
-        print("\nrecorded scenes: not scored yet (needs `afford test`, issue 13: recorded_counts)")
+        print("\nrecorded scenes: not scored (../shared/scenes is absent)")
 
 
 if __name__ == "__main__":

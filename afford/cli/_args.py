@@ -72,3 +72,15 @@ def check_output(option: str, path: str | None) -> Path | None:
     if out.is_dir():
         raise CliError(f"{option} {path}: is a folder, expected a file name")
     return out
+
+
+def base_pose(text: str) -> tuple[float, float, float]:
+    """``X,Y,YAW``: three finite numbers (metres, metres, radians)."""
+    parts = text.replace(" ", "").split(",")
+    try:
+        x, y, yaw = (float(v) for v in parts)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected X,Y,YAW (3 numbers), got {text!r}") from None
+    if not all(math.isfinite(v) for v in (x, y, yaw)):
+        raise argparse.ArgumentTypeError(f"expected 3 finite numbers, got {text!r}")
+    return x, y, yaw

@@ -10,7 +10,7 @@ from collections import Counter
 from collections.abc import Sequence
 from typing import Any
 
-from afford.cli._args import CliError, check_output, count, positive_float, up
+from afford.cli._args import CliError, base_pose, check_output, count, positive_float, up
 from afford.cli._common import (
     PROG,
     HelpFormatter,
@@ -129,6 +129,14 @@ def register(subparsers: Any) -> None:
         "floor poses to stand) to every hypothesis",
     )
     p.add_argument(
+        "--base",
+        metavar="X,Y,YAW",
+        type=base_pose,
+        default=None,
+        help="where the robot stands now (m, m, rad in the placements' floor frame; needs "
+        "--map): every hypothesis gets reachable_grasp_points",
+    )
+    p.add_argument(
         "--voxel",
         type=positive_float,
         default=None,
@@ -220,6 +228,8 @@ def run(args: argparse.Namespace) -> int:
     segments_out = check_output("--segments", args.segments)
     figure_out = check_output("--figure", args.figure)
     segments_figure_out = check_output("--segments-figure", args.segments_figure)
+    if args.base is not None and args.map is None:
+        raise CliError("--base: where the robot stands needs its reachability map (--map MAP.npz)")
     if args.map is not None and args.robot is None:
         raise CliError(f"--map {args.map}: needs --robot FILE.aff (the robot it was built for)")
     if args.tau_min is not None and args.tau_max is not None and args.tau_min >= args.tau_max:
@@ -262,6 +272,7 @@ def run(args: argparse.Namespace) -> int:
                 startup_s=process_age_s(),
                 robot=args.robot,
                 reach_map=args.map,
+                robot_base=args.base,
             )
             if labels_out is not None:
                 save_npy(labels_out, result.labels)

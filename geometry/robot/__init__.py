@@ -12,7 +12,13 @@
 
 from __future__ import annotations
 
-from ._inverse import BasePoses, query_base_poses, query_base_poses_any
+from ._inverse import (
+    BasePoses,
+    base_transform,
+    query_base_poses,
+    query_base_poses_any,
+    reachable_from,
+)
 from ._map import MAP_SCHEMA, ReachGrid, ReachMap, build_map, orientation_bins
 from ._model import Robot, RobotError, RobotSpec, load_robot
 
@@ -24,9 +30,11 @@ __all__ = [
     "Robot",
     "RobotError",
     "RobotSpec",
+    "base_transform",
     "build_map",
     "load_robot",
     "orientation_bins",
     "query_base_poses",
     "query_base_poses_any",
+    "reachable_from",
 ]

@@ -220,3 +220,19 @@ def _poses(key: np.ndarray, score: np.ndarray, cell: float, n_yaw: int) -> BaseP
     yaw = k_yaw * (2 * np.pi / n_yaw)
     yaw = np.where(yaw > np.pi, yaw - 2 * np.pi, yaw)
     return BasePoses((fx + 0.5) * cell, (fy + 0.5) * cell, yaw, score, cell, 2 * np.pi / n_yaw)
+
+
+def base_transform(x_m: float, y_m: float, yaw_rad: float) -> np.ndarray:
+    """``T_floor_base`` of a robot standing at (x, y) on the floor, facing ``yaw`` about up."""
+    T = np.eye(4)
+    T[:3, :3] = _rz(np.array([yaw_rad]))[0]
+    T[:2, 3] = (x_m, y_m)
+    return T
+
+
+def reachable_from(m: ReachMap, T_floor_base: np.ndarray, T_floor_grasp: np.ndarray) -> np.ndarray:
+    """(M,) bool: which of (M, 4, 4) grasp poses the map's hand reaches with the robot's
+    footprint at ``T_floor_base`` (the forward question; :func:`query_base_poses` asks the
+    inverse one). A grasp is reached when its cell of the map was reached by a sample."""
+    T_base_grasp = np.linalg.inv(np.asarray(T_floor_base, float)) @ np.asarray(T_floor_grasp, float)
+    return m.reachable(T_base_grasp.reshape(-1, 4, 4))

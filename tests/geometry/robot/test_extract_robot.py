@@ -70,6 +70,26 @@ def test_extract_with_robot_and_map(scene_path, tmp_path, capsys, build_cli):
     assert abs(np.dot(placed[0]["position"], up) - floor) < 1e-3
     capsys.readouterr()
 
+    # standing where the robot is told it stands: a far base reaches nothing, and the grasps
+    # reached are indices of the primitive's grasp points
+    far = tmp_path / "far.json"
+    argv = ["extract", scene, "--robot", RULES, "--map", str(m), "--json", str(far), "-q"]
+    assert main([*argv, "--base", "40,40,0"]) == 0
+    far_doc = json.loads(far.read_text())
+    assert far_doc["hypotheses"] and all(
+        h["reachable_grasp_points"] == [] for h in far_doc["hypotheses"]
+    )
+    best = max(placed, key=lambda q: q["score"])
+    assert main([*argv, f"--base={best['x']},{best['y']},{best['yaw']}"]) == 0  # x may be < 0
+    near_doc = json.loads(far.read_text())
+    by_prim = {q["id"]: len(q["grasp_points"]) for q in near_doc["primitives"]}
+    reached = [
+        (h["primitive"], i) for h in near_doc["hypotheses"] for i in h["reachable_grasp_points"]
+    ]
+    assert all(0 <= i < by_prim[pid] for pid, i in reached)
+    assert main(["extract", scene, "--robot", RULES, "--base", "0,0,0", "-q"]) == 2
+    assert "--base" in capsys.readouterr().err
+
     # a map built for another robot: one line naming the map and the header field
     other = tmp_path / "other.aff"
     other.write_text('robot armar {\n  urdf = "a.urdf"\n  hands = left: "h"\n}\n')

@@ -15,9 +15,11 @@ from afford.geometry.robot import (
     ReachMap,
     RobotError,
     RobotSpec,
+    base_transform,
     build_map,
     load_robot,
     query_base_poses,
+    reachable_from,
 )
 from afford.geometry.robot._map import _Worker
 
@@ -80,6 +82,20 @@ def test_fk_pose_reachable_and_ranked_by_inverse_query(robot, coarse_map):
         ranks.append(np.flatnonzero(near)[0] / len(res))
     # ranked among the best: in the top fifth for most grasps (scores are hit counts)
     assert np.median(ranks) <= 0.2, ranks
+
+
+def test_forward_question_from_where_the_robot_stands(robot, coarse_map):
+    # grasps given in the floor frame are reached from the base pose that produced them, and not
+    # from a base pose 5 m away
+    Q, w = _free_configs(robot, 12, seed=12)
+    T_fp_tcp = w.fk(Q)
+    T_floor_base = base_transform(1.2, -0.4, 0.7)
+    T_floor_grasp = T_floor_base @ T_fp_tcp
+    np.testing.assert_array_equal(
+        reachable_from(coarse_map, T_floor_base, T_floor_grasp), coarse_map.reachable(T_fp_tcp)
+    )
+    assert reachable_from(coarse_map, T_floor_base, T_floor_grasp).mean() >= 11 / 12
+    assert not reachable_from(coarse_map, base_transform(6.2, -0.4, 0.7), T_floor_grasp).any()
 
 
 def test_pose_3m_up_is_unreachable(robot, coarse_map):
