@@ -18,13 +18,31 @@ _reg = o3d.pipelines.registration
 @dataclass
 class _Frame:
     index: int
-    fine: o3d.geometry.PointCloud
-    coarse: o3d.geometry.PointCloud
+    levels: tuple[o3d.geometry.PointCloud, ...]  # coarsest first; the finest is at voxel_m
     depth_small: npt.NDArray[np.float32]  # every 4th pixel, for overlap tests
     rgbd: o3d.geometry.RGBDImage | None = None
 
+    @property
+    def fine(self) -> o3d.geometry.PointCloud:
+        return self.levels[-1]
+
 
 _OVERLAP_STEP = 4
+
+
+def _pyramid(
+    fine: o3d.geometry.PointCloud, cfg: OdometryParams
+) -> tuple[o3d.geometry.PointCloud, ...]:
+    """``icp_levels`` clouds at voxel ``voxel_m * 2**k`` (coarsest first), level k holding at
+    most ``max_points / 4**k`` points (normals are estimated afterwards)."""
+    levels = [fine]
+    for k in range(1, cfg.icp_levels):
+        c = levels[-1].voxel_down_sample((2.0**k) * cfg.voxel_m)
+        cap = max(cfg.max_points // 4**k, 1)
+        if len(c.points) > cap:
+            c = c.uniform_down_sample(int(np.ceil(len(c.points) / cap)))
+        levels.append(c)
+    return tuple(reversed(levels))
 
 
 def _make_frame(
@@ -40,10 +58,9 @@ def _make_frame(
     fine = to_o3d(pts).voxel_down_sample(cfg.voxel_m)
     if len(fine.points) > cfg.max_points:  # bounded cost whatever the frame (noise fills volume)
         fine = fine.uniform_down_sample(int(np.ceil(len(fine.points) / cfg.max_points)))
-    coarse = fine.voxel_down_sample(2.0 * cfg.voxel_m)
-    if len(coarse.points) > cfg.max_points // 4:
-        coarse = coarse.uniform_down_sample(int(np.ceil(4 * len(coarse.points) / cfg.max_points)))
-    for c, v in ((fine, cfg.voxel_m), (coarse, 2.0 * cfg.voxel_m)):
+    levels = _pyramid(fine, cfg)
+    for k, c in enumerate(reversed(levels)):
+        v = (2.0**k) * cfg.voxel_m
         c.estimate_normals(o3d.geometry.KDTreeSearchParamHybrid(radius=2.5 * v, max_nn=20))
         c.orient_normals_towards_camera_location(np.zeros(3))
     small = np.ascontiguousarray(depth[::_OVERLAP_STEP, ::_OVERLAP_STEP])
@@ -61,7 +78,48 @@ def _make_frame(
             depth_trunc=cfg.depth_max_m,
             convert_rgb_to_intensity=True,
         )
-    return _Frame(index, fine, coarse, small, rgbd)
+    return _Frame(index, levels, small, rgbd)
+
+
+def _level_distances(n: int, cfg: OdometryParams) -> npt.NDArray[np.float64]:
+    """Correspondence distance per level, coarsest first: ``coarse_distance_m`` down to
+    ``fine_distance_m`` in geometric steps."""
+    if n == 1:
+        return np.array([cfg.fine_distance_m])
+    return np.geomspace(cfg.coarse_distance_m, cfg.fine_distance_m, n)
+
+
+def _estimation(distance_m: float, cfg: OdometryParams):
+    """Point-to-plane estimation, with the robust kernel of ``cfg`` scaled to the level."""
+    if cfg.icp_kernel == "none":
+        return _reg.TransformationEstimationPointToPlane()
+    k = cfg.icp_kernel_scale * distance_m
+    loss = _reg.TukeyLoss(k=k) if cfg.icp_kernel == "tukey" else _reg.HuberLoss(k=k)
+    return _reg.TransformationEstimationPointToPlane(loss)
+
+
+def _icp_levels(
+    src: tuple[o3d.geometry.PointCloud, ...],
+    tgt: tuple[o3d.geometry.PointCloud, ...],
+    init: npt.NDArray[np.float64],
+    cfg: OdometryParams,
+) -> tuple[npt.NDArray[np.float64], float, float]:
+    """Coarse-to-fine point-to-plane ICP over matching pyramids (coarsest first); returns
+    (T_tgt_src, fitness, rmse) at the finest level."""
+    crit = _reg.ICPConvergenceCriteria(
+        relative_fitness=cfg.icp_relative_change,
+        relative_rmse=cfg.icp_relative_change,
+        max_iteration=cfg.icp_iterations,
+    )
+    n = min(len(src), len(tgt))
+    src, tgt = src[len(src) - n :], tgt[len(tgt) - n :]
+    T = init
+    for k, d in enumerate(_level_distances(n, cfg)):
+        r = _reg.registration_icp(src[k], tgt[k], d, T, _estimation(d, cfg), crit)
+        T = r.transformation
+        if k == 0 and n > 1 and r.fitness < 0.5 * cfg.min_fitness:
+            return np.asarray(T).copy(), float(r.fitness), float(r.inlier_rmse)  # hopeless
+    return np.asarray(T).copy(), float(r.fitness), float(r.inlier_rmse)
 
 
 def _icp(
@@ -69,24 +127,9 @@ def _icp(
     tgt: _Frame,
     init: npt.NDArray[np.float64],
     cfg: OdometryParams,
-    *,
-    coarse: bool = True,
 ) -> tuple[npt.NDArray[np.float64], float, float]:
-    """Coarse-to-fine point-to-plane ICP; returns (T_tgt_src, fitness, rmse) at the fine level."""
-    est = _reg.TransformationEstimationPointToPlane()
-    crit = _reg.ICPConvergenceCriteria(
-        relative_fitness=cfg.icp_relative_change,
-        relative_rmse=cfg.icp_relative_change,
-        max_iteration=cfg.icp_iterations,
-    )
-    T = init
-    if coarse:
-        r = _reg.registration_icp(src.coarse, tgt.coarse, cfg.coarse_distance_m, init, est, crit)
-        T = r.transformation
-        if r.fitness < 0.5 * cfg.min_fitness:  # hopeless even at the coarse distance: stop here
-            return np.asarray(T).copy(), float(r.fitness), float(r.inlier_rmse)
-    r = _reg.registration_icp(src.fine, tgt.fine, cfg.fine_distance_m, T, est, crit)
-    return np.asarray(r.transformation).copy(), float(r.fitness), float(r.inlier_rmse)
+    """Coarse-to-fine point-to-plane ICP of two frames; (T_tgt_src, fitness, rmse)."""
+    return _icp_levels(src.levels, tgt.levels, init, cfg)
 
 
 def _relocalize(

@@ -56,9 +56,14 @@ class OdometryParams:
     max_points: int = 20_000  # per frame after the voxel filter (uniform thinning beyond)
     depth_min_m: float = 0.3
     depth_max_m: float = 4.0
-    coarse_distance_m: float = 0.15  # ICP correspondence distance, coarse level (2 voxel_m)
+    coarse_distance_m: float = 0.25  # ICP correspondence distance, coarsest level
     fine_distance_m: float = 0.05  # ICP correspondence distance, fine level
     icp_iterations: int = 30
+    icp_levels: int = 3  # pyramid levels, voxel_m * 2**k
+    icp_kernel: str = "tukey"  # robust loss of point-to-plane ICP: "none", "tukey", "huber"
+    icp_kernel_scale: float = 1.0  # kernel width / the level's correspondence distance
+    local_map_keyframes: int = 8  # frame-to-model: track against the last N keyframes fused
+    fallback_fitness: float = 0.75  # below this, frame-to-model also tries other starts
     icp_relative_change: float = 1e-6  # ICP stops when fitness and RMSE change less than this
     min_valid_fraction: float = 0.05  # of the pixels
     min_fitness: float = 0.5  # at fine_distance_m
@@ -84,6 +89,12 @@ class OdometryParams:
         for name in ("voxel_m", "coarse_distance_m", "fine_distance_m", "max_rmse_m"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
+        if self.icp_kernel not in ("none", "tukey", "huber"):
+            raise ValueError(
+                f"icp_kernel: expected 'none', 'tukey' or 'huber', got {self.icp_kernel!r}"
+            )
+        if self.icp_levels < 1:
+            raise ValueError(f"icp_levels must be >= 1, got {self.icp_levels}")
         if self.stride < 1:
             raise ValueError(f"stride must be >= 1, got {self.stride}")
 

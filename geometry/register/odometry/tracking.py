@@ -9,7 +9,18 @@ import numpy as np
 import numpy.typing as npt
 
 from .._cloud import CameraModel, inv_T, motion
-from ._registration import _check, _Frame, _icp, _make_frame, _reg, _relocalize, _rgbd_step
+from ._registration import (
+    _check,
+    _Frame,
+    _icp,
+    _icp_levels,
+    _make_frame,
+    _overlap,
+    _reg,
+    _relocalize,
+    _rgbd_step,
+)
+from .local_map import _LocalMap
 from .params import FrameStatus, OdometryParams
 
 _NAN44 = np.full((4, 4), np.nan)
@@ -40,6 +51,46 @@ class _Tracking:
     prev: _Frame | None = None  # the last tracked frame
     velocity: npt.NDArray[np.float64] = field(default_factory=lambda: np.eye(4))
     """The last frame-to-frame motion, in the previous camera's frame."""
+    local_map: _LocalMap | None = None
+
+    def _track_model(self, fr: _Frame) -> tuple[npt.NDArray[np.float64], float, float] | None:
+        """Frame-to-model step: ICP of the frame against the local map (the last
+        ``local_map_keyframes`` keyframes and the last frame, fused) from the last pose. When
+        that fails the test or its fitness is below ``fallback_fitness``, ICP also starts from
+        the constant-velocity prediction and from a global registration (FPFH + RANSAC) against
+        the last frame, and the fittest start that passes the test wins (a wrong minimum that
+        just passes the test is what breaks tracking at 3 Hz). ``(T_world_frame, fitness,
+        rmse)``, or None when no start passes."""
+        cfg, last_pose, prev = self.cfg, self.last_pose, self.prev
+        assert last_pose is not None and prev is not None
+        if self.local_map is None:
+            self.local_map = _LocalMap(cfg)
+        recent = self.kf_ids[-cfg.local_map_keyframes :]
+        members = [(self.frames[k], self.kf_pose[k]) for k in recent]
+        if prev.index not in self.frames:
+            members.append((prev, last_pose))
+        self.local_map.update(members)
+        levels = self.local_map.levels
+
+        def attempt(init: npt.NDArray[np.float64]):
+            T, fit, rmse = _icp_levels(fr.levels, levels, init, cfg)
+            return None if _check(fit, rmse, inv_T(last_pose) @ T, cfg) else (T, fit, rmse)
+
+        best = attempt(last_pose)
+        if best is not None and best[1] >= cfg.fallback_fitness:
+            return best
+        starts = []
+        if not np.allclose(self.velocity, np.eye(4)):
+            starts.append(lambda: last_pose @ self.velocity)
+        if cfg.relocalize:
+            starts.append(lambda: last_pose @ _relocalize(fr, prev, cfg)[0])
+        for start in starts:
+            got = attempt(start())
+            if got is not None and (best is None or got[1] > best[1]):
+                best = got
+            if best is not None and best[1] >= cfg.fallback_fitness:
+                break
+        return best
 
     def _skip(self, i: int, fitness: float, rmse: float, reason: str, warning: str) -> None:
         self.status.append(FrameStatus(i, False, False, -1, fitness, rmse, "skipped", reason))
@@ -79,13 +130,23 @@ class _Tracking:
         last_pose, prev, kf_pose = self.last_pose, self.prev, self.kf_pose
         assert last_pose is not None and prev is not None
         T_kf = None
+        fit_kf = 0.0
+        # 0. frame-to-model: against the last keyframes fused
+        if cfg.method == "icp" and cfg.local_map_keyframes > 0:
+            got = self._track_model(fr)
+            if got is not None:
+                pose, fit, rmse = got
+                how, reference = "model", kf
+                T_kf = inv_T(kf_pose[kf]) @ pose
+                fit_kf = _overlap(kfr, fr, T_kf, camera, cfg.overlap_tol_m)
         # 1. against the keyframe, from the last pose, when it overlaps well (least drift)
-        if kf != prev.index and cfg.method == "icp":
+        if T_kf is None and kf != prev.index and cfg.method == "icp":
             T_r, fit_r, rmse_r = _icp(fr, kfr, inv_T(kf_pose[kf]) @ last_pose, cfg)
             step = inv_T(last_pose) @ kf_pose[kf] @ T_r
             if fit_r >= cfg.keyframe_min_fitness and not _check(fit_r, rmse_r, step, cfg):
                 T_kf, fit, rmse, how, reference = T_r, fit_r, rmse_r, "icp", kf
                 pose = kf_pose[kf] @ T_kf
+                fit_kf = fit
         # 2. otherwise frame-to-frame against the last tracked frame
         if T_kf is None:
             init = self.velocity if cfg.constant_velocity else np.eye(4)  # T_prev_frame guess
@@ -111,7 +172,7 @@ class _Tracking:
             pose = last_pose @ T
             reference = prev.index
             T_kf = inv_T(kf_pose[kf]) @ pose
-        fit_kf = fit if reference == kf else 0.0  # tracked past the keyframe: new keyframe
+            fit_kf = fit if reference == kf else 0.0  # tracked past the keyframe: new keyframe
         # the frame that constrains this one (for the edge information if it is a keyframe)
         ref_frame, T_ref = (kfr, T_kf) if reference == kf else (prev, inv_T(last_pose) @ pose)
         self.velocity = inv_T(last_pose) @ pose
