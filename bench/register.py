@@ -9,6 +9,12 @@ high-water mark so far), and the accuracy figures (ATE RMSE after rigid alignmen
 step; rotation / translation error of the 3DMatch transform).
 
     .venv/bin/python bench/register.py [--scenes ../shared/scenes] [--skip-rgbd]
+        [--split all|tune|report|every_10th|consecutive_30hz] [--odometry-only]
+        [--compare-previous]
+
+Every-10th subsets: ``tune_every_10th`` (frames 0-240, 25 frames: what the defaults were tuned
+on), ``report_every_10th`` (frames 250-490, the other 25: held out, never tuned on) and
+``every_10th`` (all 50); ``consecutive_30hz`` is frames 0-29.
 
 The machine is shared: wall times are noisy; CPU time is the steadier figure.
 """
@@ -41,14 +47,38 @@ def _kitchen(scenes: Path):
 
     frames = find_frames(scenes / "sevenscenes_redkitchen")
     numbers = [int(p.name.split("-")[1].split(".")[0]) for p in frames.depth_paths]
+    every_10th = [k for k, i in enumerate(numbers) if i % 10 == 0]
     subsets = {
         "consecutive_30hz": [k for k, i in enumerate(numbers) if i < 30],
-        "every_10th": [k for k, i in enumerate(numbers) if i % 10 == 0],
+        "tune_every_10th": [k for k in every_10th if numbers[k] <= 240],
+        "report_every_10th": [k for k in every_10th if numbers[k] >= 250],
+        "every_10th": every_10th,
     }
     return frames, subsets
 
 
-def bench_odometry(scenes: Path, *, methods: tuple[str, ...]) -> None:
+#: the tracking before issue 14 (frame-to-frame / keyframe ICP, 2 levels, no kernel), for
+#: ``--compare-previous``: the same machine load for both
+PREVIOUS_DEFAULTS = {
+    "icp_levels": 2,
+    "coarse_distance_m": 0.15,
+    "icp_kernel": "none",
+    "local_map_keyframes": 0,
+}
+
+#: --split name -> the subsets it runs
+SPLITS = {
+    "all": ("consecutive_30hz", "tune_every_10th", "report_every_10th", "every_10th"),
+    "tune": ("tune_every_10th",),
+    "report": ("report_every_10th",),
+    "every_10th": ("every_10th",),
+    "consecutive_30hz": ("consecutive_30hz",),
+}
+
+
+def bench_odometry(
+    scenes: Path, *, methods: tuple[str, ...], split: tuple[str, ...] = SPLITS["all"]
+) -> None:
     from afford.geometry.io.rgbd import read_color, read_depth
     from afford.geometry.register import (
         OdometryParams,
@@ -65,7 +95,8 @@ def bench_odometry(scenes: Path, *, methods: tuple[str, ...]) -> None:
             invalid_values=frames.invalid_values,
         )  # fmt: skip
 
-    for subset, sel in subsets.items():
+    for subset in split:
+        sel = subsets[subset]
         gt = frames.poses[sel]
         for method in methods:
             if method.startswith("rgbd") and subset != "consecutive_30hz":
@@ -75,10 +106,13 @@ def bench_odometry(scenes: Path, *, methods: tuple[str, ...]) -> None:
                 colors = [read_color(frames.color_paths[k]) for k in sel]
             # timed from the PNG files: reading + odometry + loop closures + pose graph
             t0, c0 = time.perf_counter(), time.process_time()
+            params = (
+                PREVIOUS_DEFAULTS if method == "icp_previous" else {"method": method.split("_")[0]}
+            )
             res = rgbd_odometry(
                 (read(k) for k in sel),
                 frames.intrinsics,
-                config=OdometryParams(method=method.split("_")[0]),
+                config=OdometryParams(**params),
                 colors=colors,
             )
             wall, cpu = time.perf_counter() - t0, time.process_time() - c0
@@ -106,7 +140,9 @@ def bench_odometry(scenes: Path, *, methods: tuple[str, ...]) -> None:
                 ate_rmse_m_before_pose_graph=ate_odo.rmse_m,
                 rpe_trans_rmse_m=rpe.trans_rmse_m,
                 rpe_rot_rmse_deg=rpe.rot_rmse_deg,
-                target_ate_rmse_m=0.05 if subset == "consecutive_30hz" else None,
+                target_ate_rmse_m=0.05 if subset == "consecutive_30hz" else 0.08,
+                target_frames_per_s=10.0 if subset == "consecutive_30hz" else None,
+                tuned_on=subset == "tune_every_10th" or subset == "consecutive_30hz",
             )
 
 
@@ -167,14 +203,31 @@ def main() -> None:
         "--scenes", type=Path, default=Path(__file__).resolve().parents[2] / "shared" / "scenes"
     )
     ap.add_argument("--skip-rgbd", action="store_true", help="skip open3d's RGB-D odometry (slow)")
+    ap.add_argument(
+        "--split", choices=sorted(SPLITS), default="all",
+        help="odometry subsets: tune (frames 0-240 every 10th), report (250-490, held out), "
+        "every_10th (all 50), consecutive_30hz (0-29), all (default: each of them)",
+    )  # fmt: skip
+    ap.add_argument(
+        "--compare-previous", action="store_true",
+        help="also run the tracking before issue 14 (frame-to-frame ICP) on each subset",
+    )  # fmt: skip
+    ap.add_argument(
+        "--odometry-only", action="store_true", help="skip the fusion and 3DMatch benchmarks"
+    )
     args = ap.parse_args()
     if not (args.scenes / "sevenscenes_redkitchen").is_dir():
         raise SystemExit(f"scenes not found at {args.scenes}")
     bench_odometry(
-        args.scenes, methods=("icp",) if args.skip_rgbd else ("icp", "rgbd", "rgbd_color")
+        args.scenes,
+        methods=("icp",)
+        + (("icp_previous",) if args.compare_previous else ())
+        + (() if args.skip_rgbd else ("rgbd", "rgbd_color")),
+        split=SPLITS[args.split],
     )
-    bench_fusion(args.scenes)
-    bench_global(args.scenes)
+    if not args.odometry_only:
+        bench_fusion(args.scenes)
+        bench_global(args.scenes)
 
 
 if __name__ == "__main__":

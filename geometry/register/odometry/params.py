@@ -26,9 +26,22 @@ class OdometryParams:
     depth_min_m, depth_max_m : float
         Depth range used for tracking.
     coarse_distance_m, fine_distance_m : float
-        ICP correspondence distances of the coarse and fine levels.
+        ICP correspondence distances of the coarsest and finest levels (levels between them in
+        geometric steps).
     icp_iterations, icp_relative_change : int, float
         ICP stopping criteria per level.
+    icp_levels : int
+        Levels of the coarse-to-fine pyramid, voxel ``voxel_m * 2**k`` (3: 3, 6 and 12 cm).
+    icp_kernel, icp_kernel_scale : {"tukey", "huber", "none"}, float
+        Robust loss of point-to-plane ICP (open3d ``TukeyLoss`` / ``HuberLoss``), its width a
+        multiple of each level's correspondence distance; "none" is plain least squares.
+    local_map_keyframes : int
+        Frame-to-model tracking: each frame is registered to the last this many keyframes (and
+        the last frame) fused in the world frame; 0 registers to the keyframe or previous frame
+        only (before issue 14).
+    fallback_fitness : float
+        Frame-to-model fitness below which the constant-velocity start and a global
+        registration start are also tried, the fittest winning.
     min_valid_fraction : float
         A frame with fewer valid depth pixels (share of all pixels) is skipped.
     min_fitness, max_rmse_m : float
@@ -45,7 +58,8 @@ class OdometryParams:
     overlap_tol_m : float
         Depth agreement for the overlap test.
     constant_velocity : bool
-        Start ICP from the last motion instead of from no motion (worse at 3 Hz, measured).
+        Frame-to-frame step: start ICP from the last motion instead of from no motion (worse at
+        3 Hz, measured). Frame-to-model tracking tries that start anyway when the first fails.
     seed : int
         Seed of the relocalisation RANSAC.
     """
@@ -111,13 +125,16 @@ class FrameStatus:
         False when the frame was skipped (its pose is NaN).
     keyframe : bool
     reference : int
-        Index of the keyframe it was registered to (-1 for the first tracked frame or a skip).
+        Index of the keyframe it was registered to (for ``"model"``: the newest keyframe of the
+        local map; -1 for the first tracked frame or a skip).
     fitness : float
-        ICP inlier fraction at ``fine_distance_m`` (NaN for the first frame).
+        ICP inlier fraction at ``fine_distance_m`` (against the local map for ``"model"``; NaN
+        for the first frame).
     rmse_m : float
         ICP inlier RMSE, metres.
     method : str
-        ``"first"``, ``"icp"``, ``"rgbd"``, ``"relocalized"`` or ``"skipped"``.
+        ``"first"``, ``"model"`` (frame-to-model), ``"icp"`` (to the keyframe or previous
+        frame), ``"rgbd"``, ``"relocalized"`` or ``"skipped"``.
     reason : str
         Why the frame was skipped, or empty.
     """
