@@ -125,10 +125,11 @@ def test_kitchen_every_tenth_frame(scene_path):
     assert len(r.loop_closures) > 0
     ate = absolute_trajectory_error(r.poses, gt)
     ate_odo = absolute_trajectory_error(r.poses_odometry, gt)
-    # measured: ATE 7.2 cm after the pose graph (8.3 cm odometry only), RPE 1.6 cm / 0.49 deg
-    assert ate.rmse_m < 0.12
+    # measured: ATE 5.6 cm after the pose graph (5.6 cm odometry only), RPE 1.5 cm / 0.48 deg
+    # (before issue 14's frame-to-model tracking: 7.2 cm, 8.3 cm, 1.6 cm / 0.49 deg)
+    assert ate.rmse_m < 0.07
     assert ate.rmse_m < ate_odo.rmse_m + 0.01
-    assert relative_pose_error(r.poses, gt).trans_rmse_m < 0.04
+    assert relative_pose_error(r.poses, gt).trans_rmse_m < 0.02
 
 
 def test_too_large_motion_is_a_failure_not_a_jump(synth):
