@@ -44,7 +44,8 @@ sliding window of keyframes rather than KinectFusion's TSDF model (Newcombe et a
 points, bounded cost. Colour is not used: 7-Scenes colour is not pixel-registered to depth and the
 folder gives no colour-to-depth extrinsics, so coloured ICP (Park et al. 2017) would compare the
 wrong pixels. Depth alone cannot fix a view of one bare plane (translation along it is
-unobservable): such frames drift whatever the starts.
+unobservable): such frames drift whatever the starts; they are tracked but get a warning (normal
+spread below ``min_normal_spread``).
 
 ICP is the default step: on the 7-Scenes kitchen (``bench/register.py``) it is
 several times faster than open3d's ``compute_rgbd_odometry`` (hybrid Jacobian) and both stay far

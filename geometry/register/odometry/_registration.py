@@ -135,13 +135,15 @@ def _icp(
 def _relocalize(
     src: _Frame, tgt: _Frame, cfg: OdometryParams
 ) -> tuple[npt.NDArray[np.float64], float, float]:
-    """Global registration (FPFH + RANSAC) then ICP; fitness 0 when it cannot run."""
+    """Global registration (FPFH + RANSAC, single-threaded so that ``cfg.seed`` fixes it) then
+    ICP; fitness 0 when it cannot run."""
     from ..global_ import global_register
 
     try:
         g = global_register(
             src.fine, tgt.fine, voxel_m=2.0 * cfg.voxel_m, seed=cfg.seed,
             icp_distance_m=cfg.fine_distance_m, max_iterations=cfg.relocalize_iterations,
+            deterministic=True,  # one RANSAC thread: the same seed, the same poses
         )  # fmt: skip
     except RegisterInputError:
         return np.eye(4), 0.0, np.inf
@@ -172,6 +174,16 @@ def _rgbd_step(
     T = np.asarray(T).copy() if ok else init
     e = _reg.evaluate_registration(src.fine, tgt.fine, cfg.fine_distance_m, T)
     return T, float(e.fitness) if ok else 0.0, float(e.inlier_rmse)
+
+
+def _normal_spread(cloud: o3d.geometry.PointCloud) -> float:
+    """Smallest eigenvalue of the normals' second moment ``mean(n n^T)``: the share of surface
+    orientation along the least-seen direction, 0 for one plane or a cylinder's side (a
+    translation point-to-plane ICP cannot observe, Gelfand et al. 2003), 1/3 at most."""
+    n = np.asarray(cloud.normals)
+    if n.shape[0] == 0:
+        return 0.0
+    return float(np.linalg.eigvalsh(n.T @ n / n.shape[0])[0])
 
 
 def _check(fitness: float, rmse: float, step: npt.NDArray[np.float64], cfg: OdometryParams) -> str:

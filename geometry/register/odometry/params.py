@@ -57,6 +57,10 @@ class OdometryParams:
         oldest ``loop_max_candidates`` are verified by ICP with at least ``loop_min_fitness``.
     overlap_tol_m : float
         Depth agreement for the overlap test.
+    min_normal_spread : float
+        A tracked frame whose normals' second moment has a smaller least eigenvalue (about 0 for
+        one bare plane, 0.11-0.29 on the kitchen) gets a warning: its pose may slide along the
+        plane. Poses are not changed.
     constant_velocity : bool
         Frame-to-frame step: start ICP from the last motion instead of from no motion (worse at
         3 Hz, measured). Frame-to-model tracking tries that start anyway when the first fails.
@@ -78,6 +82,7 @@ class OdometryParams:
     icp_kernel_scale: float = 1.0  # kernel width / the level's correspondence distance
     local_map_keyframes: int = 8  # frame-to-model: track against the last N keyframes fused
     fallback_fitness: float = 0.75  # below this, frame-to-model also tries other starts
+    min_normal_spread: float = 0.02  # warn when a tracked frame is this close to one plane
     icp_relative_change: float = 1e-6  # ICP stops when fitness and RMSE change less than this
     min_valid_fraction: float = 0.05  # of the pixels
     min_fitness: float = 0.5  # at fine_distance_m

@@ -15,6 +15,7 @@ from ._registration import (
     _icp,
     _icp_levels,
     _make_frame,
+    _normal_spread,
     _overlap,
     _reg,
     _relocalize,
@@ -197,3 +198,10 @@ class _Tracking:
             self.rel_to_kf[i] = (kf, T_kf)
         self.poses.append(pose)
         self.status.append(FrameStatus(i, True, is_kf, reference, fit, rmse, how))
+        spread = _normal_spread(fr.fine)
+        if spread < cfg.min_normal_spread:  # tracked, but depth cannot pin it down
+            self.warnings.append(
+                f"{name}: pose ill-constrained: the depth shows too few surface orientations "
+                f"(normal spread {spread:.3f} < {cfg.min_normal_spread}); it may slide along "
+                "a plane"
+            )

@@ -65,6 +65,24 @@ def test_large_steps_in_the_synthetic_room():
     assert absolute_trajectory_error(r.poses, gt, align=False).rmse_m < 0.01
 
 
+def test_a_view_of_one_bare_plane_is_tracked_with_a_warning():
+    # 12 cm and 8 deg per frame: the camera ends up facing the bare right wall (frames 7-9),
+    # where translation along the wall is unobservable from depth (measured: 16 and 40 cm step
+    # errors at fitness 1.00); those frames are tracked but named in a warning
+    poses = trajectory(10, step_m=0.12, step_deg=8.0)
+    depths = [render(p, rng=i) for i, p in enumerate(poses)]
+    names = [f"f{i}.png" for i in range(len(depths))]
+    r = rgbd_odometry(depths, CAMERA, names=names)
+    flagged = [n for n in names if any(w.startswith(f"{n}:") for w in r.warnings)]
+    assert flagged == ["f7.png", "f8.png", "f9.png"]
+    assert all("ill-constrained" in w for w in r.warnings)
+    assert r.tracked[7:].all()
+    quiet = rgbd_odometry(depths, CAMERA, config=OdometryParams(min_normal_spread=0.0))
+    assert quiet.warnings == ()
+    # a warning only: the same poses (to the last bits of open3d's multi-threaded sums)
+    np.testing.assert_allclose(quiet.poses, r.poses, atol=1e-9)
+
+
 # -- the real 7-Scenes kitchen: tuned on frames 0-240, 250-490 held out ------------------------
 def _every_10th(scene_path, lo: int, hi: int, step: int = 10):
     from afford.geometry.io.rgbd import find_frames, read_depth
@@ -95,6 +113,7 @@ def test_kitchen_every_tenth_frame_halves(scene_path, lo, hi, bound_m):
     assert len(depths) == 25
     r = rgbd_odometry(depths, cam)
     assert r.n_skipped == 0
+    assert r.warnings == ()  # no frame close to one plane (normal spread >= 0.1 on the kitchen)
     assert absolute_trajectory_error(r.poses, gt).rmse_m < bound_m
 
 
