@@ -105,7 +105,7 @@ def _every_10th(scene_path, lo: int, hi: int, step: int = 10):
     ("lo", "hi", "bound_m"),
     [
         (0, 240, 0.03),  # the tuning half; measured 2.4 cm (3.1 cm before issue 14)
-        (250, 490, 0.05),  # held out, never tuned on; measured 3.9 cm
+        (250, 490, 0.05),  # held out, never tuned on; measured 3.9 cm (4.3 cm before)
     ],
 )
 def test_kitchen_every_tenth_frame_halves(scene_path, lo, hi, bound_m):
