@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from _kitchen import kitchen
 from _register_synth import CAMERA, render, trajectory
 from afford.geometry.register import (
     OdometryConfig,
@@ -85,20 +86,9 @@ def test_config_is_checked():
 
 # -- the real 7-Scenes kitchen ------------------------------------------------------------------
 def _kitchen(scene_path, which: str):
-    from afford.geometry.io.rgbd import find_frames, read_depth
-
-    frames = find_frames(scene_path("sevenscenes_redkitchen"))
-    numbers = [int(p.name.split("-")[1].split(".")[0]) for p in frames.depth_paths]
     if which == "consecutive":
-        sel = [k for k, i in enumerate(numbers) if i < 30]
-    else:
-        sel = [k for k, i in enumerate(numbers) if i % 10 == 0]
-    depths = [
-        read_depth(frames.depth_paths[k], depth_scale_m=frames.depth_scale_m,
-                   invalid_values=frames.invalid_values)
-        for k in sel
-    ]  # fmt: skip
-    return depths, frames.poses[sel], frames.intrinsics
+        return kitchen(scene_path, lambda i: i < 30)
+    return kitchen(scene_path, lambda i: i % 10 == 0)
 
 
 @pytest.mark.scenes

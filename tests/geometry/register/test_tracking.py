@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from _kitchen import kitchen
 from _register_synth import CAMERA, render, trajectory
 from afford.geometry.register import (
     OdometryParams,
@@ -85,18 +86,8 @@ def test_a_view_of_one_bare_plane_is_tracked_with_a_warning():
 
 # -- the real 7-Scenes kitchen: tuned on frames 0-240, 250-490 held out ------------------------
 def _every_10th(scene_path, lo: int, hi: int, step: int = 10):
-    from afford.geometry.io.rgbd import find_frames, read_depth
-
-    frames = find_frames(scene_path("sevenscenes_redkitchen"))
-    numbers = [int(p.name.split("-")[1].split(".")[0]) for p in frames.depth_paths]
-    sel = [k for k, i in enumerate(numbers) if i % 10 == 0 and lo <= i <= hi]
-    sel = sel[:: step // 10]
-    depths = [
-        read_depth(frames.depth_paths[k], depth_scale_m=frames.depth_scale_m,
-                   invalid_values=frames.invalid_values)
-        for k in sel
-    ]  # fmt: skip
-    return depths, frames.poses[sel], frames.intrinsics
+    """Frames lo, lo + step, ... <= hi (multiples of 10)."""
+    return kitchen(scene_path, lambda i: i % 10 == 0 and lo <= i <= hi and (i - lo) % step == 0)
 
 
 @pytest.mark.scenes
