@@ -26,9 +26,22 @@ class OdometryParams:
     depth_min_m, depth_max_m : float
         Depth range used for tracking.
     coarse_distance_m, fine_distance_m : float
-        ICP correspondence distances of the coarse and fine levels.
+        ICP correspondence distances of the coarsest and finest levels (levels between them in
+        geometric steps).
     icp_iterations, icp_relative_change : int, float
         ICP stopping criteria per level.
+    icp_levels : int
+        Levels of the coarse-to-fine pyramid, voxel ``voxel_m * 2**k`` (3: 3, 6 and 12 cm).
+    icp_kernel, icp_kernel_scale : {"tukey", "huber", "none"}, float
+        Robust loss of point-to-plane ICP (open3d ``TukeyLoss`` / ``HuberLoss``), its width a
+        multiple of each level's correspondence distance; "none" is plain least squares.
+    local_map_keyframes : int
+        Frame-to-model tracking: each frame is registered to the last this many keyframes (and
+        the last frame) fused in the world frame; 0 registers to the keyframe or previous frame
+        only (before issue 14).
+    fallback_fitness : float
+        Frame-to-model fitness below which the constant-velocity start and a global
+        registration start are also tried, the fittest winning.
     min_valid_fraction : float
         A frame with fewer valid depth pixels (share of all pixels) is skipped.
     min_fitness, max_rmse_m : float
@@ -44,8 +57,13 @@ class OdometryParams:
         oldest ``loop_max_candidates`` are verified by ICP with at least ``loop_min_fitness``.
     overlap_tol_m : float
         Depth agreement for the overlap test.
+    min_normal_spread : float
+        A tracked frame whose normals' second moment has a smaller least eigenvalue (about 0 for
+        one bare plane, 0.11-0.29 on the kitchen) gets a warning: its pose may slide along the
+        plane. Poses are not changed.
     constant_velocity : bool
-        Start ICP from the last motion instead of from no motion (worse at 3 Hz, measured).
+        Frame-to-frame step: start ICP from the last motion instead of from no motion (worse at
+        3 Hz, measured). Frame-to-model tracking tries that start anyway when the first fails.
     seed : int
         Seed of the relocalisation RANSAC.
     """
@@ -56,9 +74,15 @@ class OdometryParams:
     max_points: int = 20_000  # per frame after the voxel filter (uniform thinning beyond)
     depth_min_m: float = 0.3
     depth_max_m: float = 4.0
-    coarse_distance_m: float = 0.15  # ICP correspondence distance, coarse level (2 voxel_m)
+    coarse_distance_m: float = 0.25  # ICP correspondence distance, coarsest level
     fine_distance_m: float = 0.05  # ICP correspondence distance, fine level
     icp_iterations: int = 30
+    icp_levels: int = 3  # pyramid levels, voxel_m * 2**k
+    icp_kernel: str = "tukey"  # robust loss of point-to-plane ICP: "none", "tukey", "huber"
+    icp_kernel_scale: float = 1.0  # kernel width / the level's correspondence distance
+    local_map_keyframes: int = 8  # frame-to-model: track against the last N keyframes fused
+    fallback_fitness: float = 0.75  # below this, frame-to-model also tries other starts
+    min_normal_spread: float = 0.02  # warn when a tracked frame is this close to one plane
     icp_relative_change: float = 1e-6  # ICP stops when fitness and RMSE change less than this
     min_valid_fraction: float = 0.05  # of the pixels
     min_fitness: float = 0.5  # at fine_distance_m
@@ -84,6 +108,12 @@ class OdometryParams:
         for name in ("voxel_m", "coarse_distance_m", "fine_distance_m", "max_rmse_m"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
+        if self.icp_kernel not in ("none", "tukey", "huber"):
+            raise ValueError(
+                f"icp_kernel: expected 'none', 'tukey' or 'huber', got {self.icp_kernel!r}"
+            )
+        if self.icp_levels < 1:
+            raise ValueError(f"icp_levels must be >= 1, got {self.icp_levels}")
         if self.stride < 1:
             raise ValueError(f"stride must be >= 1, got {self.stride}")
 
@@ -100,13 +130,16 @@ class FrameStatus:
         False when the frame was skipped (its pose is NaN).
     keyframe : bool
     reference : int
-        Index of the keyframe it was registered to (-1 for the first tracked frame or a skip).
+        Index of the keyframe it was registered to (for ``"model"``: the newest keyframe of the
+        local map; -1 for the first tracked frame or a skip).
     fitness : float
-        ICP inlier fraction at ``fine_distance_m`` (NaN for the first frame).
+        ICP inlier fraction at ``fine_distance_m`` (against the local map for ``"model"``; NaN
+        for the first frame).
     rmse_m : float
         ICP inlier RMSE, metres.
     method : str
-        ``"first"``, ``"icp"``, ``"rgbd"``, ``"relocalized"`` or ``"skipped"``.
+        ``"first"``, ``"model"`` (frame-to-model), ``"icp"`` (to the keyframe or previous
+        frame), ``"rgbd"``, ``"relocalized"`` or ``"skipped"``.
     reason : str
         Why the frame was skipped, or empty.
     """

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from _kitchen import kitchen
 from _register_synth import CAMERA, render, trajectory
 from afford.geometry.register import (
     OdometryConfig,
@@ -85,20 +86,9 @@ def test_config_is_checked():
 
 # -- the real 7-Scenes kitchen ------------------------------------------------------------------
 def _kitchen(scene_path, which: str):
-    from afford.geometry.io.rgbd import find_frames, read_depth
-
-    frames = find_frames(scene_path("sevenscenes_redkitchen"))
-    numbers = [int(p.name.split("-")[1].split(".")[0]) for p in frames.depth_paths]
     if which == "consecutive":
-        sel = [k for k, i in enumerate(numbers) if i < 30]
-    else:
-        sel = [k for k, i in enumerate(numbers) if i % 10 == 0]
-    depths = [
-        read_depth(frames.depth_paths[k], depth_scale_m=frames.depth_scale_m,
-                   invalid_values=frames.invalid_values)
-        for k in sel
-    ]  # fmt: skip
-    return depths, frames.poses[sel], frames.intrinsics
+        return kitchen(scene_path, lambda i: i < 30)
+    return kitchen(scene_path, lambda i: i % 10 == 0)
 
 
 @pytest.mark.scenes
@@ -125,10 +115,11 @@ def test_kitchen_every_tenth_frame(scene_path):
     assert len(r.loop_closures) > 0
     ate = absolute_trajectory_error(r.poses, gt)
     ate_odo = absolute_trajectory_error(r.poses_odometry, gt)
-    # measured: ATE 7.2 cm after the pose graph (8.3 cm odometry only), RPE 1.6 cm / 0.49 deg
-    assert ate.rmse_m < 0.12
+    # measured: ATE 5.6 cm after the pose graph (5.6 cm odometry only), RPE 1.5 cm / 0.48 deg
+    # (before issue 14's frame-to-model tracking: 7.2 cm, 8.3 cm, 1.6 cm / 0.49 deg)
+    assert ate.rmse_m < 0.07
     assert ate.rmse_m < ate_odo.rmse_m + 0.01
-    assert relative_pose_error(r.poses, gt).trans_rmse_m < 0.04
+    assert relative_pose_error(r.poses, gt).trans_rmse_m < 0.02
 
 
 def test_too_large_motion_is_a_failure_not_a_jump(synth):
