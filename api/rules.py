@@ -44,7 +44,7 @@ class RuleRegistry:
         if rules is None:
             from afford.resources import builtin_rules
 
-            seed = builtin_rules("table1.aff")
+            seed = builtin_rules()  # whole_body.aff: Table I with our changes
             self.base_dir, self.seeds = seed.parent, [seed]
         elif rules.is_dir():
             self.base_dir = rules

@@ -20,7 +20,7 @@ PROBLEM = "application/problem+json"
         ("get", "/v1/rulesets"),
         ("get", "/v1/ontology"),
         ("post", "/v1/scenes"),
-        ("put", "/v1/rulesets/table1"),
+        ("put", "/v1/rulesets/whole_body"),
         ("delete", "/v1/scenes/1"),
     ],
 )

@@ -69,7 +69,7 @@ def test_upload_extract_and_read(make_client, scene_zip: bytes) -> None:
     scene = client.get(f"/v1/scenes/{created['id']}", headers=AUTH).json()
     assert scene["state"] == "ready"
     assert scene["kind"] == "folder"
-    assert scene["ruleset"] == "table1"
+    assert scene["ruleset"] == "whole_body"
     assert scene["up_source"] == "manifest"
     assert scene["n_primitives"] >= 3
     assert "/tmp" not in str(scene["input"])  # no server path leaks out
