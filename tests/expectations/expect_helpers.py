@@ -10,7 +10,7 @@ from afford.expectations._check import SceneFacts
 from afford.geometry.primitives import Cylinder, Plane, Sphere
 
 REPO = Path(__file__).resolve().parents[2]
-TABLE1 = REPO / "rules" / "table1.aff"
+RULES = REPO / "rules" / "whole_body.aff"  # our rules, the default
 UP = np.array([0.0, 0.0, 1.0])
 
 
@@ -58,7 +58,7 @@ def room():
 def facts(prims=None, centres=None, ruleset=None, up=UP):
     if prims is None:
         prims, centres = room()
-    rs = ruleset or load_rules(TABLE1)
+    rs = ruleset or load_rules(RULES)
     rng = np.random.default_rng(0)
     cloud = {pid: c + rng.uniform(-0.02, 0.02, (50, 3)) for pid, c in (centres or {}).items()}
     return SceneFacts(

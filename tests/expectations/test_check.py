@@ -51,7 +51,7 @@ def test_missing_explains_the_failing_condition_with_value_threshold_margin():
     assert r.outcome == "failed" and r.kind == "missing"
     assert "plane #0" in r.details[0]
     text = "\n".join(r.details)
-    assert "`area >= support_min_area`" in text and "measured 0.02 m^2" in text
+    assert "`area >= lambda_1`" in text and "measured 0.02 m^2" in text
     assert "threshold 0.0375 m^2" in text and "margin -0.0175 m^2" in text
     (cond,) = r.conditions
     assert cond["passed"] is False and cond["margin"] < 0 and cond["affordance"] == "Support"
@@ -65,7 +65,7 @@ def test_forbidden_names_the_rule_that_fired():
 """)
     assert r.outcome == "failed" and r.kind == "forbidden"
     assert "Push fired on 1 selected" in r.message
-    assert "table1.aff:" in r.details[0] and "closest to failing" in r.details[1]
+    assert "whole_body.aff:" in r.details[0] and "closest to failing" in r.details[1]
     assert dict(r.tallies) == {"Push": "fp"}
 
 

@@ -30,7 +30,8 @@ expect:
 @pytest.fixture(scope="module")
 def scenes(tmp_path_factory):
     """Two tiny generated obstacle scenes (one 160 x 120 view each) saved as scene folders,
-    an expectation file for each, and a rule folder with table1.aff and a copy to edit."""
+    an expectation file for each, and a rule folder with whole_body.aff (and the files it
+    includes) and an edited version of it."""
     from afford.geometry.synthetic import make_scene, save_scene
 
     root = tmp_path_factory.mktemp("scenetest")
@@ -44,16 +45,14 @@ def scenes(tmp_path_factory):
         files.append(f)
     rules = root / "rules"
     rules.mkdir()
-    for name in ("table1.aff", "ontology.aff"):
+    for name in ("whole_body.aff", "table1.aff", "ontology.aff"):
         shutil.copy(REPO / "rules" / name, rules / name)
-    edited = rules / "edited.aff"
+    edited = rules / "edited.aff"  # no plane is level enough to support any more
     edited.write_text(
-        (REPO / "rules" / "table1.aff")
-        .read_text()
-        .replace("const support_max_tilt = 15 deg", "const support_max_tilt = 0.0001 deg")
+        (rules / "whole_body.aff").read_text() + "\noverride up_tolerance = 0.0001 deg\n"
     )
     cache = root / "cache"
-    return {"root": root, "files": files, "rules": rules / "table1.aff", "edited": edited,
+    return {"root": root, "files": files, "rules": rules / "whole_body.aff", "edited": edited,
             "cache": cache}  # fmt: skip
 
 
@@ -75,7 +74,7 @@ def test_a_rule_edit_does_not_rerun_perception_a_scene_change_does(scenes, tmp_p
     again = run_tests(scenes["edited"], [f], cache_dir=cache)  # the rules changed
     assert _cache.EXTRACTIONS["count"] == before + 1 and again.files[0].cache == "hit"
     assert outcomes(again)[0] == ("the floor supports", "failed")  # the edit took effect
-    assert "`normal aligned up within support_max_tilt`" in "\n".join(again.results[0].details)
+    assert "`normal aligned up within up_tolerance`" in "\n".join(again.results[0].details)
 
     # the scene file changed: perception runs again
     scene_dir = scenes["root"] / "scenes" / "changed"
@@ -176,7 +175,7 @@ def test_diff_lists_what_appears_disappears_and_outcomes(scenes, capsys):
     (scene,) = d.scenes
     gone = [h for h in scene["hypotheses"] if h["change"] == "disappears"]
     assert gone and all(h["affordance"] == "Support" for h in gone)
-    assert all("fails `normal aligned up within support_max_tilt`" in h["why"] for h in gone)
+    assert all("fails `normal aligned up within up_tolerance`" in h["why"] for h in gone)
     want = {"file": str(scenes["files"][0]), "line": 4, "name": "the floor supports"}
     assert scene["outcomes"] == [{**want, "old": "passed", "new": "failed"}]
     text = d.to_text()
@@ -190,13 +189,15 @@ def test_diff_lists_what_appears_disappears_and_outcomes(scenes, capsys):
 
 
 def test_diff_reports_appearing_and_changed_hypotheses(scenes, tmp_path):
-    new = scenes["rules"].parent / "changed.aff"
-    new.write_text(
-        scenes["rules"].read_text()
-        .replace("confidence prior = 0.5,", "confidence prior = 0.6,")
-        .replace("const support_max_tilt = 15 deg", "const support_max_tilt = 91 deg")
-    )  # fmt: skip
-    d = diff_rules(scenes["rules"], new, scenes["files"][:1], cache_dir=scenes["cache"])
+    old = scenes["rules"].parent / "table1.aff"  # the table as printed, and a variant of it
+    new = old.parent / "changed.aff"
+    text = old.read_text()
+    changed_text = text.replace("confidence prior = 0.5,", "confidence prior = 0.6,").replace(
+        "const up_tolerance = 15 deg", "const up_tolerance = 91 deg"
+    )
+    assert changed_text.count("0.6,") == text.count("0.6,") + 1 and "91 deg" in changed_text
+    new.write_text(changed_text)
+    d = diff_rules(old, new, scenes["files"][:1], cache_dir=scenes["cache"])
     kinds = {h["change"] for h in d.scenes[0]["hypotheses"]}
     assert kinds == {"appears", "changes"}
     changed = [h for h in d.scenes[0]["hypotheses"] if h["change"] == "changes"]

@@ -9,7 +9,7 @@ from afford.engine import load_rules
 from afford.errors import AffordError
 from afford.expectations import ExpectationError, load_expect_file, parse_expect_text
 from afford.expectations._check import class_names_ok
-from expect_helpers import TABLE1, expect_text
+from expect_helpers import RULES, expect_text
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -202,7 +202,7 @@ def test_structural_errors():
 
 
 def test_unknown_class_names_its_line():
-    ruleset = load_rules(TABLE1)
+    ruleset = load_rules(RULES)
     ef = parse_expect_text(GOOD.replace("must: [Grasp]", "must: [Grsp]"), "x.yaml")
     with pytest.raises(ExpectationError) as info:
         class_names_ok(ef, ruleset)

@@ -25,7 +25,7 @@ def cache(tmp_path_factory):
 
 def run_cli(files, cache, tmp_path, capsys):
     out = tmp_path / "report.json"
-    argv = ["test", str(REPO / "rules" / "table1.aff"), *map(str, files), "--cache", str(cache),
+    argv = ["test", str(REPO / "rules" / "whole_body.aff"), *map(str, files), "--cache", str(cache),
             "--jobs", "2", "--json", str(out), "-q"]  # fmt: skip
     code = main(argv)
     text = capsys.readouterr().out
