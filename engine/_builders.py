@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import fields
-from typing import Any
+from typing import Any, TypeVar
 
 from . import _ast as syntax
 from ._lexer import Tokens
@@ -24,7 +24,10 @@ class _Seq(list):
     __slots__ = ()
 
 
-def _splice(out: list, items) -> list:
+_L = TypeVar("_L", bound=list)
+
+
+def _splice(out: _L, items) -> _L:
     """Append ``items`` to ``out``, a `_Seq` among them by its elements."""
     for x in items:
         if type(x) is _Seq:

@@ -15,11 +15,14 @@ from ._format import expr_text
 from ._gather import DeclarationChecker
 from ._loading import SourceFile
 from ._model import (
+    Columns,
     CompiledClause,
+    CompiledFn,
     CompiledValidation,
     Policy,
     RobotProfile,
     RuleSet,
+    Trace,
     new_affordance,
     new_clause,
     new_validation,
@@ -29,6 +32,15 @@ from ._ontology import Ontology
 from ._props import MEASURE_DIM, SENSE_OPS, STRATEGIES
 from ._typecheck import DISPATCH, did_you_mean
 from ._units import FORCE, Dim, dim_name
+
+
+def _constant(value: bool) -> CompiledFn:
+    """The function of a clause whose condition is known when compiling: ``value`` for all."""
+
+    def fn(c: Columns, tr: Trace | None) -> np.ndarray:
+        return np.full(c["n"], value)
+
+    return fn
 
 
 class Compiler(DeclarationChecker):
@@ -253,11 +265,7 @@ class Compiler(DeclarationChecker):
                     )
                 if t.kind == "err":
                     continue
-                if t.is_const:
-                    value = bool(t.const)
-                    fn = lambda c, tr, value=value: np.full(c["n"], value)  # noqa: E731
-                else:
-                    fn = t.run
+                fn: CompiledFn = _constant(bool(t.const)) if t.is_const else t.run
                 clauses[it.shape] = new_clause(
                     it.shape,
                     fn,

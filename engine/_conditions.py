@@ -33,7 +33,7 @@ class ConditionChecker(ExprChecker):
     """`ExprChecker` with the conditions: what clauses are made of."""
 
     def _logic(self, e: syntax.Logic | syntax.Not, shape: str | None, ctx: str) -> Typed:
-        if type(e) is syntax.Not:
+        if isinstance(e, syntax.Not):
             self.negated = not self.negated
             t = DISPATCH[type(e.operand)](self, e.operand, shape, ctx)
             self.negated = not self.negated

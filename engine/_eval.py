@@ -76,7 +76,7 @@ class Hypothesis:
         return self._val
 
     def _validation(self) -> dict[str, Any]:
-        plans = []
+        plans: list[dict[str, Any]] = []
         for k, v in enumerate(self.clause.validations):
             plans.append(
                 {

@@ -151,13 +151,11 @@ def parse(tb: Tables, text: str, file: str) -> tuple[syntax.Stmt, ...] | None:
             a = actions[state][term]
             while a < 0:  # reduce, then look at the same token again
                 size, origin, fn = red[a]
-                if size == 1:  # the stacks keep their length
-                    if fn is None:  # the child passes through: only the state changes
-                        state = actions[states[-2]][origin]
-                    else:
-                        state = gotos[states[-2]][origin][term]
-                        values[-1] = fn(values[-1:], firsts[-1], k - 1)
-                    states[-1] = state
+                if fn is None:  # size 1, the child passes through: only the state changes
+                    states[-1] = state = actions[states[-2]][origin]
+                elif size == 1:  # the stacks keep their length
+                    states[-1] = state = gotos[states[-2]][origin][term]
+                    values[-1] = fn(values[-1:], firsts[-1], k - 1)
                 elif size:
                     f = firsts[-size]
                     c = values[-size:]

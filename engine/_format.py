@@ -143,11 +143,12 @@ class _Writer:
 
 
 def _robot_value(item: syntax.RobotItem) -> str:
-    if item.kind == "string":
-        return f'"{item.value}"'
-    if item.kind == "list":
-        return ", ".join(f'{k}: "{v}"' for k, v in item.value)  # type: ignore[union-attr]
-    return expr_text(item.value)  # type: ignore[arg-type]
+    value = item.value
+    if isinstance(value, str):  # kind "string"
+        return f'"{value}"'
+    if isinstance(value, tuple):  # kind "list"
+        return ", ".join(f'{k}: "{v}"' for k, v in value)
+    return expr_text(value)
 
 
 def _confidence(c: syntax.Confidence) -> str:

@@ -104,11 +104,11 @@ class DeclarationChecker(ConditionChecker):
                         self.confidence = (st, f)
                 elif isinstance(st, syntax.ClassDecl):
                     if st.name in self.classes:
-                        prev = self.classes[st.name][0]
+                        first = self.classes[st.name][0]
                         self.err(
                             st.name_span,
                             "duplicate-definition",
-                            f"class `{st.name}` is already defined at {self._where(prev.span)}",
+                            f"class `{st.name}` is already defined at {self._where(first.span)}",
                         )
                     else:
                         self.classes[st.name] = (st, f)
@@ -221,7 +221,7 @@ class DeclarationChecker(ConditionChecker):
             ):
                 continue
             if prev is not None and isinstance(prev[0], syntax.Affordance):
-                self.replaced.append(prev)  # type: ignore[arg-type]
+                self.replaced.append((prev[0], prev[1]))
             latest[st.name] = (st, f)
         if not latest:
             return
@@ -233,7 +233,7 @@ class DeclarationChecker(ConditionChecker):
                 continue
             self.replaced.append((aff, f))
             if isinstance(rep[0], syntax.Affordance):
-                active.append(rep)  # type: ignore[arg-type]
+                active.append((rep[0], rep[1]))
         self.affordances = active
 
     def check_ontology(self) -> Ontology:
@@ -274,7 +274,7 @@ class DeclarationChecker(ConditionChecker):
                         f"class attribute `{at.name}` is a whole number >= 0",
                     )
                     continue
-                value = int(at.value) if want is int else at.value
+                value: float | str | tuple[str, ...] = int(at.value) if want is int else at.value
                 if at.name == "validated_by":
                     strategies = tuple(s.strip() for s in str(value).split(",") if s.strip())
                     bad = [s for s in strategies if s not in STRATEGIES]
@@ -300,7 +300,8 @@ class DeclarationChecker(ConditionChecker):
                 infos[name] = ClassInfo(name, None, infos[name].attrs, infos[name].source)
         # cycles
         for name in list(infos):
-            seen, cur = [], name
+            seen: list[str] = []
+            cur: str | None = name
             while cur is not None and cur in infos:
                 if cur in seen:
                     decl = self.classes[name][0]
@@ -317,7 +318,7 @@ class DeclarationChecker(ConditionChecker):
         aff_names = {a.name for a, _ in [*self.affordances, *self.replaced]}
         n_active = len(self.affordances)
         for k, (aff, _f) in enumerate([*self.affordances, *self.replaced]):
-            decl = self.classes.get(aff.name)
+            same_name = self.classes.get(aff.name)  # a class the affordance declares again
             if aff.parent not in self.classes and aff.parent not in aff_names:
                 hint = did_you_mean(aff.parent, self.classes)
                 if not self.classes:
@@ -327,13 +328,13 @@ class DeclarationChecker(ConditionChecker):
                     "unknown-name",
                     f"affordance `{aff.name}`: unknown class `{aff.parent}`" + hint,
                 )
-            if decl is not None and decl[0].parent != aff.parent:
+            if same_name is not None and same_name[0].parent != aff.parent:
                 self.err(
                     aff.parent_span,
                     "parent-mismatch",
                     f"affordance `{aff.name}` is declared `is {aff.parent}` but class "
-                    f"`{aff.name}` has parent `{decl[0].parent}` at "
-                    f"{self._where(decl[0].span)}",
+                    f"`{aff.name}` has parent `{same_name[0].parent}` at "
+                    f"{self._where(same_name[0].span)}",
                 )
             if k >= n_active:  # replaced: checked, but not a class of this rule set
                 continue

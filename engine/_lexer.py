@@ -15,6 +15,7 @@ import re
 from dataclasses import dataclass
 from itertools import compress
 from operator import itemgetter
+from typing import cast
 
 import numpy as np
 
@@ -130,7 +131,7 @@ def tokenize(text: str) -> Tokens | None:
     line0 = np.searchsorted(newlines, starts)
     line_start = np.concatenate(([0], newlines + 1))[line0]
     return Tokens(
-        terms,
+        cast("list[str]", terms),  # no None: the check above returned
         values,
         (line0 + 1).tolist(),
         (starts - line_start + 1).tolist(),

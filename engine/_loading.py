@@ -109,6 +109,7 @@ def _visit(
     itself: that cycle would keep every loaded tree alive until the cyclic collector runs)."""
     key = path.resolve() if text is None else path
     if key in stack:
+        assert at is not None  # only an include (which has a span) closes a cycle
         chain = " -> ".join(files[k].display for k in stack[stack.index(key) :] if k in files)
         diags.append(
             make_diagnostic(

@@ -10,7 +10,9 @@ from __future__ import annotations
 
 import difflib
 import re
+from collections.abc import Callable
 from functools import lru_cache
+from typing import cast
 
 from lark import Lark, Token, Transformer, UnexpectedCharacters, UnexpectedInput, v_args
 from lark.tree import Meta
@@ -78,7 +80,8 @@ def _syntax_error(exc: UnexpectedInput, text: str, file: str) -> RuleError:
     line = getattr(exc, "line", 1) or 1
     col = getattr(exc, "column", 1) or 1
     if isinstance(exc, UnexpectedCharacters):
-        ch = text[exc.pos_in_stream] if 0 <= exc.pos_in_stream < len(text) else "?"
+        pos = cast(int, exc.pos_in_stream)  # lark types it None; its lexer sets the offset
+        ch = text[pos] if 0 <= pos < len(text) else "?"
         shown = repr(ch)[1:-1]
         if ch == '"':
             msg = "unterminated string (strings end on the same line)"
@@ -122,6 +125,15 @@ def _tok_span(file: str, tok: Token) -> syntax.Span:
 
 def _unquote(tok: Token) -> str:
     return str(tok)[1:-1]
+
+
+def _binop(op: str) -> Callable[[_ToAst, Meta, syntax.Expr, syntax.Expr], syntax.BinOp]:
+    """The `_ToAst` method building a `BinOp` of ``op``."""
+
+    def method(self: _ToAst, meta: Meta, left: syntax.Expr, right: syntax.Expr) -> syntax.BinOp:
+        return syntax.BinOp(op, left, right, self._s(meta))
+
+    return method
 
 
 @v_args(meta=True, inline=True)
@@ -260,13 +272,7 @@ class _ToAst(Transformer):
     def direction(self, meta, vector, rel, direction, tol):
         return syntax.Direction(rel, vector, direction, tol, self._s(meta))
 
-    def _bin(op):
-        def method(self, meta, left, right):
-            return syntax.BinOp(op, left, right, self._s(meta))
-
-        return method
-
-    add, sub, mul, div = _bin("+"), _bin("-"), _bin("*"), _bin("/")
+    add, sub, mul, div = _binop("+"), _binop("-"), _binop("*"), _binop("/")
 
     def neg(self, meta, operand):
         return syntax.Neg(operand, self._s(meta))

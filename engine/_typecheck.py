@@ -82,7 +82,7 @@ class ExprChecker:
         self._name_t: dict[str, Typed] = {}
         self._number_t: dict[tuple[float, str | None], Typed] = {}
         self._dims: dict[tuple[str, Dim, Dim], Dim] = {}
-        self._prop_t: dict[tuple[str, str], Typed] = {}
+        self._prop_t: dict[tuple[str, str | None], Typed] = {}
         self._robot_items: dict[str, syntax.RobotItem] | None = None
 
     # diagnostics
@@ -360,9 +360,10 @@ class ExprChecker:
             dim = a.dim
         else:  # dimensions of products and quotients, worked out once per pair
             key = (op, a.dim, b.dim)
-            dim = self._dims.get(key)
-            if dim is None:
-                dim = self._dims[key] = (mul if op == "*" else div)(a.dim, b.dim)
+            known = self._dims.get(key)
+            if known is None:
+                known = self._dims[key] = (mul if op == "*" else div)(a.dim, b.dim)
+            dim = known
         x, y = a.const, b.const
         if x is not None and y is not None:
             if op == "/" and y == 0:
