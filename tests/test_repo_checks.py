@@ -16,7 +16,13 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 
 # The engine and the modules a user imports first: their annotations are part of the API.
-TYPED_PACKAGES = ("afford.errors", "afford.extract", "afford.cli", "afford.engine")
+TYPED_PACKAGES = (
+    "afford.errors",
+    "afford.extract",
+    "afford.cli",
+    "afford.engine",
+    "afford.validation",
+)
 
 
 def _run(*args: str, env: dict[str, str] | None = None) -> subprocess.CompletedProcess[str]:

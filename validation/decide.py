@@ -26,13 +26,13 @@ the after scan.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import Any
+from typing import Any, Literal
 
 import numpy.typing as npt
 from afford.geometry.displacement import DisplacementMeasurement
 
 from ._errors import ValidationInputError
-from .evidence import DisplacementQuality, Evidence, ForceQuality, Plan, select_plan
+from .evidence import Decision, DisplacementQuality, Evidence, ForceQuality, Plan, select_plan
 from .frames import to_world
 from .processing import ForceAnalysis, ForceParams, analyse_force
 from .series import ForceSeries
@@ -69,7 +69,7 @@ def decide_force(
     *,
     force_limit_n: float | None = None,
     params: ForceParams = ForceParams(),  # noqa: B008 (frozen)
-) -> tuple[str, str, str | None]:
+) -> tuple[Decision, str, str | None]:
     """``(decision, reason, saturation)`` of one analysed series under one force plan."""
     if plan.measure != "resistance":
         raise ValidationInputError(f"strategy {plan.strategy} is not a force strategy")
@@ -82,6 +82,7 @@ def decide_force(
         )
     if a.problem is not None:
         return "inconclusive", a.problem, None
+    assert a.resistance_n is not None  # analyse_force sets it whenever there is no problem
     r = float(a.resistance_n)
     tol = params.saturation_tol
     reach = (1.0 - tol) * thr
@@ -91,7 +92,7 @@ def decide_force(
     elif a.clipped_n is not None:
         saturation = "sensor"
     lim = f"the robot's force limit {force_limit_n:.4g} N" if force_limit_n else ""
-    if saturation == "limit" and force_limit_n < reach:
+    if saturation == "limit" and force_limit_n is not None and force_limit_n < reach:
         return "inconclusive", f"reached {lim} below ϑ {thr:.4g} N: ϑ untested", saturation
     if saturation == "sensor" and r < reach:
         return (
@@ -127,6 +128,7 @@ def decide_displacement(
     """Strategy 3: the observed displacement against the rule's minimum ``d``."""
     plan = select_plan(plan, measure="displacement")
     m, d = measurement, plan.threshold
+    decision: Decision
     if m.problem is not None:
         decision, reason = "inconclusive", m.problem
     elif m.displacement_m >= d:
@@ -166,9 +168,9 @@ def validate(
     plan: Plan | Mapping[str, Any],
     *,
     direction: npt.ArrayLike | None = None,
-    frame: str = "world",
+    frame: Literal["world", "sensor"] = "world",
     q_world_sensor_xyzw: npt.ArrayLike | None = None,
-    sign: str = "action",
+    sign: Literal["action", "reaction"] = "action",
     force_limit_n: float | None = None,
     params: ForceParams = ForceParams(),  # noqa: B008 (frozen)
     hypothesis: str | None = None,

@@ -80,7 +80,7 @@ def to_world(
     if frame == "world" and q_world_sensor_xyzw is not None:
         raise ValidationInputError("an orientation is given but the frame is 'world'")
     f, tq = series.force_n, series.torque_nm
-    if frame == "sensor":
+    if q_world_sensor_xyzw is not None:  # the frame is "sensor" (checked above)
         R_world_sensor = R_from_quat_xyzw(q_world_sensor_xyzw)
         f = f @ R_world_sensor.T
         tq = tq @ R_world_sensor.T if tq is not None else None

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TypedDict
 
 import numpy as np
 import numpy.typing as npt
@@ -111,6 +112,33 @@ class ForceAnalysis:
     """Reading at which an axis clipped (≥ 5 samples at exactly its peak), else None."""
     problem: str | None = None
     """Why the series cannot be decided (no contact, too short, ...), else None."""
+
+
+class _Measured(TypedDict):
+    """The `ForceAnalysis` fields every outcome has."""
+
+    n_samples: int
+    rate_hz: float
+    duration_s: float
+    n_nan: int
+    direction: tuple[float, float, float] | None
+    bias_n: tuple[float, float, float]
+    noise_n: float
+    contact_threshold_n: float
+    creep_n_per_s: float
+    creep: str
+
+
+class _Timing(TypedDict):
+    """The `ForceAnalysis` fields of a contact whose start and end were found."""
+
+    onset_s: float
+    contact_end_s: float
+    push_duration_s: float
+
+
+def _xyz(v: np.ndarray) -> tuple[float, float, float]:
+    return (float(v[0]), float(v[1]), float(v[2]))
 
 
 def _unit(d: npt.ArrayLike) -> np.ndarray:
@@ -242,17 +270,18 @@ def analyse_force(
             i0 = lo + int(quiet[-1]) + 1 if quiet.size else lo
         if i0 is None or i0 < n_bias or (i0, i1) in seen:
             break
+        assert i1 is not None  # _runs finds both ends or neither
         seen.add((i0, i1))
         i_pre = max(n_bias, i0 - h)
         i_post = i1 + h + 1 if i1 + h + 1 < n else None
     creep_v = slope @ d if d is not None else float(np.linalg.norm(slope))
-    common = {
+    common: _Measured = {
         "n_samples": n,
         "rate_hz": rate,
         "duration_s": series.duration_s,
         "n_nan": series.n_nan,
-        "direction": None if d is None else tuple(float(x) for x in d),
-        "bias_n": tuple(float(x) for x in b0 + (t[0] - tb) * slope),
+        "direction": None if d is None else _xyz(d),
+        "bias_n": _xyz(b0 + (t[0] - tb) * slope),
         "noise_n": sigma,
         "contact_threshold_n": thr,
         "creep_n_per_s": float(creep_v),
@@ -271,8 +300,9 @@ def analyse_force(
             problem=f"contact at t = {t[i0]:.3g} s, inside the {p.bias_window_s:g} s "
             "pre-contact window: start recording before touching",
         )
+    assert i1 is not None  # _runs finds both ends or neither
     x = s[i0 : i1 + 1]
-    timing = {
+    timing: _Timing = {
         "onset_s": float(t[i0]),
         "contact_end_s": float(t[i1]),
         "push_duration_s": float(t[i1] - t[i0]),
