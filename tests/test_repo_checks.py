@@ -22,6 +22,7 @@ TYPED_PACKAGES = (
     "afford.cli",
     "afford.engine",
     "afford.validation",
+    "afford.expectations",
 )
 
 

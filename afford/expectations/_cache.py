@@ -126,6 +126,7 @@ class CachedScene:
 
     def _inlier_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         if self._points is None:
+            assert self.folder is not None  # a scene without a folder keeps them in memory
             with np.load(self.folder / "inliers.npz", allow_pickle=False) as z:
                 arrays = (z["points"], z["starts"], z["ids"])
             object.__setattr__(self, "_points", arrays)
@@ -154,14 +155,29 @@ def _extract(ef_scene: SceneRef, opts: ExtractOptions, progress: Any) -> Any:
     from afford.extract import run_extract
 
     EXTRACTIONS["count"] += 1
-    kw = {"up": opts.up, "seed": opts.seed, "segmentation": opts.segmentation}
-    kw["params"] = dict(opts.params) or None
+    params = dict(opts.params) or None
     if ef_scene.generated is not None:
         from afford.geometry.synthetic import make_scene
 
         scene = make_scene(ef_scene.generated, n_views=ef_scene.views, seed=ef_scene.seed).scene
-        return run_extract(scene, progress=progress, **kw)
-    return run_extract(ef_scene.path, scale=opts.scale, progress=progress, **kw)
+        return run_extract(
+            scene,
+            progress=progress,
+            up=opts.up,
+            seed=opts.seed,
+            segmentation=opts.segmentation,
+            params=params,
+        )
+    assert ef_scene.path is not None  # a scene is generated or on disk (the schema checks)
+    return run_extract(
+        ef_scene.path,
+        scale=opts.scale,
+        progress=progress,
+        up=opts.up,
+        seed=opts.seed,
+        segmentation=opts.segmentation,
+        params=params,
+    )
 
 
 def _read(folder: Path, key: str) -> CachedScene | None:

@@ -177,6 +177,7 @@ def _has(facts: SceneFacts, p: Any, classes: set[str], min_conf: float | None) -
 
 def _check_select(facts: SceneFacts, exp: Expectation) -> dict[str, Any]:
     sel = exp.select
+    assert sel is not None  # check_expectation's test
     matched = select(sel, facts.primitives, up=facts.up, inliers=facts.inliers)
     if not matched:
         message, details = _no_match(facts, exp, sel)
@@ -243,6 +244,7 @@ def _check_select(facts: SceneFacts, exp: Expectation) -> dict[str, Any]:
 
 def _check_count(facts: SceneFacts, exp: Expectation) -> dict[str, Any]:
     cnt = exp.count
+    assert cnt is not None  # an expectation has `select` or `count` (the schema checks)
     matched = select(cnt.select, facts.primitives, up=facts.up, inliers=facts.inliers)
     if not matched and (cnt.at_least or 0) > 0:
         message, details = _no_match(facts, exp, cnt.select)

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from pathlib import Path
+import os
 
 from afford.errors import AffordError
 
@@ -15,7 +15,9 @@ class ExpectationError(AffordError):
     ``str(exc)`` is ``file:line: field: what``; the CLI prints it as one line with exit status 2.
     """
 
-    def __init__(self, file: str | Path, line: int | None, field: str | None, what: str) -> None:
+    def __init__(
+        self, file: str | os.PathLike[str], line: int | None, field: str | None, what: str
+    ) -> None:
         self.file = str(file)
         self.line = line
         self.field = field

@@ -18,6 +18,7 @@ the field's SI unit (m, m^2), except angles, which need their unit.
 from __future__ import annotations
 
 import math
+import os
 import re
 from dataclasses import dataclass
 from pathlib import Path
@@ -341,8 +342,17 @@ def _show(value: Any) -> str:
 
 
 # -- expectations -----------------------------------------------------------------------------
-_EXPECT_KEYS = ("name", "select", "count", "must", "may", "must_not", "match", "min_confidence")
-_EXPECT_KEYS += ("xfail",)
+_EXPECT_KEYS = (
+    "name",
+    "select",
+    "count",
+    "must",
+    "may",
+    "must_not",
+    "match",
+    "min_confidence",
+    "xfail",
+)
 _COUNT_KEYS = ("select", "with", "at_least", "at_most")
 
 
@@ -435,8 +445,17 @@ def _scene(ctx: _Ctx, value: Any, line: int) -> SceneRef:
     return SceneRef(text, generated=name, seed=args["seed"], views=args["views"])
 
 
-_EXTRACT_KEYS = ("up", "scale", "seed", "segmentation", "sensor", "voxel", "tau_min", "tau_max")
-_EXTRACT_KEYS += ("attachment",)
+_EXTRACT_KEYS = (
+    "up",
+    "scale",
+    "seed",
+    "segmentation",
+    "sensor",
+    "voxel",
+    "tau_min",
+    "tau_max",
+    "attachment",
+)
 
 
 def _extract(ctx: _Ctx, value: Any, line: int) -> ExtractOptions:
@@ -488,7 +507,7 @@ def _extract(ctx: _Ctx, value: Any, line: int) -> ExtractOptions:
 _TOP_KEYS = ("schema", "scene", "extract", "expect")
 
 
-def parse_expect_text(text: str, file: str | Path) -> ExpectFile:
+def parse_expect_text(text: str, file: str | os.PathLike[str]) -> ExpectFile:
     """Parse ``afford.expect/1`` text; raises :class:`ExpectationError` naming file:line."""
     path = Path(file)
     ctx = _Ctx(path)
@@ -515,7 +534,7 @@ def parse_expect_text(text: str, file: str | Path) -> ExpectFile:
     return ExpectFile(path, scene, extract or ExtractOptions(), exps)
 
 
-def load_expect_file(path: str | Path) -> ExpectFile:
+def load_expect_file(path: str | os.PathLike[str]) -> ExpectFile:
     """Read and parse an expectation file."""
     try:
         text = Path(path).read_text(encoding="utf-8")

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from ._schema import Direction, Range, Selector
 
@@ -84,7 +85,11 @@ def misses(sel: Selector, p: Any, *, up: np.ndarray, inliers: Inliers | None) ->
     """Every criterion of ``sel`` that primitive ``p`` fails (empty: it is selected)."""
     shape = _shape(p)
     out: list[Miss] = []
-    add = lambda m: m is not None and out.append(m)  # noqa: E731
+
+    def add(m: Miss | None) -> None:
+        if m is not None:
+            out.append(m)
+
     if sel.shape is not None and shape != sel.shape:
         return [Miss("shape", shape, sel.shape)]
     if sel.normal is not None:
@@ -124,7 +129,7 @@ def misses(sel: Selector, p: Any, *, up: np.ndarray, inliers: Inliers | None) ->
 
 
 def select(
-    sel: Selector, primitives: Sequence[Any], *, up: Sequence[float], inliers: Inliers | None
+    sel: Selector, primitives: Sequence[Any], *, up: npt.ArrayLike, inliers: Inliers | None
 ) -> list[Any]:
     """The primitives that meet every criterion of ``sel``, in id order."""
     u = np.asarray(up, dtype=float)
@@ -136,7 +141,7 @@ def near_misses(
     sel: Selector,
     primitives: Sequence[Any],
     *,
-    up: Sequence[float],
+    up: npt.ArrayLike,
     inliers: Inliers | None,
     n: int = 3,
 ) -> list[tuple[Any, list[Miss]]]:
