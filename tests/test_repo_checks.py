@@ -23,6 +23,7 @@ TYPED_PACKAGES = (
     "afford.engine",
     "afford.validation",
     "afford.expectations",
+    "afford.geometry.robot",
 )
 
 

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TypedDict
 
 import numpy as np
 
@@ -66,6 +67,15 @@ def _rz(yaw: np.ndarray) -> np.ndarray:
     R = np.zeros((len(yaw), 3, 3))
     R[:, 0, 0], R[:, 0, 1], R[:, 1, 0], R[:, 1, 1], R[:, 2, 2] = c, -s, s, c, 1.0
     return R
+
+
+class _OneOptions(TypedDict):
+    """The keywords of `_one` shared by every grasp."""
+
+    floor_m: float
+    cell_m: float
+    n_yaw: int
+    free_orientation: bool
 
 
 def _one(
@@ -167,7 +177,7 @@ def query_base_poses(
     if len(maps) != len(T):
         raise ValueError(f"{len(maps)} maps for {len(T)} grasps")
     cell = float(cell_m or maps[0].grid.voxel_m)
-    opts = {
+    opts: _OneOptions = {
         "floor_m": floor_m,
         "cell_m": cell,
         "n_yaw": n_yaw,
