@@ -150,9 +150,11 @@ class Hands:
         d.qvel[ids["qvel"] : ids["qvel"] + 6] = 0.0
         self._mj.mj_forward(self.world.model, d)
         self.step(40)
-        self._tare[side] = np.mean(
-            [self._raw_force_world(side) for _ in range(10) if self.step() is None], axis=0
-        )
+        forces = []
+        for _ in range(10):
+            self.step()
+            forces.append(self._raw_force_world(side))
+        self._tare[side] = np.mean(forces, axis=0)
 
     def park(self, side: str) -> None:
         """Move the hand out of the way (beside and behind the robot's head camera)."""

@@ -126,7 +126,10 @@ def _robot_limits(ruleset) -> dict[str, float]:
 
 def _push_point(cand: Candidate, points: np.ndarray) -> np.ndarray:
     """A point on the pushed face: the inliers' median across, low on the face (less tipping)."""
+    from afford.geometry.primitives import Plane
+
     p = cand.primitive
+    assert isinstance(p, Plane)  # find_candidates pushes planes only
     n = np.asarray(p.normal, dtype=float)
     pt = np.median(points, axis=0)
     pt[2] = float(np.percentile(points[:, 2], 35.0))
@@ -143,11 +146,13 @@ def _grasp_pose(cand: Candidate, points: np.ndarray, spacing_m: float):
     above the most central grasp point, approached straight down.
     """
     from afford.geometry.grasp import grasp_points
+    from afford.geometry.primitives import Cylinder
 
     gp = grasp_points(cand.primitive, points, spacing_m=spacing_m)
     if len(gp) == 0:
         return None
     p = cand.primitive
+    assert isinstance(p, Cylinder)  # find_candidates lifts cylinders only
     c, axis = np.asarray(p.center, dtype=float), np.asarray(p.axis, dtype=float)
     off_middle = np.abs((gp.positions - c) @ axis)
     down = -(gp.approaches @ UP)
@@ -403,6 +408,7 @@ def _execute(world, hands, side, step: Step, scene, obs, params, robot) -> Step:
     from afford.engine.oac import instantiate
 
     cand = step.candidate
+    assert step.contact_m is not None  # validated, so its trials touched the object there
     cluster_pts = scene.points[obs.cluster == cand.cluster]
     oac = instantiate(cand.hypothesis.to_json(), step.belief_after, direction=cand.direction,
                       end_effectors=(f"{side}_hand",))  # fmt: skip

@@ -16,11 +16,16 @@ Only perceived data is used here: no simulation state.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy import ndimage
 
 from .world import Corridor
+
+if TYPE_CHECKING:
+    from afford.engine import Hypothesis
+    from afford.geometry.primitives import Cylinder, Plane, Sphere
 
 __all__ = ["Candidate", "Obstacles", "centre_of", "find_candidates", "find_obstacles"]
 
@@ -103,8 +108,8 @@ def find_obstacles(points: np.ndarray, valid: np.ndarray, labels: np.ndarray, pr
 class Candidate:
     """A Push or Lift hypothesis on a primitive of an obstacle cluster."""
 
-    hypothesis: object  # afford.engine.Hypothesis
-    primitive: object  # Plane / Cylinder / Sphere
+    hypothesis: Hypothesis
+    primitive: Plane | Cylinder | Sphere
     cluster: int
     disturbance_voxels: int
     action: str  # "push" | "lift"
@@ -131,6 +136,8 @@ def find_candidates(result, obstacles: Obstacles, *, skip=()) -> list[Candidate]
             continue
         d = np.asarray(h.validation.get("direction") or (0.0, 0.0, 1.0), dtype=float)
         if h.affordance == "Push":
+            if p.type != "plane":  # the hand pushes a face (`_push_point`); none on a curve
+                continue
             flat = d.copy()
             flat[2] = 0.0
             if np.linalg.norm(flat) < 1e-6:
@@ -143,7 +150,7 @@ def find_candidates(result, obstacles: Obstacles, *, skip=()) -> list[Candidate]
             if p.type != "cylinder":  # a bimanual box lift is not simulated (docs/experiment.md)
                 continue
             action, rank = "lift", 1
-        out.append(Candidate(h, p, c, dist, action, tuple(float(v) for v in d), rank))
+        out.append(Candidate(h, p, c, dist, action, (float(d[0]), float(d[1]), float(d[2])), rank))
     centre = {id(c): centre_of(c.primitive) for c in out}
     out.sort(key=lambda c: (-c.disturbance_voxels, c.rank, float(np.hypot(*centre[id(c)][:2]))))
     return out

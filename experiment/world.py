@@ -20,9 +20,13 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field, replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 from afford.errors import AffordError
+
+if TYPE_CHECKING:
+    import mujoco
 
 __all__ = [
     "CORRIDOR",
@@ -133,16 +137,18 @@ def parse_masses(text: str | Mapping[str, float] | None) -> dict[str, float]:
     """``"box=60,chair=4.5"`` -> {"box": 60.0, "chair": 4.5}; bad input raises."""
     if text is None:
         return {}
-    items = text.items() if isinstance(text, Mapping) else None
-    if items is None:
+    items: Iterable[tuple[str, float | str]]
+    if isinstance(text, Mapping):
+        items = text.items()
+    else:
         pairs = []
         for part in str(text).split(","):
             if not part.strip():
                 continue
-            name, sep, value = part.partition("=")
+            name, sep, kg_text = part.partition("=")
             if not sep:
                 raise ExperimentInputError(f"--mass: expected NAME=KG, got {part.strip()!r}")
-            pairs.append((name.strip(), value.strip()))
+            pairs.append((name.strip(), kg_text.strip()))
         items = pairs
     out: dict[str, float] = {}
     for name, value in items:
@@ -288,8 +294,8 @@ class World:
     """A compiled scenario: MuJoCo model and data, and the names to find things by."""
 
     scenario: Scenario
-    model: object  # mujoco.MjModel
-    data: object  # mujoco.MjData
+    model: mujoco.MjModel
+    data: mujoco.MjData
     xml: str
 
     def body_id(self, name: str) -> int:

@@ -24,6 +24,7 @@ TYPED_PACKAGES = (
     "afford.validation",
     "afford.expectations",
     "afford.geometry.robot",
+    "afford.experiment",
 )
 
 
