@@ -52,7 +52,11 @@ def _check_and_compile(
 ) -> tuple[RuleSet | None, list[Diagnostic]]:
     lines: dict[str, list[str]] = {}
     diags: list[Diagnostic] = []
-    root = Path(name) if text is not None else Path(path)  # type: ignore[arg-type]
+    if text is None:
+        assert path is not None  # check_and_compile: a path or a text
+        root = Path(path)
+    else:
+        root = Path(name)
     files = load_files(root, text, lines, diags)
     if not files or any(d.severity == "error" for d in diags):
         return None, _sort(diags)

@@ -195,13 +195,12 @@ class Compiler(DeclarationChecker):
             validates: list[syntax.Validate] = []
             clause_items: list[syntax.Clause] = []
             for it in aff.items:
-                kind = type(it)
-                if kind is syntax.Clause:
-                    clause_items.append(it)  # type: ignore[arg-type]
-                elif kind is syntax.Validate:
-                    validates.append(it)  # type: ignore[arg-type]
+                if isinstance(it, syntax.Clause):
+                    clause_items.append(it)
+                elif isinstance(it, syntax.Validate):
+                    validates.append(it)
                 else:
-                    confs.append(it)  # type: ignore[arg-type]
+                    confs.append(it)
             clause_shapes = [it.shape for it in clause_items]
             if len(confs) > 1:
                 self.err(
@@ -315,10 +314,10 @@ class Compiler(DeclarationChecker):
                     )
                     continue
                 seen.add(it.name)
-                if it.kind == "string":
-                    texts[it.name] = it.value  # type: ignore[assignment]
-                elif it.kind == "list":
-                    lists[it.name] = it.value  # type: ignore[assignment]
+                if isinstance(it.value, str):  # kind "string"
+                    texts[it.name] = it.value
+                elif isinstance(it.value, tuple):  # kind "list"
+                    lists[it.name] = it.value
                 else:
                     t = self.robot_value(syntax.Attr("robot", it.name, it.span))
                     if t.kind == "qty":

@@ -132,7 +132,9 @@ class DeclarationChecker(ConditionChecker):
                     replacements.append((st, f))
         for ov, f in overrides:
             d = self.consts.get(ov.name)
-            previous = None if d is None or d.override is None else (d.override, d.override_file)
+            previous = None  # set together with its file
+            if d is not None and d.override is not None and d.override_file is not None:
+                previous = (d.override, d.override_file)
             if self._may_replace(
                 f"`override {ov.name}`",
                 "constant",
@@ -140,11 +142,12 @@ class DeclarationChecker(ConditionChecker):
                 ov.name_span,
                 f,
                 None if d is None else (d.node, d.file),
-                previous,  # type: ignore[arg-type]
+                previous,
                 self.consts,
                 f"`{ov.name}` is already overridden",
             ):
-                d.override, d.override_file = ov, f  # type: ignore[union-attr]
+                assert d is not None  # _may_replace is False without a definition
+                d.override, d.override_file = ov, f
         self._replace_affordances(replacements)
 
     def _may_replace(

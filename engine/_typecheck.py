@@ -150,7 +150,7 @@ class ExprChecker:
                 + did_you_mean(node.name, items),
             )
             return ERR
-        if it.kind != "expr":
+        if isinstance(it.value, (str, tuple)):  # kind "string" or "list"
             self.err(
                 node.span, "type-mismatch", f"robot field `{node.name}` is text, not a quantity"
             )
@@ -165,7 +165,7 @@ class ExprChecker:
             )
             return ERR
         self.robot_busy.add(node.name)
-        v = self.typed(it.value, None, f"robot field `{node.name}`")  # type: ignore[arg-type]
+        v = self.typed(it.value, None, f"robot field `{node.name}`")
         self.robot_busy.discard(node.name)
         self.robot_values[node.name] = v
         return v

@@ -68,8 +68,10 @@ def to_display(value: float, dim: Dim) -> float:
 
 
 def mul(a: Dim, b: Dim) -> Dim:
+    # the sum of two Dims has a Dim's length; mypy reads a tuple of a generator as any length
     return tuple(x + y for x, y in zip(a, b, strict=True))  # type: ignore[return-value]
 
 
 def div(a: Dim, b: Dim) -> Dim:
+    # as in `mul`
     return tuple(x - y for x, y in zip(a, b, strict=True))  # type: ignore[return-value]

@@ -102,6 +102,12 @@ def _vec(v: Any, where: str) -> Vec3 | None:
     return out
 
 
+def _points(vs: Any, where: str) -> tuple[Vec3, ...]:
+    """The 3-vectors of ``vs``, its nulls left out."""
+    pts = (_vec(p, where) for p in vs)
+    return tuple(p for p in pts if p is not None)
+
+
 def _as_json(x: Any) -> Any:
     if isinstance(x, tuple):
         return [_as_json(v) for v in x]
@@ -234,8 +240,7 @@ class OAC:
         None keep their value."""
         e = self.execution
         if contact_points is not None:
-            pts = tuple(_vec(p, "contact_points") for p in contact_points)
-            e = replace(e, contact_points=tuple(p for p in pts if p is not None))
+            e = replace(e, contact_points=_points(contact_points, "contact_points"))
         if grasp_points is not None:
             e = replace(e, grasp_points=tuple(dict(g) for g in grasp_points))
         if base_placement is not None:
@@ -274,7 +279,7 @@ class OAC:
                 force_limit_n=e.get("force_limit_N"),
                 contact_points=None
                 if e.get("contact_points") is None
-                else tuple(_vec(p, f"{source}: contact_points") for p in e["contact_points"]),  # type: ignore[misc]
+                else _points(e["contact_points"], f"{source}: contact_points"),
                 grasp_points=None
                 if e.get("grasp_points") is None
                 else tuple(dict(g) for g in e["grasp_points"]),
