@@ -139,9 +139,16 @@ def tokenize(text: str) -> Tokens | None:
     )
 
 
-def _split_strategies(text, values, terms, starts, ends):
+def _split_strategies(
+    text: str,
+    values: list[str],
+    terms: list[str | None],
+    starts: np.ndarray,
+    ends: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
     """Split each ``validate 1a`` token into ``VALIDATE`` and ``STRATEGY`` (lists in place)."""
-    at, cut = [], []
+    at: list[int] = []
+    cut: list[int] = []
     for m in _VALIDATE_STRATEGY.finditer(text):
         i = int(np.searchsorted(starts, m.start()))
         if i < len(values) and starts[i] == m.start() and len(values[i]) > 8:
@@ -150,7 +157,9 @@ def _split_strategies(text, values, terms, starts, ends):
     if not at:
         return starts, ends
     strategies = [values[i][c - starts[i] :] for i, c in zip(at, cut, strict=True)]
-    prev, v, t = 0, [], []
+    prev = 0
+    v: list[str] = []
+    t: list[str | None] = []
     for i, s in zip(at, strategies, strict=True):
         v += values[prev:i]
         v += ("validate", s)
@@ -160,9 +169,9 @@ def _split_strategies(text, values, terms, starts, ends):
     values[:] = v + values[prev:]
     terms[:] = t + terms[prev:]
     idx = np.array(at) + 1
-    cut = np.array(cut)
+    cuts = np.array(cut)
     ends = ends.copy()
     ends[idx - 1] = starts[idx - 1] + 8
-    starts = np.insert(starts, idx, cut)
-    ends = np.insert(ends, idx, cut + np.fromiter(map(len, strategies), np.int64, len(at)))
+    starts = np.insert(starts, idx, cuts)
+    ends = np.insert(ends, idx, cuts + np.fromiter(map(len, strategies), np.int64, len(at)))
     return starts, ends
