@@ -15,11 +15,14 @@ from ._format import expr_text
 from ._gather import DeclarationChecker
 from ._loading import SourceFile
 from ._model import (
+    Columns,
     CompiledClause,
+    CompiledFn,
     CompiledValidation,
     Policy,
     RobotProfile,
     RuleSet,
+    Trace,
     new_affordance,
     new_clause,
     new_validation,
@@ -29,6 +32,15 @@ from ._ontology import Ontology
 from ._props import MEASURE_DIM, SENSE_OPS, STRATEGIES
 from ._typecheck import DISPATCH, did_you_mean
 from ._units import FORCE, Dim, dim_name
+
+
+def _constant(value: bool) -> CompiledFn:
+    """The function of a clause whose condition is known when compiling: ``value`` for all."""
+
+    def fn(c: Columns, tr: Trace | None) -> np.ndarray:
+        return np.full(c["n"], value)
+
+    return fn
 
 
 class Compiler(DeclarationChecker):
@@ -183,13 +195,12 @@ class Compiler(DeclarationChecker):
             validates: list[syntax.Validate] = []
             clause_items: list[syntax.Clause] = []
             for it in aff.items:
-                kind = type(it)
-                if kind is syntax.Clause:
-                    clause_items.append(it)  # type: ignore[arg-type]
-                elif kind is syntax.Validate:
-                    validates.append(it)  # type: ignore[arg-type]
+                if isinstance(it, syntax.Clause):
+                    clause_items.append(it)
+                elif isinstance(it, syntax.Validate):
+                    validates.append(it)
                 else:
-                    confs.append(it)  # type: ignore[arg-type]
+                    confs.append(it)
             clause_shapes = [it.shape for it in clause_items]
             if len(confs) > 1:
                 self.err(
@@ -253,11 +264,7 @@ class Compiler(DeclarationChecker):
                     )
                 if t.kind == "err":
                     continue
-                if t.is_const:
-                    value = bool(t.const)
-                    fn = lambda c, tr, value=value: np.full(c["n"], value)  # noqa: E731
-                else:
-                    fn = t.run
+                fn: CompiledFn = _constant(bool(t.const)) if t.is_const else t.run
                 clauses[it.shape] = new_clause(
                     it.shape,
                     fn,
@@ -307,10 +314,10 @@ class Compiler(DeclarationChecker):
                     )
                     continue
                 seen.add(it.name)
-                if it.kind == "string":
-                    texts[it.name] = it.value  # type: ignore[assignment]
-                elif it.kind == "list":
-                    lists[it.name] = it.value  # type: ignore[assignment]
+                if isinstance(it.value, str):  # kind "string"
+                    texts[it.name] = it.value
+                elif isinstance(it.value, tuple):  # kind "list"
+                    lists[it.name] = it.value
                 else:
                     t = self.robot_value(syntax.Attr("robot", it.name, it.span))
                     if t.kind == "qty":
