@@ -341,13 +341,14 @@ def run_extract(
         t_rules_load = time.perf_counter() - t0
     robot_ctx = None
     if robot_base is not None:
-        base = tuple(float(v) for v in robot_base)
-        if len(base) != 3 or not all(math.isfinite(v) for v in base):
+        values = [float(v) for v in robot_base]
+        if len(values) != 3 or not all(math.isfinite(v) for v in values):
             raise AffordError(
                 f"robot_base: expected x, y, yaw (3 finite numbers), got {robot_base!r}"
             )
         if reach_map is None:
             raise AffordError("robot_base: where the robot stands needs a reachability map (--map)")
+        base = (values[0], values[1], values[2])
     if reach_map is not None and robot is None:
         raise AffordError(f"{os.fspath(reach_map)}: a reachability map needs a robot (--robot)")
     if robot is not None:

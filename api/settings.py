@@ -23,9 +23,10 @@ class Settings:
     data_dir : Path
         Folder of uploads, point and label arrays (``scenes/``) and upload temp files (``tmp/``).
     rules : Path or None
-        A rule file, or a folder whose ``*.aff`` files become the named rule sets; None takes the
-        built-in ``whole_body.aff``. Rule sets are seeded from these files; ``PUT /v1/rulesets/NAME``
-        replaces them in the database (then the database's version wins over the file).
+        A rule file, or a folder whose ``*.aff`` files become the named rule sets; None takes
+        the built-in ``whole_body.aff``. Rule sets are seeded from these files;
+        ``PUT /v1/rulesets/NAME`` replaces them in the database (then the database's version wins
+        over the file).
     token : str or None
         Bearer token that writes (and, without ``public_read``, reads) need; None refuses
         every write.

@@ -45,7 +45,8 @@ def register(subparsers: Any) -> None:
         metavar="FILE|DIR",
         type=Path,
         default=None,
-        help="rule file, or a folder of them (each a named rule set); default: built-in whole_body.aff",
+        help="rule file, or a folder of them (each a named rule set); default: built-in "
+        "whole_body.aff",
     )
     p.add_argument("--token-file", metavar="F", type=Path, default=None, help="bearer token file")
     p.add_argument("--public-read", action="store_true", help="reads need no token")
