@@ -75,6 +75,7 @@ def run_demo(
     rules: str | os.PathLike[str] | bool | None = True,
     figure: bool = True,
     progress: Callable[[str, float], None] | None = None,
+    bare: bool = False,
 ) -> DemoResult:
     """Generate a synthetic scene, extract its primitives and score them against ground truth.
 
@@ -96,6 +97,9 @@ def run_demo(
         Write the PNG figures.
     progress : callable(stage, done), optional
         Progress callback.
+    bare : bool
+        Write and extract the scene as a bare fused cloud (``cloud.ply``, x y z only, no sensor
+        positions: ``make_scene(..., bare=True)``), as a SLAM system hands it over.
     """
     from afford.geometry import synthetic
     from afford.geometry.recovery import primitive_recovery
@@ -112,7 +116,9 @@ def run_demo(
 
     report = progress if progress is not None else (lambda stage, done: None)
     report("generate", 0.0)
-    synth = synthetic.make_scene(scene, n_views=views, width=width, height=height, seed=seed)
+    synth = synthetic.make_scene(
+        scene, n_views=views, width=width, height=height, seed=seed, bare=bare
+    )
     scene_dir = out / "scene"
     synthetic.save_scene(synth, scene_dir)
     report("generate", 1.0)
@@ -153,6 +159,7 @@ def run_demo(
                     "scene": scene,
                     "views": views,
                     "seed": seed,
+                    "bare": bare,
                     "min_iou": 0.5,
                     "gt_min_points": GT_MIN_POINTS,
                     "precision": recovery.precision,

@@ -6,6 +6,11 @@ parts missed and the parameter error of each matched part (plane normal, deg; ra
 the mean F1.
 Run: ``.venv/bin/python bench/recovery.py [--seeds 0,1] [--views 3] [--segmentation euclidean]``.
 Thresholds were tuned on seeds 0-1; seeds 2-3 are the held-out check.
+
+``--bare`` scores each scene and seed twice: with its sensor rays, and fused into one bare
+world-frame cloud (x y z only, no sensor positions: ``make_scene(..., bare=True)``, as a SLAM
+system writes it; ``--fuse-voxel`` voxel-fuses it too); each line then carries both F1 and
+their difference. The bare-cloud noise estimate was tuned on seeds 0-1.
 """
 
 import argparse
@@ -23,10 +28,24 @@ def main() -> None:
     ap.add_argument("--seeds", default="0,1", help="comma-separated seeds (noise and RANSAC)")
     ap.add_argument("--views", type=int, default=3)
     ap.add_argument("--segmentation", choices=("euclidean", "lccp"), default="euclidean")
+    ap.add_argument("--bare", action="store_true", help="also score the bare fused cloud")
+    ap.add_argument("--fuse-voxel", type=float, default=None, help="with --bare: SLAM voxel, m")
+    ap.add_argument("--scenes", default=",".join(SCENES), help="comma-separated scene names")
     args = ap.parse_args()
-    f1s = []
-    for name in SCENES:
+    f1s, bare_f1s = [], []
+    for name in args.scenes.split(","):
         for seed in (int(s) for s in args.seeds.split(",")):
+            if args.bare:
+                bare = make_scene(name, n_views=args.views, seed=seed, bare=True,
+                                  fuse_voxel_m=args.fuse_voxel)  # fmt: skip
+                t0 = time.perf_counter()
+                ex = extract_primitives(bare.scene, seed=seed)
+                bare_seconds = time.perf_counter() - t0
+                bare_rec = primitive_recovery(
+                    ex.labels, [p.type for p in ex.primitives], bare.labels,
+                    [p.type for p in bare.primitives], gt_min_points=200,
+                )  # fmt: skip
+                bare_f1s.append(bare_rec.f1)
             synth = make_scene(name, n_views=args.views, seed=seed)
             segments = None
             if args.segmentation == "lccp":
@@ -54,12 +73,23 @@ def main() -> None:
                 else:
                     errors[synth.parts[g]] = f"{100 * (fit.radius / truth.radius - 1):+.1f} %"
             f1s.append(rec.f1)
-            print(json.dumps({"bench": "recovery", "scene": name, "seed": seed,
-                              "segmentation": args.segmentation, "f1": round(rec.f1, 3),
-                              "precision": round(rec.precision, 3),
-                              "recall": round(rec.recall, 3), "seconds": round(seconds, 2),
-                              "missed": missed, "errors": errors}), flush=True)  # fmt: skip
-    print(json.dumps({"bench": "recovery", "seeds": args.seeds, "mean_f1": round(np.mean(f1s), 3)}))
+            line = {"bench": "recovery", "scene": name, "seed": seed,
+                    "segmentation": args.segmentation, "f1": round(rec.f1, 3),
+                    "precision": round(rec.precision, 3),
+                    "recall": round(rec.recall, 3), "seconds": round(seconds, 2),
+                    "missed": missed, "errors": errors}  # fmt: skip
+            if args.bare:
+                line.update({"bare_f1": round(bare_rec.f1, 3),
+                             "bare_minus_rays": round(bare_rec.f1 - rec.f1, 3),
+                             "bare_precision": round(bare_rec.precision, 3),
+                             "bare_recall": round(bare_rec.recall, 3),
+                             "bare_points": bare.scene.n_points,
+                             "bare_seconds": round(bare_seconds, 2)})  # fmt: skip
+            print(json.dumps(line), flush=True)
+    summary = {"bench": "recovery", "seeds": args.seeds, "mean_f1": round(np.mean(f1s), 3)}
+    if args.bare:
+        summary["mean_bare_f1"] = round(float(np.mean(bare_f1s)), 3)
+    print(json.dumps(summary))
 
 
 if __name__ == "__main__":

@@ -66,3 +66,89 @@ def nearest_sensor_distance(points: np.ndarray, sensors: np.ndarray) -> np.ndarr
         d = points - c
         np.minimum(best, row_dot(d, d), out=best)
     return np.sqrt(best)
+
+
+#: Cell of the residual estimate (`noise_from_data`), m: narrow enough that most cells hold one
+#: surface and range changes little across one, wide enough for ~100 points of a far wall.
+#: Tuned on the generated scenes' seeds 0-1 (0.1, 0.15, 0.25 tried; the widest truncates
+#: nothing but lets curvature and edges into more cells).
+NOISE_CELL_M = 0.15
+
+
+def _cell_residuals(points: np.ndarray, cell_m: float, min_points: int):
+    """Per occupied cell of ``cell_m``: the cell of each point, the RMS residual (m) of a plane
+    fitted to the cell's points, and whether the cell is planar enough to say (N >= min_points,
+    in-plane spread at least twice the residual both ways)."""
+    from .voxel import group_keys, voxel_keys
+
+    keys, dims = voxel_keys(points, cell_m)
+    cells, cell_of, count = group_keys(keys)
+    n = len(cells)
+    centre = points - points.min(axis=0)  # numerically tame sums
+    s1 = np.stack([np.bincount(cell_of, weights=centre[:, k], minlength=n) for k in range(3)], 1)
+    mean = s1 / count[:, None]
+    cov = np.zeros((n, 3, 3))
+    for a in range(3):
+        for b in range(a, 3):
+            s = np.bincount(cell_of, weights=centre[:, a] * centre[:, b], minlength=n) / count
+            cov[:, a, b] = cov[:, b, a] = s - mean[:, a] * mean[:, b]
+    lam = np.linalg.eigvalsh(cov).clip(min=0.0)
+    sigma = np.sqrt(lam[:, 0])
+    ok = (count >= min_points) & (lam[:, 1] >= 4.0 * lam[:, 0])
+    return cells, dims, cell_of, sigma, ok
+
+
+def noise_from_data(
+    points: npt.ArrayLike,
+    model: NoiseModel,
+    *,
+    cell_m: float = NOISE_CELL_M,
+    min_points: int = 60,
+    range_bounds_m: tuple[float, float] = (0.4, 6.0),
+    obliquity: float = 1.0,
+) -> npt.NDArray[np.float64]:
+    """The range (m) at which ``model`` predicts the noise each point shows, from the data alone.
+
+    For a cloud without sensor positions (a fused SLAM map), the range that sets every
+    threshold is unknown; the noise it stands for is not: it is the scatter of the points about
+    the surface they sample. Each ``cell_m`` cell of the cloud gets the RMS residual of its
+    points about their total-least-squares plane (the smallest eigenvalue of their covariance,
+    as in PCA normal estimation); curvature, edges and a second surface only add to it, so a
+    cell takes the median residual of the planar cells among itself and its 26 neighbours
+    (range varies slowly, clutter does not; the minimum would be biased low by half). That
+    residual, quantisation terraces included, is inverted through
+    ``model.sigma`` to an equivalent range: the thresholds and normal radii that grow with range
+    then grow with the noise actually seen. Cells with no planar neighbour take the median.
+
+    Departure from the sensor model: the residual is measured along the surface normal, the
+    model's σ along the ray; on oblique surfaces the estimate is the smaller, normal one, which
+    is the one a point-to-plane threshold compares against. ``obliquity`` multiplies it before
+    the inversion: 1/cos of the typical incidence at which surfaces were seen.
+
+    Returns
+    -------
+    (N,) float64
+        Equivalent range per point, clipped to ``range_bounds_m``.
+    """
+    p = np.asarray(points, dtype=np.float64)
+    lo, hi = range_bounds_m
+    if len(p) == 0:
+        return np.zeros(0)
+    cells, dims, cell_of, sigma, ok = _cell_residuals(p, cell_m, min_points)
+    if not ok.any():
+        return np.full(len(p), 0.5 * (lo + hi))
+    # each cell: the median over itself and its 26 neighbours of the planar cells' residuals
+    stride = np.array([dims[1] * dims[2], dims[2], 1])
+    around = np.full((len(cells), 27), np.nan)
+    offsets = np.array(np.meshgrid([-1, 0, 1], [-1, 0, 1], [-1, 0, 1])).reshape(3, -1).T
+    for k, off in enumerate(offsets):
+        want = cells + int(off @ stride)
+        pos = np.searchsorted(cells, want).clip(max=len(cells) - 1)
+        hit = (cells[pos] == want) & ok[pos]
+        around[hit, k] = sigma[pos[hit]]
+    seen = np.isfinite(around).any(axis=1)
+    smallest = np.full(len(cells), float(np.median(sigma[ok])))
+    smallest[seen] = np.nanmedian(around[seen], axis=1)
+    z = np.linspace(lo, hi, 512)
+    s = model.sigma(z)  # increasing beyond z0
+    return np.interp(obliquity * smallest, s, z)[cell_of]

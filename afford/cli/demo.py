@@ -49,6 +49,12 @@ def register(subparsers: Any) -> None:
         "--views", metavar="N", type=positive_int, default=3, help="simulated camera poses"
     )
     p.add_argument("--seed", metavar="N", type=int, default=0, help="scene and RANSAC seed")
+    p.add_argument(
+        "--bare",
+        action="store_true",
+        help="hand the scene over as a SLAM system would: one fused PLY, x y z only, no sensor "
+        "positions (thresholds then scale with the noise read from the data)",
+    )
     add_quiet(p)
     p.set_defaults(func=run)
 
@@ -60,8 +66,9 @@ def run(args: argparse.Namespace) -> int:
     progress = Progress(enabled=not args.quiet)
     try:
         demo = run_demo(
-            args.out, scene=args.scene, views=args.views, seed=args.seed, progress=progress
-        )
+            args.out, scene=args.scene, views=args.views, seed=args.seed, progress=progress,
+            bare=args.bare,
+        )  # fmt: skip
     except BaseException:
         progress.close()
         raise

@@ -32,6 +32,7 @@ from ..voxel import group_keys
 from ._fits import _at_most, _distance_to, _Found, _labels_of, _same_layer_group, _set_raw
 from .merge import _merge_similar
 from .params import ExtractParams
+from .terraces import merge_terraces
 
 
 def _consolidate(found: list[_Found], raw, raw_label, eps_raw, cams, params: ExtractParams):
@@ -39,11 +40,15 @@ def _consolidate(found: list[_Found], raw, raw_label, eps_raw, cams, params: Ext
 
     Fits of one shape with similar parameters merge (`_merge_similar` on the raw points: a rail
     or a leg found in two stubs, one by each pass), then small fits are absorbed by bigger ones
-    that explain them (`_absorb`). Returns the fits and the raw labels.
+    that explain them (`_absorb`). Without sensor positions (``cams`` None), sets of
+    quantisation terraces are first merged into the plane they sample (`merge_terraces`).
+    Returns the fits and the raw labels.
     """
     _set_raw(found, raw_label)
     if cams is not None:
         found = [f for f in found if not _veil(f, raw, cams, params.max_incidence_deg)]
+    else:  # no sensor positions: the range is estimated, and terraces may come back as planes
+        found = merge_terraces(found, raw, params)
     found = [layer for f in found for layer in _layers(f, raw, params)]
     raw_label = _absorb(found, raw, _labels_of(found, len(raw)), eps_raw, params)
     _set_raw(found, raw_label)

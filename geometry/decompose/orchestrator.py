@@ -9,6 +9,7 @@ from contextlib import contextmanager
 import numpy as np
 
 from ..attachment import attachment
+from ..noise import NOISE_MODELS, noise_from_data
 from ..scene import Scene
 from ..voxel import voxel_downsample
 from ._fits import _ranges, _thresholds
@@ -69,7 +70,8 @@ def extract_primitives(
     -------
     Extraction
         The primitives, one label per input point (primitive id or -1), the segment of each
-        point, and ``timings_s`` per stage: ``voxel``, ``normals``, ``segments``, ``ransac``,
+        point, and ``timings_s`` per stage: ``voxel``, ``noise`` (bare clouds only),
+        ``normals``, ``segments``, ``ransac``,
         ``assign``, ``thin``, ``consolidate``, ``properties``, ``attachment``, ``extract_total``.
 
     Raises
@@ -106,7 +108,9 @@ def extract_primitives(
 
     - *Thresholds that grow with range* instead of one ε and one normal tolerance: the depth
       noise of a structured-light camera grows with the square of the range, so one threshold
-      is either too tight far away or too loose near.
+      is either too tight far away or too loose near. Without sensor positions (a bare fused
+      cloud) the range is the one at which the sensor model shows the noise the data show
+      (``noise_from_data``).
     - *Model choice* (`algorithm1._choose`): the best MSAC score does not simply win. A
       curved model must turn visibly (``min_arc_deg``) and loses to a plane that explains its
       inliers nearly as well (``plane_preference``, ``flat_fraction``); a plane winner is
@@ -151,7 +155,16 @@ def extract_primitives(
         raise ValueError(f"{len(raw)} valid points, fewer than tau_min = {params.tau_min}")
 
     with clock.stage("voxel"):
-        vox, inverse, _ = voxel_downsample(raw, params.voxel_m)
+        vox, inverse, counts = voxel_downsample(raw, params.voxel_m)
+    if range_cams is None and params.noise_from_data:
+        with clock.stage("noise"):  # a bare cloud: the range its noise stands for
+            z_raw = noise_from_data(
+                raw, NOISE_MODELS[params.sensor], cell_m=params.noise_cell_m,
+                obliquity=params.noise_obliquity,
+            )  # fmt: skip
+            z_vox = np.bincount(inverse, weights=z_raw, minlength=len(vox)) / counts
+    else:
+        z_raw = None
         z_vox = _ranges(vox, range_cams)
     with clock.stage("normals"):
         nrm = voxel_normals(vox, z_vox, cams, params)
@@ -164,7 +177,7 @@ def extract_primitives(
         )  # fmt: skip
         found = _merge_similar(found, vox, nrm.eps_m, params)
     with clock.stage("assign"):
-        z_raw = _ranges(raw, range_cams)
+        z_raw = _ranges(raw, range_cams) if z_raw is None else z_raw
         eps_raw, _ = _thresholds(z_raw, params, floor_m=0.5 * params.voxel_m)
         raw_label = _assign_raw(raw, eps_raw, vox, inverse, found, params.voxel_m)
     if params.thin_pass:

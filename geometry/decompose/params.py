@@ -52,6 +52,13 @@ class ExtractParams:
         carcass), see :func:`afford.geometry.decompose.split_steps`.
     attachment : decide each primitive's ``free_standing`` from its contacts
         (:mod:`afford.geometry.attachment`); off, every primitive is free-standing.
+    noise_from_data : without sensor positions (a bare fused cloud), estimate the noise scale
+        from the data (:func:`afford.geometry.noise.noise_from_data`: local plane residuals,
+        turned into the range at which the sensor model shows them) and scale every
+        threshold with it; off, every point is taken at a fixed 1.5 m.
+    noise_cell_m : cell of that residual estimate, m.
+    noise_obliquity : the residual is measured along the surface normal, the sensor noise
+        along the ray: 1/cos of the typical incidence, by which the residual is multiplied.
     max_incidence_deg : plane fits seen at a median incidence beyond this (deg) are veils of
         flying pixels, not surfaces, and are dropped (only when the sensor positions are known).
     """
@@ -83,6 +90,9 @@ class ExtractParams:
     thin_tau_min: int = 80
     step_m: float = 0.01
     max_incidence_deg: float = 85.0
+    noise_from_data: bool = True
+    noise_cell_m: float = 0.15
+    noise_obliquity: float = 1.0
     attachment: bool = True
 
     def __post_init__(self) -> None:
@@ -96,6 +106,7 @@ class ExtractParams:
             "cluster_tolerance_m",
             "thin_voxel_m",
             "thin_max_radius_m",
+            "noise_cell_m",
         ):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")

@@ -35,6 +35,12 @@ n_views=5, width=320, height=240)`` ~300 k. With 2 or more views at 640 x 480 ev
 Generation takes about 0.5-1.5 s for 3 views and 1.5-3 s for 6 views at 640 x 480 on the
 shared 2-core machine (``examples/synthetic_scenes.py`` prints the figures).
 
+Bare fused clouds: ``make_scene(name, bare=True)`` hands the same views over as a SLAM system
+writes its map, one world-frame cloud of x y z only, without the ``view`` field or sensor
+positions (``scene.camera_origins_known`` False), optionally voxel-fused (``fuse_voxel_m``);
+``save_scene`` writes it as ``cloud.ply``. Extraction on it is compared with the same scene with
+its sensor rays by ``bench/recovery.py --bare``.
+
 Examples
 --------
 >>> from afford.geometry.synthetic import make_scene

@@ -11,6 +11,7 @@ from afford.errors import AffordError
 from .._types import Mask, Points
 from ..primitives import Cylinder, Plane, Sphere
 from ..scene import Scene
+from ._fuse import bare_cloud
 from ._scenes import BUILDERS, PartSpec, SceneSpec
 from ._sensor import KINECT, KinectNoise, camera_rays, intrinsics
 from ._shapes import Ball, Piece, Rect, Tube
@@ -291,6 +292,8 @@ def make_scene(
     height: int = 480,
     seed: int = 0,
     noise: KinectNoise = KINECT,
+    bare: bool = False,
+    fuse_voxel_m: float | None = None,
 ) -> SyntheticScene:
     """Generate a built-in scene seen by ``n_views`` simulated Kinect cameras.
 
@@ -307,6 +310,14 @@ def make_scene(
         Seed of the sensor noise; the same arguments give bit-identical output.
     noise : KinectNoise
         Sensor model; `NOISELESS` gives exact depths (range limits kept).
+    bare : bool
+        Hand the scene over as a SLAM system would (`afford.geometry.synthetic._fuse`): one
+        world-frame cloud of the valid points only, x y z, no ``view`` field and no sensor
+        positions (``scene.camera_origins_known`` False); ``labels`` follow its points, the
+        frames stay as the ground truth's record. 6 views give ~1.5 M points.
+    fuse_voxel_m : float, optional
+        With ``bare``: voxel-fuse the views like a SLAM map (mean point per voxel of this size,
+        m, majority label); None keeps every valid point.
 
     Returns
     -------
@@ -378,6 +389,14 @@ def make_scene(
             "description": spec.description,
         },
     )
+    if bare:
+        scene, lab = bare_cloud(scene, lab, fuse_voxel_m=fuse_voxel_m)
+        counts = np.bincount(lab[lab >= 0], minlength=len(spec.parts))
+        prims = tuple(
+            p.model_copy(update={"n_points": int(c)}) for p, c in zip(prims, counts, strict=True)
+        )
+    elif fuse_voxel_m is not None:
+        raise SyntheticSceneError("make_scene: fuse_voxel_m needs bare=True")
     return SyntheticScene(
         name=name,
         scene=scene,

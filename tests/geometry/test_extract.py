@@ -92,6 +92,24 @@ def test_matched_parameters_over_all_generated_scenes(generated):
     assert np.abs(radius_rel[thin]).max() < 0.1  # -44 % before (a 2 cm post)
 
 
+def test_bare_fused_cloud_recovers_nearly_what_the_rays_do(obstacle):
+    """The same scene fused into one x y z cloud without sensor positions (as a SLAM system
+    writes it): thresholds scale with the noise read from the data (``noise_from_data``).
+
+    Measured on seed 0: F1 0.938 bare against 1.000 with rays (the fixed 1.5 m fallback gave
+    0.522); over the scenes and seeds of ``bench/recovery.py --bare`` the gap is larger on some.
+    """
+    synth, ex = obstacle
+    bare = synthetic.make_scene("obstacle", n_views=3, seed=0, bare=True)
+    ex_bare = extract_primitives(bare.scene, seed=0)
+    assert "noise" in ex_bare.timings_s
+    f1_rays, f1_bare = _recovery(synth, ex).f1, _recovery(bare, ex_bare).f1
+    assert f1_bare >= f1_rays - 0.07, (f1_bare, f1_rays)
+    matched = {g for _, g, _ in _recovery(bare, ex_bare).matches}
+    for name in ("floor", "wall", "chair_seat", "box_top", "pipe"):
+        assert bare.parts.index(name) in matched, f"{name} not recovered from the bare cloud"
+
+
 def test_floor_faces_up_and_is_at_height_zero(obstacle):
     synth, ex = obstacle
     floor = max(ex.primitives, key=lambda p: p.n_points)
