@@ -31,6 +31,8 @@ from .params import ExtractParams
 TERRACE_PARALLEL_DEG = 5.0
 #: Offsets between strips are whole multiples of the step to within this fraction of it.
 TERRACE_STEP_TOL = 0.25
+#: Ranges (m) at which a detected step may be the sensor's quantisation step.
+MIN_TERRACE_RANGE_M, MAX_TERRACE_RANGE_M = 0.8, 6.0
 
 
 def terrace_step(offsets_m: np.ndarray, *, tol: float = TERRACE_STEP_TOL) -> float | None:
@@ -80,10 +82,11 @@ def merge_terraces(found: list[_Found], raw: np.ndarray, params: ExtractParams) 
 
     A set is a connected group of parallel plane fits that touch (closer than the clustering
     tolerance), at least two, whose offsets along their common normal are whole multiples of
-    one step (`terrace_step`) within a factor 1.6 of the sensor model's step at the range the
-    step itself implies, and such that one plane refitted on all their points keeps 90 % of
-    them within half a step plus 3 σ of the model at that range. The merged fit keeps the
-    largest strip's record (seed, segment) and all the points.
+    one step (`terrace_step`) larger than the strips' own scatter about their planes, a step
+    the sensor model makes at a range it sees (z = sqrt(step / quant_per_m) within
+    `MIN_TERRACE_RANGE_M`-`MAX_TERRACE_RANGE_M`), and such that one plane refitted on all their
+    points keeps 90 % of them within half a step plus 3 σ of the model at that range. The
+    merged fit keeps the largest strip's record (seed, segment) and all the points.
     """
     model = NOISE_MODELS[params.sensor]
     if model.quant_per_m <= 0:
@@ -103,8 +106,17 @@ def merge_terraces(found: list[_Found], raw: np.ndarray, params: ExtractParams) 
         step = terrace_step(offsets)
         if step is None:
             continue
-        z = np.sqrt(step / model.quant_per_m)  # the range whose quantisation step this is
-        if not 0.5 * model.quant_per_m * z**2 <= step <= 1.6 * model.quant_per_m * z**2:
+        # the range that step implies must be one the sensor sees, and the terraces must stand
+        # apart by more than their own scatter (coplanar pieces of one surface, a rail and its
+        # post in one vertical plane, have offsets that differ by nothing)
+        z = np.sqrt(step / model.quant_per_m)
+        thickness = np.median(
+            [
+                np.std(raw[found[i].raw] @ normal - off)
+                for i, off in zip(members, offsets, strict=True)
+            ]
+        )
+        if not (MIN_TERRACE_RANGE_M <= z <= MAX_TERRACE_RANGE_M and step >= thickness):
             continue
         union = np.concatenate([found[i].raw for i in members])
         pts = raw[_at_most(union, 20000, np.random.default_rng(0))]
