@@ -106,7 +106,8 @@ def noise_from_data(
     min_points: int = 60,
     range_bounds_m: tuple[float, float] = (0.4, 6.0),
     obliquity: float = 1.0,
-) -> npt.NDArray[np.float64]:
+    field: bool = False,
+) -> npt.NDArray[np.float64] | NoiseRangeField:
     """The range (m) at which ``model`` predicts the noise each point shows, from the data alone.
 
     For a cloud without sensor positions (a fused SLAM map), the range that sets every
@@ -127,8 +128,9 @@ def noise_from_data(
 
     Returns
     -------
-    (N,) float64
-        Equivalent range per point, clipped to ``range_bounds_m``.
+    (N,) float64, or NoiseRangeField with ``field``
+        Equivalent range per point, clipped to ``range_bounds_m``; with ``field``, the cell
+        grid itself, to look the range up at other points.
     """
     p = np.asarray(points, dtype=np.float64)
     lo, hi = range_bounds_m
@@ -136,7 +138,7 @@ def noise_from_data(
         return np.zeros(0)
     cells, dims, cell_of, sigma, ok = _cell_residuals(p, cell_m, min_points)
     if not ok.any():
-        return np.full(len(p), 0.5 * (lo + hi))
+        ok = np.ones_like(ok)  # no planar cell: every cell's own residual
     # each cell: the median over itself and its 26 neighbours of the planar cells' residuals
     stride = np.array([dims[1] * dims[2], dims[2], 1])
     around = np.full((len(cells), 27), np.nan)
@@ -151,4 +153,28 @@ def noise_from_data(
     smallest[seen] = np.nanmedian(around[seen], axis=1)
     z = np.linspace(lo, hi, 512)
     s = model.sigma(z)  # increasing beyond z0
-    return np.interp(obliquity * smallest, s, z)[cell_of]
+    z_cell = np.interp(obliquity * smallest, s, z)
+    if field:
+        return NoiseRangeField(cells, dims, p.min(axis=0), cell_m, z_cell)
+    return z_cell[cell_of]
+
+
+@dataclass(frozen=True, eq=False)
+class NoiseRangeField:
+    """The equivalent range of `noise_from_data` on its grid of cells, to look up at any point
+    (the finer voxels of later stages); points in no estimated cell take the median range."""
+
+    cells: np.ndarray
+    dims: np.ndarray
+    origin_m: np.ndarray
+    cell_m: float
+    range_m: np.ndarray
+
+    def __call__(self, points: np.ndarray) -> np.ndarray:
+        """Equivalent range (m) at each of the (N, 3) ``points``."""
+        ijk = np.floor((np.asarray(points) - self.origin_m) / self.cell_m).astype(np.int64)
+        inside = np.all((ijk >= 0) & (ijk < self.dims), axis=1)
+        keys = (ijk[:, 0] * self.dims[1] + ijk[:, 1]) * self.dims[2] + ijk[:, 2]
+        pos = np.searchsorted(self.cells, keys).clip(max=len(self.cells) - 1)
+        hit = inside & (self.cells[pos] == keys)
+        return np.where(hit, self.range_m[pos], float(np.median(self.range_m)))

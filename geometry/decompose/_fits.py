@@ -62,9 +62,13 @@ UNKNOWN_RANGE_M = 1.5
 
 def _ranges(points, cams):
     """Distance of each point to the nearest sensor, m; ``cams=None`` (unknown) gives
-    UNKNOWN_RANGE_M everywhere, so thresholds stay at a mid-range noise level."""
+    UNKNOWN_RANGE_M everywhere, so thresholds stay at a mid-range noise level; a callable
+    (`afford.geometry.noise.NoiseRangeField`, a bare cloud's range read from its noise) is
+    asked."""
     if cams is None:
         return np.full(len(points), UNKNOWN_RANGE_M)
+    if callable(cams):
+        return cams(points)
     return nearest_sensor_distance(points, cams)
 
 

@@ -156,12 +156,14 @@ def extract_primitives(
 
     with clock.stage("voxel"):
         vox, inverse, counts = voxel_downsample(raw, params.voxel_m)
+    noise_field = None  # a bare cloud: the range its noise stands for, read from the data
     if range_cams is None and params.noise_from_data:
-        with clock.stage("noise"):  # a bare cloud: the range its noise stands for
-            z_raw = noise_from_data(
+        with clock.stage("noise"):
+            noise_field = noise_from_data(
                 raw, NOISE_MODELS[params.sensor], cell_m=params.noise_cell_m,
-                obliquity=params.noise_obliquity,
+                obliquity=params.noise_obliquity, field=True,
             )  # fmt: skip
+            z_raw = noise_field(raw)
             z_vox = np.bincount(inverse, weights=z_raw, minlength=len(vox)) / counts
     else:
         z_raw = None
@@ -182,7 +184,8 @@ def extract_primitives(
         raw_label = _assign_raw(raw, eps_raw, vox, inverse, found, params.voxel_m)
     if params.thin_pass:
         with clock.stage("thin"):
-            _thin_pass(raw, raw_label, z_raw, cams, range_cams, params, seed, found)
+            thin_ranges = range_cams if noise_field is None else noise_field
+            _thin_pass(raw, raw_label, z_raw, cams, thin_ranges, params, seed, found)
     with clock.stage("consolidate"):
         found, raw_label = _consolidate(found, raw, raw_label, eps_raw, range_cams, params)
     with clock.stage("properties"):

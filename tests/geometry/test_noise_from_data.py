@@ -79,3 +79,12 @@ def test_parallel_planes_off_the_step_are_not_terraces():
                             idx, None, 0, 0))  # fmt: skip
     merged = merge_terraces(found, np.vstack(pts), ExtractParams())
     assert len(merged) == 3
+
+
+def test_the_range_field_gives_the_same_range_at_the_points_and_a_default_elsewhere():
+    rng = np.random.default_rng(4)
+    pts = _noisy_plane(rng, 2.5)
+    field = noise_from_data(pts, KINECT, field=True)
+    assert np.array_equal(field(pts), noise_from_data(pts, KINECT))
+    far = field(np.array([[50.0, 50.0, 50.0]]))
+    assert far[0] == pytest.approx(np.median(field.range_m))
