@@ -21,6 +21,18 @@ def _frame_name(i: int, what: str) -> str:
     return f"frame-{i:06d}.{what}"
 
 
+def _manifest_head(synth: SyntheticScene, scene_id: str, title: str) -> dict[str, object]:
+    """The keys every generated manifest opens with."""
+    return {
+        "schema_version": 1,
+        "id": scene_id,
+        "set": "synthetic",
+        "title": title,
+        "summary": str(synth.scene.source.get("description", synth.name)),
+        "real_data": False,
+    }
+
+
 def _manifest(synth: SyntheticScene, n_valid: int) -> dict[str, object]:
     h, w = synth.frames[0].depth_m.shape
     k = synth.intrinsics
@@ -82,12 +94,11 @@ def _manifest(synth: SyntheticScene, n_valid: int) -> dict[str, object]:
             }
         )
     return {
-        "schema_version": 1,
-        "id": f"synthetic_{synth.name}",
-        "set": "synthetic",
-        "title": f"Synthetic {synth.name} scene, {synth.n_views} simulated Kinect views",
-        "summary": str(synth.scene.source.get("description", synth.name)),
-        "real_data": False,
+        **_manifest_head(
+            synth,
+            f"synthetic_{synth.name}",
+            f"Synthetic {synth.name} scene, {synth.n_views} simulated Kinect views",
+        ),
         "description": {
             "visible": list(synth.parts),
             "notes": [
@@ -165,12 +176,11 @@ def _bare_manifest(synth: SyntheticScene) -> dict[str, object]:
     how = "every valid point of the views" if fuse is None else f"voxel-fused at {fuse} m"
     n = synth.scene.n_points
     return {
-        "schema_version": 1,
-        "id": f"synthetic_{synth.name}_bare",
-        "set": "synthetic",
-        "title": f"Synthetic {synth.name} scene, {synth.n_views} Kinect views fused, bare x y z",
-        "summary": str(synth.scene.source.get("description", synth.name)),
-        "real_data": False,
+        **_manifest_head(
+            synth,
+            f"synthetic_{synth.name}_bare",
+            f"Synthetic {synth.name} scene, {synth.n_views} Kinect views fused, bare x y z",
+        ),
         "description": {
             "visible": list(synth.parts),
             "notes": [
