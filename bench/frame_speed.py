@@ -1,0 +1,110 @@
+"""Wall time of one recorded 640×480 frame, end to end, in a fresh process (issue 14).
+
+Issue 14's target: ``afford extract FRAME --rules rules/whole_body.aff --json -`` on one
+recorded Kinect-class frame takes at most 1 s wall (goal 0.2 s) on a 2-core machine, start-up
+included. For each frame in ``../shared/scenes`` (skipped when absent) this runs that command
+in a fresh process and prints one JSON line: ``wall_s`` (what the user waits), ``cpu_s`` (user
++ system time of the child, steadier than the wall on a loaded machine), the ``timings_s``
+breakdown the command reports and the primitives found. ``afford --version`` is timed first
+as the floor (interpreter start-up and the CLI import).
+
+``--afford A,B`` times several installations interleaved (each frame by each in turn), for a
+before/after comparison under the same load; ratios ``wall_s``/``cpu_s`` against the first are
+printed in a summary line per installation.
+Run: ``.venv/bin/python bench/frame_speed.py [--frames a,b] [--afford .venv/bin/afford,...]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import resource
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENES = ROOT.parent / "shared" / "scenes"
+FRAMES = (
+    "pcl_office1", "cape_tunnel", "pcl_table_scene_mug", "mosd_learn0", "mosd_learn33",
+    "mosd_test24", "mosd_test55", "pcl_milk_cartoon_clorox", "pcl_region_growing_rgb",
+)  # fmt: skip
+
+
+def timed(cmd: list[str]) -> tuple[float, float, subprocess.CompletedProcess]:
+    """Wall and child CPU seconds of one run of ``cmd``."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t0 = time.perf_counter()
+    proc = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT)
+    wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return wall, cpu, proc
+
+
+def run_frame(afford: str, frame: Path, rules: Path) -> dict:
+    """One fresh ``afford extract`` of ``frame``: wall, CPU, stage timings, primitive counts."""
+    wall, cpu, proc = timed([afford, "extract", str(frame), "--rules", str(rules), "--json", "-"])
+    row: dict = {"frame": frame.name, "afford": afford, "wall_s": round(wall, 3),
+                 "cpu_s": round(cpu, 3)}  # fmt: skip
+    if proc.returncode != 0:
+        row["error"] = proc.stderr[-500:]
+        return row
+    doc = json.loads(proc.stdout)
+    row["timings_s"] = {k: round(float(v), 3) for k, v in doc.get("timings_s", {}).items()}
+    kinds = [p.get("type", p.get("shape")) for p in doc.get("primitives", [])]
+    row["primitives"] = {k: kinds.count(k) for k in sorted(set(map(str, kinds)))}
+    row["hypotheses"] = len(doc.get("hypotheses", []))
+    return row
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--frames", default=",".join(FRAMES))
+    parser.add_argument("--afford", default=str(ROOT / ".venv" / "bin" / "afford"),
+                        help="comma-separated afford executables, timed interleaved")  # fmt: skip
+    parser.add_argument("--rules", default=str(ROOT / "rules" / "whole_body.aff"))
+    parser.add_argument("--repeat", type=int, default=1)
+    args = parser.parse_args()
+    affords = args.afford.split(",")
+    frames = [SCENES / f for f in args.frames.split(",") if (SCENES / f).is_dir()]
+    if not frames:
+        print(json.dumps({"skipped": f"no frames under {SCENES}"}))
+        return 0
+    load = os.getloadavg()[0]
+    rows: dict[str, list[dict]] = {a: [] for a in affords}
+    for a in affords:
+        wall, cpu, _ = timed([a, "--version"])
+        print(json.dumps({"floor": "afford --version", "afford": a, "wall_s": round(wall, 3),
+                          "cpu_s": round(cpu, 3)}), flush=True)  # fmt: skip
+    for _ in range(args.repeat):
+        for frame in frames:
+            for a in affords:
+                row = run_frame(a, frame, Path(args.rules))
+                rows[a].append(row)
+                print(json.dumps(row), flush=True)
+    base = rows[affords[0]]
+    for a in affords:
+        pairs = zip(rows[a], base, strict=True)
+        ok = [(r, b) for r, b in pairs if "error" not in r and "error" not in b]
+        summary = {
+            "summary": a,
+            "frames": len(rows[a]),
+            "wall_s_mean": round(sum(r["wall_s"] for r in rows[a]) / len(rows[a]), 3),
+            "cpu_s_mean": round(sum(r["cpu_s"] for r in rows[a]) / len(rows[a]), 3),
+            "wall_ratio_to_first": round(
+                sum(r["wall_s"] for r, _ in ok) / max(sum(b["wall_s"] for _, b in ok), 1e-9), 3
+            ),
+            "cpu_ratio_to_first": round(
+                sum(r["cpu_s"] for r, _ in ok) / max(sum(b["cpu_s"] for _, b in ok), 1e-9), 3
+            ),
+            "load_avg_1min_at_start": round(load, 2),
+        }
+        print(json.dumps(summary), flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
