@@ -66,21 +66,12 @@ def _merge_similar(
         return float(np.mean(_distance_to(f, pts[idx]) <= eps[idx]))
 
     own = [inlier_fraction(f, sample(getattr(f, on))) for f in groups]
-    # A pair that did not merge stays apart until one of its fits changes (a merge makes a new
-    # _Found): rejected pairs are remembered by identity, so each sweep after a merge tests
-    # only the pairs that involve the merged fit instead of all of them again.
-    apart: set[tuple[int, int]] = set()
-    retired: list[_Found] = []  # merged-away fits stay referenced, so no id() is reused
     changed = True
     while changed:
         changed = False
         for i in range(len(groups)):
             for j in range(i + 1, len(groups)):
                 a, b = groups[i], groups[j]
-                key = (id(a), id(b))
-                if key in apart:
-                    continue
-                apart.add(key)  # removed below if they merge
                 if a.shape != b.shape or _same_layer_group(a, b):
                     continue
                 ia, ib = getattr(a, on), getattr(b, on)
@@ -105,7 +96,6 @@ def _merge_similar(
                 expect = (own[i] * len(ia) + own[j] * len(ib)) / len(union)
                 if frac < 0.9 * expect:
                     continue
-                retired += [a, b]
                 groups[i], own[i] = merged, frac
                 del groups[j], own[j]
                 changed = True
