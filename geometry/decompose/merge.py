@@ -36,6 +36,14 @@ def _similar(a: _Found, b: _Found, tol_m: float, max_angle_deg: float = 10.0) ->
     return float(np.linalg.norm(d)) < max(0.5 * max(ra, rb), tol_m)
 
 
+def _box_gap(a: np.ndarray, b: np.ndarray) -> float:
+    """Distance between the axis-aligned bounding boxes of point sets ``a`` and ``b`` (m): a
+    lower bound of every distance between a point of ``a`` and a point of ``b``."""
+    lo_a, hi_a, lo_b, hi_b = a.min(axis=0), a.max(axis=0), b.min(axis=0), b.max(axis=0)
+    apart = np.maximum(np.maximum(lo_b - hi_a, lo_a - hi_b), 0.0)
+    return float(np.sqrt(apart @ apart))
+
+
 def _merge_similar(
     found: list[_Found],
     pts,
@@ -79,9 +87,15 @@ def _merge_similar(
                 if not _similar(a, b, 2.0 * tol, max_angle_deg):
                     continue
                 sa, sb = sample(ia), sample(ib)
-                gap = cKDTree(pts[sa]).query(pts[sb[:: max(1, len(sb) // 1000)]], k=1)[0].min()
+                pa, pb = pts[sa], pts[sb[:: max(1, len(sb) // 1000)]]
                 reach = params.merge_gap_m if a.shape != "plane" else params.cluster_tolerance_m
-                if gap > max(reach, params.cluster_tolerance_m):
+                reach = max(reach, params.cluster_tolerance_m)
+                # No point of one is nearer the other than their bounding boxes are: boxes
+                # farther apart than `reach` settle it without a KD-tree (most parallel planes
+                # of a room, which `_similar` lets through, are metres apart).
+                if _box_gap(pa, pb) > reach:
+                    continue
+                if cKDTree(pa).query(pb, k=1)[0].min() > reach:
                     continue
                 union = np.concatenate([ia, ib])
                 mod = ransac.SHAPES[a.shape]
