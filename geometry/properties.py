@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-from scipy import ndimage
 from scipy.spatial import cKDTree
 
 from .fit import ransac
@@ -37,11 +36,25 @@ def plane_region(points: np.ndarray, normal: np.ndarray) -> tuple[float, tuple, 
     shape = column_max(cells) + 3
     grid = np.zeros(shape, dtype=bool)
     grid[cells[:, 0] + 1, cells[:, 1] + 1] = True
-    grid = ndimage.binary_closing(grid, structure=np.ones((3, 3), bool))
+    grid = _close_3x3(grid)
     area = float(grid.sum()) * AREA_CELL_M**2
     if extent[1] > extent[0]:
         extent, (a1, a2) = (extent[1], extent[0]), (a2, a1)
     return area, extent, (_vec(a1), _vec(a2))
+
+
+def _close_3x3(grid: np.ndarray) -> np.ndarray:
+    """Binary closing by a full 3×3 square, outside the grid empty: ``scipy.ndimage.
+    binary_closing(grid, structure=np.ones((3, 3)))`` in shifted ORs and ANDs, so that the
+    frame path does not import scipy.ndimage (0.3 s of start-up) for one closing."""
+
+    def shifts(g: np.ndarray):
+        p = np.pad(g, 1)
+        h, w = g.shape
+        return (p[i : i + h, j : j + w] for i in range(3) for j in range(3))
+
+    dilated = np.logical_or.reduce(list(shifts(grid)))
+    return np.logical_and.reduce(list(shifts(dilated)))
 
 
 def _rectangle_axis(q: np.ndarray, e1: np.ndarray, e2: np.ndarray) -> np.ndarray:
