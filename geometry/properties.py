@@ -144,9 +144,9 @@ def build_primitive(
         axis = np.asarray(params["axis"], dtype=np.float64)
         if axis @ up < 0 or (abs(axis @ up) < 1e-9 and axis[np.argmax(np.abs(axis))] < 0):
             axis = -axis
-        along = (points - params["point"]) @ axis
+        along = (points - params["axis_point"]) @ axis
         lo, hi = np.percentile(along, [0.5, 99.5])
-        center = params["point"] + 0.5 * (lo + hi) * axis
+        center = params["axis_point"] + 0.5 * (lo + hi) * axis
         return Cylinder(
             **common,
             axis=_vec(axis),

@@ -197,7 +197,7 @@ def _arc_deg(fit: ransac.ShapeFit, p: np.ndarray, tolerance_m: float) -> float:
         mean /= max(np.linalg.norm(mean), 1e-12)
         return float(2 * np.degrees(np.arccos(np.clip(np.percentile(d @ mean, 5), -1, 1))))
     axis = fit.params["axis"]
-    radial = pts - fit.params["point"]
+    radial = pts - fit.params["axis_point"]
     radial -= np.outer(radial @ axis, axis)
     u = radial.mean(axis=0)
     if np.linalg.norm(u) < 1e-3 * fit.params["radius"]:  # seen all round: mean cancels out

@@ -131,7 +131,7 @@ def _stick_not_strip(f: _Found, raw, eps_raw, params: ExtractParams) -> None:
     mid = np.median(uv, axis=0)
     start = {
         "axis": vt[0],
-        "point": centre + mid[0] * vt[1] + mid[1] * vt[2],
+        "axis_point": centre + mid[0] * vt[1] + mid[1] * vt[2],
         "radius": float(np.clip(width.mean() / 4.0, lo, hi)),
     }
     fit = cylinder_fit.refine(q, np.zeros_like(q), start)
@@ -163,7 +163,7 @@ def _grow_along_axis(
         near = free[_distance_to(f, raw[free]) <= eps_raw[free]]
         if len(near) == 0:
             continue
-        axis, point = f.params["axis"], f.params["point"]
+        axis, point = f.params["axis"], f.params["axis_point"]
         gap = min(gap_m, max(3.0 * f.params["radius"], 0.02))  # a 1 cm handle: 3 cm
         t_own = (raw[f.raw] - point) @ axis
         t = (raw[near] - point) @ axis

@@ -31,7 +31,7 @@ def _similar(a: _Found, b: _Found, tol_m: float, max_angle_deg: float = 10.0) ->
         return gap < max(0.3 * max(ra, rb), tol_m)
     if abs(float(a.params["axis"] @ b.params["axis"])) < cos10:
         return False
-    d = b.params["point"] - a.params["point"]
+    d = b.params["axis_point"] - a.params["axis_point"]
     d = d - (d @ a.params["axis"]) * a.params["axis"]
     return float(np.linalg.norm(d)) < max(0.5 * max(ra, rb), tol_m)
 

@@ -72,7 +72,7 @@ def _thin_pass(
         d = _distance_to(f, raw[left])
         inside = d <= eps_raw
         if f.shape == "cylinder":
-            axis, point = f.params["axis"], f.params["point"]
+            axis, point = f.params["axis"], f.params["axis_point"]
             along = (raw[left] - point) @ axis
             seen = (pts[f.voxels] - point) @ axis
             inside &= (along >= seen.min() - 0.02) & (along <= seen.max() + 0.02)
@@ -85,7 +85,7 @@ def _plausible_thin(f: _Found, pts: np.ndarray) -> bool:
     """A thin cylinder must be elongated and seen around part of its circumference."""
     if f.shape == "sphere":
         return len(pts) >= 50
-    axis, point, radius = f.params["axis"], f.params["point"], f.params["radius"]
+    axis, point, radius = f.params["axis"], f.params["axis_point"], f.params["radius"]
     vec = pts - point
     along = vec @ axis
     if np.ptp(along) < 2 * radius:  # a mug is 2.5 radii tall

@@ -53,7 +53,7 @@ def from_samples(
     along = np.einsum("kj,kj->k", p[:, 0], axis)
     point = point + along[:, None] * axis
     del cos_tol  # sample normals are radial by construction of the axis
-    return {"axis": axis, "point": point, "radius": radius}, ok
+    return {"axis": axis, "axis_point": point, "radius": radius}, ok
 
 
 def point_terms(points: np.ndarray, normals: np.ndarray) -> dict:
@@ -67,7 +67,7 @@ def _along_rho(
 ) -> tuple[np.ndarray, np.ndarray]:
     """(K, M) offsets along the axes, v·a with v = p − c, and distances from the axes
     (``pp``: the points' |p|², computed when not given)."""
-    axis, point = params["axis"], params["point"]
+    axis, point = params["axis"], params["axis_point"]
     # In-place on the (K, M) temporaries, and per-point dot products by columns (a reduction
     # along a length-3 axis is several times slower): same operations, same order, same bits.
     along = axis @ points.T  # (K, M) p·a
@@ -96,7 +96,7 @@ def residuals(
     ``terms``: `point_terms` of these points, computed when not given.
     """
     terms = point_terms(points, normals) if terms is None else terms
-    axis, point = params["axis"], params["point"]
+    axis, point = params["axis"], params["axis_point"]
     along, rho = _along_rho(params, points, terms["pp"])
     dist = np.abs(rho - params["radius"][:, None])
     vn = np.subtract(terms["pn"][None, :], point @ normals.T)  # v·n
@@ -116,7 +116,7 @@ def _solution(x, a0, u0, v0, centre, params: dict) -> dict:
     radius = float(x[4])
     if not np.isfinite(radius) or radius <= 0 or not np.isfinite(axis).all():
         return params
-    return {"axis": axis, "point": centre + x[2] * u0 + x[3] * v0, "radius": radius}
+    return {"axis": axis, "axis_point": centre + x[2] * u0 + x[3] * v0, "radius": radius}
 
 
 def refine(
@@ -133,7 +133,7 @@ def refine(
         idx = np.random.default_rng(0).choice(len(points), max_points, replace=False)
         points = points[idx]
     a0 = np.asarray(params["axis"], dtype=np.float64)
-    centre = params["point"] + ((points - params["point"]) @ a0).mean() * a0
+    centre = params["axis_point"] + ((points - params["axis_point"]) @ a0).mean() * a0
     u0, v0 = orthonormal(a0)
     local = points - centre
     x0 = np.array([0.0, 0.0, 0.0, 0.0, params["radius"]])  # start at the hypothesis
@@ -270,7 +270,7 @@ def _ray_setup(points, origins, sigma_m, params, max_points):
         idx = np.random.default_rng(0).choice(len(points), max_points, replace=False)
         points, origins, sigma_m = points[idx], origins[idx], sigma_m[idx]
     a0 = np.asarray(params["axis"], dtype=np.float64)
-    centre = params["point"] + ((points - params["point"]) @ a0).mean() * a0
+    centre = params["axis_point"] + ((points - params["axis_point"]) @ a0).mean() * a0
     u0, v0 = orthonormal(a0)
     ray = points - origins
     measured = np.linalg.norm(ray, axis=1)
@@ -307,7 +307,7 @@ def refine_along_rays(
     sigma_m : (N,) array
         Range noise σ of each point, m.
     params : dict
-        Starting cylinder (``axis``, ``point``, ``radius``), e.g. from `refine`.
+        Starting cylinder (``axis``, ``axis_point``, ``radius``), e.g. from `refine`.
     """
     ray, measured, rel, inv_sigma, a0, u0, v0, centre = _ray_setup(
         points, origins, sigma_m, params, max_points
@@ -359,7 +359,7 @@ def ray_offsets(
     points, origins : (N, 3) arrays
         Points and the sensor position each was measured from, m.
     params : dict
-        The cylinder (``axis``, ``point``, ``radius``).
+        The cylinder (``axis``, ``axis_point``, ``radius``).
 
     Returns
     -------
@@ -376,7 +376,7 @@ def ray_offsets(
     ray = points - origins
     measured = np.linalg.norm(ray, axis=1)
     ray = ray / np.maximum(measured, 1e-12)[:, None]
-    miss2, t_close, t_hit, hit = _ray_crossing(ray, origins - params["point"], axis, radius)
+    miss2, t_close, t_hit, hit = _ray_crossing(ray, origins - params["axis_point"], axis, radius)
     return np.sqrt(np.maximum(miss2, 0.0)), measured - np.where(hit, t_hit, t_close)
 
 
@@ -416,7 +416,7 @@ def refine_thin_along_rays(
     sigma_m : (N,) array
         Range noise σ of each point, m.
     params : dict
-        Starting cylinder (``axis``, ``point``, ``radius``), e.g. from `refine`.
+        Starting cylinder (``axis``, ``axis_point``, ``radius``), e.g. from `refine`.
     members : (N,) bool array
         The points the fit labels; their axial extent bounds the support.
     end_trim_m : float
@@ -454,11 +454,11 @@ def refine_thin_along_rays(
     trim = max(end_trim_m, 2.0 * float(params["radius"]))
     support = np.zeros(len(points), dtype=bool)
     for _ in range(rounds):
-        along = (points[members] - cur["point"]) @ cur["axis"]
+        along = (points[members] - cur["axis_point"]) @ cur["axis"]
         lo, hi = np.quantile(along, [0.01, 0.99]) + np.array([trim, -trim])
         radius = float(cur["radius"])
         miss, res = ray_offsets(points, origins, cur)
-        along = (points - cur["point"]) @ cur["axis"]
+        along = (points - cur["axis_point"]) @ cur["axis"]
         sel = (miss <= max_miss * radius) & (np.abs(res) <= window_sigmas * sigma_m + radius)
         sel &= (along >= lo) & (along <= hi)
         if sel.sum() < 20:
@@ -483,7 +483,7 @@ def refine_thin_along_rays(
     # Where σ approaches the radius (a 2 cm post at 3 m) the range profile alone hardly
     # constrains it.
     miss, res = ray_offsets(points, origins, cur)
-    along = (points - cur["point"]) @ cur["axis"]
+    along = (points - cur["axis_point"]) @ cur["axis"]
     span = along[support]
     near = (miss <= max_miss * cur["radius"]) & (np.abs(res) <= 2.0 * sigma_m)
     near &= (along >= span.min()) & (along <= span.max())

@@ -5,7 +5,7 @@ provides these names), listed by shape name in `afford.geometry.fit.ransac.SHAPE
 parameters are plain dicts, typed here: one hypothesis holds vectors of shape (3,) and floats;
 a batch of K hypotheses the same keys with a leading K axis (`ransac.one`, `ransac.batch_of`).
 
-The cylinder's ``point`` is any point on the axis (where RANSAC's construction put it). The
+The cylinder's ``axis_point`` is any point on the axis (where RANSAC's construction put it). The
 typed primitive handed to the rules (`afford.geometry.primitives.Cylinder`) has a ``center``
 instead: the middle of the inliers along the axis (`afford.geometry.properties`).
 """
@@ -25,10 +25,10 @@ class PlaneParams(TypedDict):
 
 
 class CylinderParams(TypedDict):
-    """``axis`` unit (3,) (its sign means nothing), ``point`` (3,) on the axis, m; ``radius`` m."""
+    """``axis`` unit (3,) (its sign means nothing), ``axis_point`` (3,) on it, m; ``radius`` m."""
 
     axis: np.ndarray
-    point: np.ndarray
+    axis_point: np.ndarray
     radius: float | np.ndarray
 
 

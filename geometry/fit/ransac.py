@@ -239,7 +239,7 @@ def fit_shape(
     if shape == "plane":
         params["offset"] = float(params["offset"] - params["normal"] @ centre)
     elif shape == "cylinder":
-        params["point"] = params["point"] + centre
+        params["axis_point"] = params["axis_point"] + centre
     else:
         params["center"] = params["center"] + centre
     return ShapeFit(shape, params, fit.inliers, fit.score, fit.count)

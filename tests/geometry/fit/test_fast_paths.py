@@ -18,7 +18,7 @@ def _batches(rng, k=7):
     axis = rng.normal(size=(k, 3))
     axis /= np.linalg.norm(axis, axis=1, keepdims=True)
     return {
-        cylinder: {"axis": axis, "point": rng.normal(size=(k, 3)), "radius": rng.random(k)},
+        cylinder: {"axis": axis, "axis_point": rng.normal(size=(k, 3)), "radius": rng.random(k)},
         sphere: {"center": rng.normal(size=(k, 3)), "radius": rng.random(k) + 0.2},
         plane: {"normal": axis, "offset": rng.normal(size=k)},
     }
@@ -27,7 +27,7 @@ def _batches(rng, k=7):
 def test_cylinder_residuals_match_the_direct_formula(cloud):
     pts, nrm, rng = cloud
     prm = _batches(rng)[cylinder]
-    a, c, r = prm["axis"], prm["point"], prm["radius"]
+    a, c, r = prm["axis"], prm["axis_point"], prm["radius"]
     v = pts[None, :, :] - c[:, None, :]  # (K, M, 3)
     along = np.einsum("kmj,kj->km", v, a)
     radial = v - along[..., None] * a[:, None, :]

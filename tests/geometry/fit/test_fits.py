@@ -47,7 +47,7 @@ def test_cylinder_random_axis_noise_outliers(offset, trial):
     assert abs(fit.params["radius"] - 0.05) / 0.05 < 0.02
     assert abs(abs(fit.params["axis"] @ axis) - 1) < 1e-3  # < 2.6 deg
     # the axis point lies on the true axis
-    d = fit.params["point"] - point
+    d = fit.params["axis_point"] - point
     assert np.linalg.norm(d - (d @ axis) * axis) < 0.003
     assert fit.count >= 0.9 * 3000
 

@@ -28,7 +28,7 @@ def _rail_seen_by(cams, *, radius=0.02, sigma=0.006, n_per_view=1500, seed=0):
 def test_ray_fit_removes_the_radius_bias_of_a_geometric_fit():
     cams = [[0.3, -1.8, 1.2]]
     pts, origins = _rail_seen_by(cams, sigma=0.01)
-    start = {"axis": np.array([1.0, 0, 0]), "point": np.array([0.0, 0, 1.0]), "radius": 0.02}
+    start = {"axis": np.array([1.0, 0, 0]), "axis_point": np.array([0.0, 0, 1.0]), "radius": 0.02}
     geo = cylinder.refine(pts, np.zeros_like(pts), start)
     sigma = np.full(len(pts), 0.01)
     ray = cylinder.refine_along_rays(pts, origins, sigma, geo)
@@ -47,7 +47,7 @@ def test_ray_fit_of_a_tunnel_seen_from_inside():
     r = np.linalg.norm(ray, axis=1)
     ray /= r[:, None]
     pts = cam + ray * (r + rng.normal(0, 0.01, len(r)))[:, None]
-    start = {"axis": np.array([0.0, 1, 0]), "point": np.zeros(3), "radius": 1.7}
+    start = {"axis": np.array([0.0, 1, 0]), "axis_point": np.zeros(3), "radius": 1.7}
     fit = cylinder.refine_along_rays(
         pts, np.repeat(cam[None], len(pts), 0), np.full(len(pts), 0.01), start
     )
@@ -62,7 +62,7 @@ def test_ray_fit_ignores_points_of_a_post_under_the_rail():
     ]
     allp = np.concatenate([pts, post])
     allo = np.concatenate([origins, np.repeat([[0.3, -1.8, 1.2]], 300, 0)])
-    start = {"axis": np.array([1.0, 0, 0]), "point": np.array([0.0, 0, 1.0]), "radius": 0.043}
+    start = {"axis": np.array([1.0, 0, 0]), "axis_point": np.array([0.0, 0, 1.0]), "radius": 0.043}
     fit = cylinder.refine_along_rays(allp, allo, np.full(len(allp), 0.008), start)
     assert abs(fit["radius"] / 0.045 - 1) < 0.04
 

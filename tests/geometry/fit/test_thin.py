@@ -92,14 +92,18 @@ def _scene(radius, cams, *, roll_deg=0.0, wall_m=0.3, flying=0.3):
 
 def _noise_selected(pts, origins, radius):
     """The inlier set a geometric fit 40 % too thin keeps: points within 3 σ of its surface."""
-    thin = {"axis": np.array([0.0, 0, 1]), "point": np.array([0.0, 0, 0]), "radius": 0.6 * radius}
+    thin = {
+        "axis": np.array([0.0, 0, 1]),
+        "axis_point": np.array([0.0, 0, 0]),
+        "radius": 0.6 * radius,
+    }
     rho = np.linalg.norm(pts[:, :2], axis=1)
     sigma = SIGMA(np.linalg.norm(pts - origins, axis=1))
     return thin, np.abs(rho - thin["radius"]) <= 3.0 * sigma
 
 
 def test_ray_offsets_of_a_hit_and_a_miss():
-    params = {"axis": np.array([0.0, 0, 1]), "point": np.array([0.0, 0, 0]), "radius": 0.02}
+    params = {"axis": np.array([0.0, 0, 1]), "axis_point": np.array([0.0, 0, 0]), "radius": 0.02}
     origins = np.array([[1.0, 0.0, 0.0], [1.0, 0.03, 0.0], [0.0, 0.0, 0.0]])
     points = np.array([[0.025, 0.0, 0.0], [0.4, 0.03, 0.0], [0.0, 0.0, 0.0]])
     points[2] = [0.0, 0.03, 0.0]  # seen from inside (the axis): the far wall, 1 cm beyond it
@@ -112,7 +116,7 @@ def test_ray_offsets_of_a_hit_and_a_miss():
 def test_ray_jacobian_matches_finite_differences():
     pts, origins, _ = _scene(0.02, [[2.0, 0.3, 1.0]])
     sigma = SIGMA(np.linalg.norm(pts - origins, axis=1))
-    start = {"axis": np.array([0.0, 0, 1]), "point": np.array([0.0, 0, 0]), "radius": 0.02}
+    start = {"axis": np.array([0.0, 0, 1]), "axis_point": np.array([0.0, 0, 0]), "radius": 0.02}
     args = cylinder._ray_setup(pts, origins, sigma, start, 400)[:7]
     fun, jac = cylinder._ray_residuals(*args), cylinder._ray_jacobian(*args)
     x = np.array([0.01, -0.02, 0.002, -0.001, 0.022])
@@ -169,7 +173,7 @@ def test_mixed_pixels_widen_the_plain_ray_fit_of_a_handle():
     radius = 0.01
     pts, origins, label = _scene(radius, HANDLE_1_VIEW, roll_deg=25.0, wall_m=0.05)
     sigma = SIGMA(np.linalg.norm(pts - origins, axis=1))
-    start = {"axis": np.array([0.0, 0, 1]), "point": np.array([0.0, 0, 0.5]), "radius": radius}
+    start = {"axis": np.array([0.0, 0, 1]), "axis_point": np.array([0.0, 0, 0.5]), "radius": radius}
     plain = cylinder.refine_along_rays(pts, origins, sigma, start)
     fit, _ = cylinder.refine_thin_along_rays(
         pts, origins, sigma, start, members=np.ones(len(pts), bool)
@@ -180,7 +184,7 @@ def test_mixed_pixels_widen_the_plain_ray_fit_of_a_handle():
 
 
 def test_too_few_points_keeps_the_start():
-    start = {"axis": np.array([0.0, 0, 1]), "point": np.array([0.0, 0, 0]), "radius": 0.02}
+    start = {"axis": np.array([0.0, 0, 1]), "axis_point": np.array([0.0, 0, 0]), "radius": 0.02}
     pts = np.array([[0.02, 0.0, 0.1], [0.0, 0.02, 0.2]])
     origins = np.array([[1.0, 0, 0], [0, 1.0, 0]])
     fit, support = cylinder.refine_thin_along_rays(
@@ -191,7 +195,7 @@ def test_too_few_points_keeps_the_start():
 
 
 def test_members_must_name_some_point():
-    start = {"axis": np.array([0.0, 0, 1]), "point": np.array([0.0, 0, 0]), "radius": 0.02}
+    start = {"axis": np.array([0.0, 0, 1]), "axis_point": np.array([0.0, 0, 0]), "radius": 0.02}
     pts = np.zeros((3, 3))
     with pytest.raises(ValueError, match="members"):
         cylinder.refine_thin_along_rays(
@@ -216,7 +220,7 @@ def test_a_leg_whose_ransac_axis_is_13_deg_off_gets_the_refit_axis():
     radius = 0.015
     pts, origins, label = _scene(radius, LEG_2_VIEWS, roll_deg=10.0)
     members, free = np.flatnonzero(label == 1), np.flatnonzero(label != 1)
-    start = {"axis": _tilted(13.0), "point": np.array([0.0, 0.0, 0.5]), "radius": 0.025}
+    start = {"axis": _tilted(13.0), "axis_point": np.array([0.0, 0.0, 0.5]), "radius": 0.025}
     f = extract._Found("cylinder", dict(start), members, None, 0, 0)
     fit = extract._thin_refit(f, pts, origins, free, start, extract.ExtractParams())
     assert fit is not None
