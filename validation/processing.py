@@ -27,8 +27,7 @@ report the quality figures the paper leaves out.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from typing import TypedDict
+from dataclasses import dataclass, replace
 
 import numpy as np
 import numpy.typing as npt
@@ -112,29 +111,6 @@ class ForceAnalysis:
     """Reading at which an axis clipped (≥ 5 samples at exactly its peak), else None."""
     problem: str | None = None
     """Why the series cannot be decided (no contact, too short, ...), else None."""
-
-
-class _Measured(TypedDict):
-    """The `ForceAnalysis` fields every outcome has."""
-
-    n_samples: int
-    rate_hz: float
-    duration_s: float
-    n_nan: int
-    direction: tuple[float, float, float] | None
-    bias_n: tuple[float, float, float]
-    noise_n: float
-    contact_threshold_n: float
-    creep_n_per_s: float
-    creep: str
-
-
-class _Timing(TypedDict):
-    """The `ForceAnalysis` fields of a contact whose start and end were found."""
-
-    onset_s: float
-    contact_end_s: float
-    push_duration_s: float
 
 
 def _xyz(v: np.ndarray) -> tuple[float, float, float]:
@@ -275,42 +251,42 @@ def analyse_force(
         i_pre = max(n_bias, i0 - h)
         i_post = i1 + h + 1 if i1 + h + 1 < n else None
     creep_v = slope @ d if d is not None else float(np.linalg.norm(slope))
-    common: _Measured = {
-        "n_samples": n,
-        "rate_hz": rate,
-        "duration_s": series.duration_s,
-        "n_nan": series.n_nan,
-        "direction": None if d is None else _xyz(d),
-        "bias_n": _xyz(b0 + (t[0] - tb) * slope),
-        "noise_n": sigma,
-        "contact_threshold_n": thr,
-        "creep_n_per_s": float(creep_v),
-        "creep": creep,
-    }
+    measured = ForceAnalysis(  # what every outcome has; each adds its own fields
+        n_samples=n,
+        rate_hz=rate,
+        duration_s=series.duration_s,
+        n_nan=series.n_nan,
+        direction=None if d is None else _xyz(d),
+        bias_n=_xyz(b0 + (t[0] - tb) * slope),
+        noise_n=sigma,
+        contact_threshold_n=thr,
+        creep_n_per_s=float(creep_v),
+        creep=creep,
+    )
     if i0 is None:
-        return ForceAnalysis(
-            **common,
+        return replace(
+            measured,
             problem=f"no contact: the force never rose {thr:.3g} N above the pre-contact "
             f"level for {p.onset_hold_s:g} s",
         )
     if i0 < n_bias:
-        return ForceAnalysis(
-            **common,
+        return replace(
+            measured,
             onset_s=float(t[i0]),
             problem=f"contact at t = {t[i0]:.3g} s, inside the {p.bias_window_s:g} s "
             "pre-contact window: start recording before touching",
         )
     assert i1 is not None  # _runs finds both ends or neither
     x = s[i0 : i1 + 1]
-    timing: _Timing = {
-        "onset_s": float(t[i0]),
-        "contact_end_s": float(t[i1]),
-        "push_duration_s": float(t[i1] - t[i0]),
-    }
+    measured = replace(
+        measured,
+        onset_s=float(t[i0]),
+        contact_end_s=float(t[i1]),
+        push_duration_s=float(t[i1] - t[i0]),
+    )
     if t[i1] - t[i0] < p.min_push_s or x.shape[0] < w:
-        return ForceAnalysis(
-            **common,
-            **timing,
+        return replace(
+            measured,
             problem=f"too short: the push lasted {t[i1] - t[i0]:.3g} s, needs {p.min_push_s:g} s",
         )
     stride = max(1, w // 2)
@@ -324,9 +300,8 @@ def analyse_force(
     dev = np.abs(blocks - np.median(blocks, axis=1)[:, None])
     off = np.count_nonzero(dev > max(p.spike_sigmas * sigma, p.min_contact_n), axis=1)
     n_spikes = int(off[off <= w // 4].sum())  # more is a step (the object gave way), not a spike
-    return ForceAnalysis(
-        **common,
-        **timing,
+    return replace(
+        measured,
         resistance_n=float(fine.max()),
         peak_s=float(t[i0 + k + w // 2]),
         margin_n=p.margin_sigmas * 1.2533 * sigma / math.sqrt(w),
