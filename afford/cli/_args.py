@@ -74,13 +74,19 @@ def check_output(option: str, path: str | None) -> Path | None:
     return out
 
 
+def numbers(text: str, counts: tuple[int, ...], form: str) -> tuple[float, ...]:
+    """Comma-separated finite numbers, as many as one of ``counts`` (``form`` names them)."""
+    try:
+        values = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected {form}, got {text!r}") from None
+    if len(values) not in counts or not all(math.isfinite(v) for v in values):
+        n = " or ".join(str(c) for c in counts)
+        raise argparse.ArgumentTypeError(f"expected {n} finite numbers {form}, got {text!r}")
+    return values
+
+
 def base_pose(text: str) -> tuple[float, float, float]:
     """``X,Y,YAW``: three finite numbers (metres, metres, radians)."""
-    parts = text.replace(" ", "").split(",")
-    try:
-        x, y, yaw = (float(v) for v in parts)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected X,Y,YAW (3 numbers), got {text!r}") from None
-    if not all(math.isfinite(v) for v in (x, y, yaw)):
-        raise argparse.ArgumentTypeError(f"expected 3 finite numbers, got {text!r}")
+    x, y, yaw = numbers(text, (3,), "X,Y,YAW")
     return x, y, yaw

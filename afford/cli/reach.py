@@ -8,7 +8,7 @@ import math
 import sys
 from typing import Any
 
-from afford.cli._args import check_output, finite_float, positive_int
+from afford.cli._args import check_output, finite_float, numbers, positive_int
 from afford.cli._common import HelpFormatter, add_quiet
 from afford.progress import Progress
 
@@ -19,14 +19,7 @@ REACH_SCHEMA = "afford.reach/1"
 
 def parse_grasp(text: str) -> tuple[float, ...]:
     """``--grasp X,Y,Z[,QX,QY,QZ,QW]``: 3 or 7 finite numbers (quaternion x, y, z, w)."""
-    try:
-        vals = tuple(float(v) for v in text.split(","))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected X,Y,Z[,QX,QY,QZ,QW], got {text!r}") from None
-    if len(vals) not in (3, 7) or not all(math.isfinite(v) for v in vals):
-        raise argparse.ArgumentTypeError(
-            f"expected 3 or 7 finite numbers X,Y,Z[,QX,QY,QZ,QW], got {text!r}"
-        )
+    vals = numbers(text, (3, 7), "X,Y,Z[,QX,QY,QZ,QW]")
     if len(vals) == 7 and math.hypot(*vals[3:]) < 1e-9:
         raise argparse.ArgumentTypeError(f"the quaternion in {text!r} is zero")
     return vals
