@@ -441,12 +441,13 @@ def run_extract(
             if robot_base is not None:
                 from afford.grasping import reachable_grasp_points
 
-                reachable = {
-                    h.id: reachable_grasp_points(
-                        grasps[h.primitive], robot_ctx.reach_map, T_world_floor, base
+                per_primitive_reach = {  # hypotheses of one primitive share its grasp points
+                    pid: reachable_grasp_points(
+                        grasps[pid], robot_ctx.reach_map, T_world_floor, base
                     )
-                    for h in hypotheses
+                    for pid in {h.primitive for h in hypotheses}
                 }
+                reachable = {h.id: per_primitive_reach[h.primitive] for h in hypotheses}
             timings["placements"] = time.perf_counter() - t0
     timings["total"] = time.perf_counter() - t_start
     if startup_s is not None:
