@@ -238,6 +238,31 @@ def _make_params(params: ExtractParams | Mapping[str, Any] | None) -> ExtractPar
     return ExtractParams(**dict(params))
 
 
+def _decomposition(scene: Scene, params: ExtractParams | None, segments) -> Callable[..., Any]:
+    """The extraction ``params.path`` picks for ``scene``, importing only what it needs: the
+    organised-frame path (:mod:`afford.geometry.organised`) leaves open3d and most of scipy
+    unloaded."""
+    path = "auto" if params is None else params.path
+    if segments is None and path != "points":
+        from afford.geometry.organised import chosen_path, extract_organised
+
+        try:
+            chosen = chosen_path(scene, path)
+        except ValueError as exc:
+            where = scene.source.get("path") if scene.source else None
+            raise AffordError(f"{where}: {exc}" if where else str(exc)) from None
+        if chosen == "grid":
+            from afford.geometry.decompose.params import ExtractParams
+
+            fixed = params or ExtractParams()
+            return lambda scene, *, params, seed, segments, progress: extract_organised(
+                scene, params=params or fixed, seed=seed, progress=progress
+            )
+    from afford.geometry.decompose import extract_primitives
+
+    return extract_primitives
+
+
 def run_extract(
     scene: str | os.PathLike[str] | Scene,
     *,
@@ -390,8 +415,7 @@ def run_extract(
 
     report("prepare", 0.0)  # importing the fitting stack (scipy, open3d) takes a moment
     t0 = time.perf_counter()
-    from afford.geometry.decompose import extract_primitives
-
+    extract_primitives = _decomposition(loaded, extract_params, segments)
     timings["prepare"] = time.perf_counter() - t0
 
     try:

@@ -158,6 +158,14 @@ def register(subparsers: Any) -> None:
         help="Algorithm 1's tau_max: largest segment (points) fitted as a whole",
     )
     p.add_argument(
+        "--path",
+        choices=("auto", "grid", "points"),
+        default=None,
+        help="decomposition: 'grid' uses the image grid of one organised frame (organised PCD, "
+        "one RGB-D frame; fast), 'points' the voxel/RANSAC path for any cloud; default auto: "
+        "grid for an organised frame, points otherwise",
+    )
+    p.add_argument(
         "--no-attachment",
         action="store_true",
         help="skip the contact analysis that decides each primitive's free_standing (faster; "
@@ -242,6 +250,7 @@ def run(args: argparse.Namespace) -> int:
             ("tau_max", args.tau_max),
             ("sensor", args.sensor),
             ("attachment", False if args.no_attachment else None),
+            ("path", args.path),
         )
         if value is not None
     }

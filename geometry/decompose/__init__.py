@@ -16,8 +16,26 @@ run (its Notes say what each does and where it departs from the paper):
 Parameters are :class:`ExtractParams`, the result an :class:`Extraction`.
 """
 
-from .consolidate import split_steps
-from .orchestrator import extract_primitives
+from typing import TYPE_CHECKING
+
 from .params import Extraction, ExtractParams, Progress
+
+if TYPE_CHECKING:
+    from .consolidate import split_steps
+    from .orchestrator import extract_primitives
+
+
+def __getattr__(name: str):
+    """The stages are imported when first used: `params` alone is what the organised-frame
+    path (:mod:`afford.geometry.organised`) needs, without open3d and scipy.ndimage."""
+    if name == "extract_primitives":
+        from .orchestrator import extract_primitives
+
+        return extract_primitives
+    if name == "split_steps":
+        from .consolidate import split_steps
+
+        return split_steps
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 __all__ = ["ExtractParams", "Extraction", "Progress", "extract_primitives", "split_steps"]

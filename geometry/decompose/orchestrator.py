@@ -142,6 +142,11 @@ def extract_primitives(
            Estimating Image Geometry", CVIU 78(1), 2000 (the MSAC score).
     """
     params = params or ExtractParams()
+    if segments is None and params.path != "points":
+        from ..organised import chosen_path, extract_organised
+
+        if chosen_path(scene, params.path) == "grid":  # one organised frame: its image grid
+            return extract_organised(scene, params=params, seed=seed, progress=progress)
     clock = _Stages(progress)
     valid_idx = np.flatnonzero(scene.valid)
     raw = scene.points[valid_idx]

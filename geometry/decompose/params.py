@@ -15,6 +15,9 @@ __all__ = ["ExtractParams", "Extraction", "Progress"]
 
 Progress = Callable[[str, float], None]
 
+#: Values of :attr:`ExtractParams.path`.
+PATHS = ("auto", "grid", "points")
+
 
 @dataclass(frozen=True)
 class ExtractParams:
@@ -59,6 +62,11 @@ class ExtractParams:
     noise_cell_m : cell of that residual estimate, m.
     noise_obliquity : the residual is measured along the surface normal, the sensor noise
         along the ray: 1/cos of the typical incidence, by which the residual is multiplied.
+    path : ``"auto"``, ``"grid"`` or ``"points"``: which decomposition runs. ``"grid"`` is the
+        organised-frame path (:mod:`afford.geometry.organised`: the image grid gives the
+        neighbours, cells the fits); ``"points"`` the voxel, KD-tree and RANSAC path below;
+        ``"auto"`` the grid path for one organised frame (organised PCD, one RGB-D frame) and
+        the points path for every other scene.
     max_incidence_deg : plane fits seen at a median incidence beyond this (deg) are veils of
         flying pixels, not surfaces, and are dropped (only when the sensor positions are known).
     """
@@ -94,8 +102,11 @@ class ExtractParams:
     noise_cell_m: float = 0.15
     noise_obliquity: float = 1.0
     attachment: bool = True
+    path: str = "auto"
 
     def __post_init__(self) -> None:
+        if self.path not in PATHS:
+            raise ValueError(f"path: unknown {self.path!r}; choose from {', '.join(PATHS)}")
         if self.sensor not in NOISE_MODELS:
             raise ValueError(f"sensor: unknown {self.sensor!r}; choose from {sorted(NOISE_MODELS)}")
         for name in (

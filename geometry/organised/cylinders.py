@@ -1,0 +1,91 @@
+"""Cylinders from the cell segments no plane explains (CAPE's cylinder fitting).
+
+Cells that no plane region took but that are locally flat are grown into smooth segments: a
+neighbour joins when its normal is within ``smooth_angle_deg`` of the current cell's and its
+centroid lies near the current cell's tangent plane, so the normal may turn along the segment
+(CAPE [1]_ Sec. III-C grows the same way, then tests each segment for a plane). A segment is a
+cylinder when its cell normals all lie nearly in one plane (the axis is that plane's normal:
+the eigenvector of Σ n nᵀ with the smallest eigenvalue), turn by at least ``min_arc_deg`` round
+it, and a circle fits the segment's pixels projected along the axis within the noise.
+
+Departures: CAPE fits the cylinder by a RANSAC on the cells' normals and centroids and then
+least squares on them; here the axis comes from the normals' scatter (no sampling) and the
+circle from the pixels themselves, by the algebraic fit of Kåsa [3]_ followed by a few
+Gauss-Newton steps of the geometric fit.
+
+References
+----------
+.. [1] P. F. Proença, Y. Gao, IROS 2018 (see :mod:`.cells`).
+.. [3] I. Kåsa, "A circle fitting procedure and its error analysis", IEEE Trans. Instrum.
+       Meas. 25(1), 1976.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..fit.cylinder import orthonormal
+
+
+def fit_circle(u: np.ndarray, v: np.ndarray, iterations: int = 5):
+    """Centre (2,) and radius of the circle through 2-D points: Kåsa, then Gauss-Newton."""
+    a = np.stack([u, v, np.ones_like(u)], axis=1)
+    sol, *_ = np.linalg.lstsq(a, -(u * u + v * v), rcond=None)
+    cu, cv = -sol[0] / 2, -sol[1] / 2
+    r = float(np.sqrt(max(cu * cu + cv * cv - sol[2], 1e-12)))
+    for _ in range(iterations):
+        du, dv = u - cu, v - cv
+        d = np.sqrt(du * du + dv * dv) + 1e-12
+        res = d - r
+        jac = np.stack([-du / d, -dv / d, -np.ones_like(d)], axis=1)
+        step, *_ = np.linalg.lstsq(jac, -res, rcond=None)
+        cu, cv, r = cu + step[0], cv + step[1], r + step[2]
+    return np.array([cu, cv]), abs(float(r))
+
+
+def cylinder_of_segment(
+    points: np.ndarray,
+    cell_normals: np.ndarray,
+    *,
+    radius_range_m: tuple[float, float],
+    min_arc_deg: float,
+    eps_m: np.ndarray,
+) -> dict | None:
+    """The cylinder ``{"axis", "axis_point", "radius"}`` of one segment, or None.
+
+    ``points`` (N, 3) the segment's valid pixels, ``cell_normals`` (K, 3) its cells' normals,
+    ``eps_m`` (N,) each pixel's inlier distance; at least 80 % of the pixels must lie within
+    it of the fitted surface.
+    """
+    if len(cell_normals) < 4 or len(points) < 50:
+        return None
+    w, v = np.linalg.eigh(cell_normals.T @ cell_normals)
+    if w[0] > 0.05 * w.sum():  # the normals do not lie in one plane: no single axis
+        return None
+    axis = v[:, 0]
+    e1, e2 = orthonormal(axis)
+    # arc: the spread of the normals round the axis
+    ang = np.arctan2(cell_normals @ e2, cell_normals @ e1)
+    spread = _angular_span(ang)
+    if np.rad2deg(spread) < min_arc_deg:
+        return None
+    centre = points.mean(axis=0)
+    q = points - centre
+    c2, r = fit_circle(q @ e1, q @ e2)
+    lo, hi = radius_range_m
+    if not lo <= r <= hi:
+        return None
+    axis_point = centre + c2[0] * e1 + c2[1] * e2
+    d = q - (axis_point - centre)
+    radial = d - np.outer(d @ axis, axis)
+    dist = np.abs(np.linalg.norm(radial, axis=1) - r)
+    if np.mean(dist <= eps_m) < 0.8:
+        return None
+    return {"axis": axis, "axis_point": axis_point, "radius": r}
+
+
+def _angular_span(ang: np.ndarray) -> float:
+    """Smallest arc (rad) that holds every angle of ``ang``."""
+    a = np.sort(np.mod(ang, 2 * np.pi))
+    gaps = np.diff(np.concatenate([a, a[:1] + 2 * np.pi]))
+    return float(2 * np.pi - gaps.max())

@@ -1,0 +1,241 @@
+"""Plane regions grown on the cell graph, then merged (CAPE's region growing, PEAC's merging).
+
+Seeds are taken in order of their cell's residual (best first); a region grows over 4-connected
+planar cells whose normal is within ``plane_angle_deg`` of the region's and whose centroid is
+within ``plane_eps_sigmas`` σ(z) of the region's plane, the plane refitted from the summed cell
+moments each time the region doubles (CAPE [1]_ Sec. III-B grows with the seed's plane and
+refits once; PEAC [2]_ refits on every merge). Regions that touch, or are separated by at most
+one cell that no plane took (an occlusion shadow, a chair leg in front of a wall), are then
+merged when one plane of their summed moments fits both within the noise, best pair first:
+PEAC's agglomerative merging, restricted to the region graph.
+
+Departures: CAPE picks seeds from the dominant bins of a normal histogram; the residual order
+used here needs no histogram and seeds every region from its flattest cell. The merge test
+is on the summed moments' residual instead of PEAC's MSE threshold in the raw depth units.
+
+References
+----------
+.. [1] P. F. Proença, Y. Gao, IROS 2018 (see :mod:`.cells`).
+.. [2] C. Feng, Y. Taguchi, V. R. Kamat, ICRA 2014 (see :mod:`.cells`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..noise import NoiseModel
+from .cells import Cells, plane_of_moments
+
+
+def _neighbours(hc: int, wc: int) -> list[list[int]]:
+    out: list[list[int]] = []
+    for i in range(hc):
+        for j in range(wc):
+            nb = []
+            if i > 0:
+                nb.append((i - 1) * wc + j)
+            if i < hc - 1:
+                nb.append((i + 1) * wc + j)
+            if j > 0:
+                nb.append(i * wc + j - 1)
+            if j < wc - 1:
+                nb.append(i * wc + j + 1)
+            out.append(nb)
+    return out
+
+
+def grow_planes(
+    cells: Cells,
+    noise: NoiseModel,
+    origin: np.ndarray,
+    *,
+    plane_angle_deg: float,
+    plane_eps_sigmas: float,
+    candidates: np.ndarray | None = None,
+) -> np.ndarray:
+    """Region id per cell (C,), -1 for cells in no region; ids 0.. in order of seeding.
+
+    ``candidates`` (C,) bool restricts growth to those cells (default: the planar ones).
+    """
+    hc, wc = cells.shape
+    nbs = _neighbours(hc, wc)
+    allowed = cells.planar if candidates is None else candidates
+    cos_t = float(np.cos(np.deg2rad(plane_angle_deg)))
+    eps = (plane_eps_sigmas * noise.sigma(cells.range_m)).tolist()
+    normal = cells.normal.tolist()
+    mean = cells.mean.tolist()
+    free = allowed.tolist()
+    label = [-1] * len(free)
+    s_total = cells.sum
+    s_outer = cells.outer
+    order = np.flatnonzero(allowed)
+    order = order[np.argsort(cells.rms[order] / noise.sigma(cells.range_m[order]))]
+    region = 0
+    for seed in order.tolist():
+        if label[seed] >= 0:
+            continue
+        label[seed] = region
+        members = [seed]
+        nx, ny, nz = normal[seed]
+        mx, my, mz = mean[seed]
+        refit_at = 2
+        queue = [seed]
+        while queue:
+            c = queue.pop()
+            for nb in nbs[c]:
+                if not free[nb] or label[nb] >= 0:
+                    continue
+                a = normal[nb]
+                if abs(a[0] * nx + a[1] * ny + a[2] * nz) < cos_t:
+                    continue
+                b = mean[nb]
+                if abs((b[0] - mx) * nx + (b[1] - my) * ny + (b[2] - mz) * nz) > eps[nb]:
+                    continue
+                label[nb] = region
+                members.append(nb)
+                queue.append(nb)
+                if len(members) >= refit_at:  # refit on the summed moments (PEAC)
+                    refit_at *= 2
+                    m = np.asarray(members)
+                    cnt = cells.count[m].sum(keepdims=True)
+                    mu, nn, _ = plane_of_moments(
+                        cnt, s_total[m].sum(axis=0)[None], s_outer[m].sum(axis=0)[None]
+                    )
+                    mx, my, mz = (mu[0] + origin).tolist()
+                    nx, ny, nz = nn[0].tolist()
+        region += 1
+    return np.asarray(label, dtype=np.int64)
+
+
+def _region_adjacency(label: np.ndarray, shape: tuple[int, int], gap: int) -> set[tuple[int, int]]:
+    """Pairs (a < b) of regions whose cells are within ``gap`` + 1 cells along a row or column,
+    with only unlabelled cells between."""
+    img = label.reshape(shape)
+    pairs: set[tuple[int, int]] = set()
+    for axis in (0, 1):
+        for step in range(1, gap + 2):
+            a = np.take(img, np.arange(img.shape[axis] - step), axis=axis)
+            b = np.take(img, np.arange(step, img.shape[axis]), axis=axis)
+            between = np.ones(a.shape, dtype=bool)
+            for k in range(1, step):
+                mid = np.take(img, np.arange(k, img.shape[axis] - step + k), axis=axis)
+                between &= mid < 0
+            m = (a >= 0) & (b >= 0) & (a != b) & between
+            lo = np.minimum(a[m], b[m])
+            hi = np.maximum(a[m], b[m])
+            pairs.update(zip(lo.tolist(), hi.tolist(), strict=True))
+    return pairs
+
+
+def merge_regions(
+    cells: Cells,
+    label: np.ndarray,
+    noise: NoiseModel,
+    *,
+    plane_angle_deg: float,
+    planar_sigmas: float,
+    gap_cells: int = 1,
+) -> np.ndarray:
+    """``label`` with neighbouring regions of one plane merged (PEAC's agglomerative step).
+
+    A pair merges when the normals of its regions are within ``plane_angle_deg`` and the plane
+    of their summed moments has an RMS residual of at most ``planar_sigmas`` σ at the pair's
+    mean range; the pair with the smallest merged residual goes first, and the test is repeated
+    on the merged region's neighbours.
+    """
+    label = label.copy()
+    n_regions = int(label.max()) + 1 if len(label) and label.max() >= 0 else 0
+    if n_regions < 2:
+        return label
+    ok = label >= 0
+    cnt = np.bincount(label[ok], weights=cells.count[ok], minlength=n_regions)
+    tot = np.stack([np.bincount(label[ok], weights=cells.sum[ok, k], minlength=n_regions)
+                    for k in range(3)], axis=1)  # fmt: skip
+    out = np.zeros((n_regions, 3, 3))
+    np.add.at(out, label[ok], cells.outer[ok])
+    parent = list(range(n_regions))
+
+    def find(a: int) -> int:
+        while parent[a] != a:
+            parent[a] = parent[parent[a]]
+            a = parent[a]
+        return a
+
+    cos_t = np.cos(np.deg2rad(plane_angle_deg))
+    while True:
+        roots = np.asarray([find(r) for r in range(n_regions)])
+        pairs = np.asarray(sorted(_region_adjacency(roots[label] * ok - (~ok), cells.shape,
+                                                    gap_cells)), dtype=np.int64)  # fmt: skip
+        if not len(pairs):
+            break
+        a, b = pairs[:, 0], pairs[:, 1]
+        _, na, _ = plane_of_moments(cnt[a], tot[a], out[a])
+        _, nb, _ = plane_of_moments(cnt[b], tot[b], out[b])
+        mu, _, rms = plane_of_moments(cnt[a] + cnt[b], tot[a] + tot[b], out[a] + out[b])
+        z = np.linalg.norm(mu, axis=1)  # moments are about the sensor
+        good = (np.abs(np.einsum("ij,ij->i", na, nb)) >= cos_t) & (
+            rms <= planar_sigmas * noise.sigma(z)
+        )
+        if not good.any():
+            break
+        merged_any = False
+        used: set[int] = set()
+        for k in np.flatnonzero(good)[np.argsort(rms[good])].tolist():
+            ra, rb = int(a[k]), int(b[k])
+            if ra in used or rb in used:
+                continue
+            used.update((ra, rb))
+            parent[rb] = ra
+            cnt[ra] += cnt[rb]
+            tot[ra] += tot[rb]
+            out[ra] += out[rb]
+            merged_any = True
+        if not merged_any:
+            break
+    roots = np.asarray([find(r) for r in range(n_regions)])
+    _, dense = np.unique(roots, return_inverse=True)
+    return np.where(ok, dense[np.maximum(label, 0)], -1)
+
+
+def grow_smooth(
+    cells: Cells,
+    candidates: np.ndarray,
+    noise: NoiseModel,
+    *,
+    smooth_angle_deg: float,
+    eps_sigmas: float,
+) -> np.ndarray:
+    """Smooth segments (C,) over ``candidates``: a neighbour joins when its normal is within
+    ``smooth_angle_deg`` of the current cell's and its centroid within ``eps_sigmas`` σ of the
+    current cell's tangent plane (CAPE's growth, which lets the normal turn along a cylinder).
+    """
+    hc, wc = cells.shape
+    nbs = _neighbours(hc, wc)
+    cos_t = float(np.cos(np.deg2rad(smooth_angle_deg)))
+    eps = (eps_sigmas * noise.sigma(cells.range_m)).tolist()
+    normal = cells.normal.tolist()
+    mean = cells.mean.tolist()
+    free = candidates.tolist()
+    label = [-1] * len(free)
+    region = 0
+    for seed in np.flatnonzero(candidates).tolist():
+        if label[seed] >= 0:
+            continue
+        label[seed] = region
+        queue = [seed]
+        while queue:
+            c = queue.pop()
+            n, m = normal[c], mean[c]
+            for nb in nbs[c]:
+                if not free[nb] or label[nb] >= 0:
+                    continue
+                a, b = normal[nb], mean[nb]
+                if abs(a[0] * n[0] + a[1] * n[1] + a[2] * n[2]) < cos_t:
+                    continue
+                gap = (b[0] - m[0]) * n[0] + (b[1] - m[1]) * n[1] + (b[2] - m[2]) * n[2]
+                if abs(gap) > eps[nb] + eps[c]:
+                    continue
+                label[nb] = region
+                queue.append(nb)
+        region += 1
+    return np.asarray(label, dtype=np.int64)

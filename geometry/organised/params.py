@@ -1,0 +1,46 @@
+"""Parameters of the organised-frame path (:func:`afford.geometry.organised.extract_organised`)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class GridParams:
+    """Tuning of the image-grid decomposition (SI units; cells and pixels of the depth image).
+
+    Attributes
+    ----------
+    cell_px : side of a square image cell, pixels (CAPE's patch size; 20 there at 640×480,
+        smaller here so that tabletop objects span several cells).
+    min_valid_fraction : a cell with fewer valid pixels than this fraction is not fitted.
+    planar_sigmas : a cell is planar when the RMS residual of its plane is at most this many
+        sensor noise σ at its range (CAPE's depth-dependent MSE test).
+    plane_angle_deg : largest angle between a cell's normal and the normal of the plane region
+        it joins, deg (CAPE's θ).
+    plane_eps_sigmas : a joining cell's centroid lies within this many σ of the region plane.
+    smooth_angle_deg : largest angle between neighbouring cells of one curved segment, deg.
+    min_plane_px, min_cylinder_px : smallest plane / cylinder kept, labelled pixels.
+    pixel_eps_sigmas : pixel-level boundary refinement: a pixel joins a primitive within this
+        many σ of its surface.
+    min_arc_deg : a cylinder must be seen over at least this arc round its axis, deg.
+    """
+
+    cell_px: int = 8
+    min_valid_fraction: float = 0.6
+    planar_sigmas: float = 2.5
+    plane_angle_deg: float = 12.0
+    plane_eps_sigmas: float = 3.0
+    smooth_angle_deg: float = 20.0
+    min_plane_px: int = 300
+    min_cylinder_px: int = 300
+    pixel_eps_sigmas: float = 3.5
+    min_arc_deg: float = 75.0
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.cell_px, int) and 3 <= self.cell_px <= 64):
+            raise ValueError(f"cell_px must be an integer in [3, 64], got {self.cell_px!r}")
+        for name in ("planar_sigmas", "plane_angle_deg", "plane_eps_sigmas", "smooth_angle_deg",
+                     "pixel_eps_sigmas", "min_valid_fraction"):  # fmt: skip
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")

@@ -1,0 +1,239 @@
+"""`extract_organised`: the organised-frame path from a depth image to typed primitives."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..fit import plane as plane_fit
+from ..noise import NOISE_MODELS
+from ..primitives import Cylinder, Plane, Sphere
+from ..properties import build_primitive, floor_height
+from ..scene import Scene
+from .cells import cell_planes
+from .cylinders import cylinder_of_segment, fit_circle
+from .grid import grid_shape
+from .grow import grow_planes, grow_smooth, merge_regions
+from .params import GridParams
+from .refine import assign_pixels
+
+
+@dataclass(eq=False)
+class _Fit:
+    """One primitive while the path runs: what `floor_height` reads (shape, params, raw)."""
+
+    shape: str
+    params: dict
+    cells: np.ndarray  # (C,) bool
+    segment: int
+    raw: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))  # valid idx
+
+
+def _refit(fit: _Fit, pts: np.ndarray) -> None:
+    """Refit ``fit.params`` on its labelled points ``pts`` (in place)."""
+    if len(pts) < 50:
+        return
+    if fit.shape == "plane":
+        # plain TLS on the inliers: a robust refit's scale (MAD) is 0 on a far wall whose
+        # depths sit mostly on one quantisation step, and it returns that step's plane
+        q = pts[:: max(1, len(pts) // 20000)]
+        fit.params = plane_fit.refine(q, q, fit.params)
+        return
+    from ..fit.cylinder import orthonormal
+
+    axis = np.asarray(fit.params["axis"])
+    e1, e2 = orthonormal(axis)
+    centre = pts.mean(axis=0)
+    q = pts - centre
+    c2, r = fit_circle(q @ e1, q @ e2)
+    lo, hi = 0.8 * fit.params["radius"], 1.25 * fit.params["radius"]
+    if lo <= r <= hi:
+        fit.params = {"axis": axis, "axis_point": centre + c2[0] * e1 + c2[1] * e2, "radius": r}
+
+
+def extract_organised(
+    scene: Scene,
+    *,
+    params,
+    grid: GridParams | None = None,
+    seed: int = 0,
+    progress=None,
+):
+    """Planes and cylinders of one organised frame, found on its image grid; every point labelled.
+
+    Parameters
+    ----------
+    scene : Scene
+        One organised frame (:func:`~afford.geometry.organised.grid_shape` is not None).
+    params : ExtractParams
+        The points path's parameters; ``sensor``, ``eps_min_m``/``eps_max_m``,
+        ``radius_range_m``, ``min_arc_deg`` and ``attachment`` apply here too.
+    grid : GridParams, optional
+        The image-grid tuning; defaults tuned on mosd_learn0/learn33 and pcl_office1.
+    seed : int
+        Recorded in each primitive (the path draws no random numbers).
+    progress : callable(stage, fraction), optional
+
+    Returns
+    -------
+    Extraction
+        As :func:`afford.geometry.decompose.extract_primitives` returns it: primitives,
+        labels per input point, segments (the cell region of each pixel), ``timings_s`` per
+        stage (``cells``, ``grow``, ``cylinders``, ``pixels``, ``properties``, ``attachment``,
+        ``extract_total``) and stats.
+
+    Notes
+    -----
+    1. ``cells`` (`cells`): moments and plane of every ``cell_px`` cell, planarity by the noise.
+    2. ``grow`` (`grow`): plane regions grown over planar cells, then merged (CAPE, PEAC).
+    3. ``cylinders`` (`cylinders`): smooth segments of the cells left, tested as cylinders.
+    4. ``pixels`` (`refine`): every valid pixel near a primitive's cells joins the nearest
+       surface within its threshold; primitives refitted on their pixels, assigned once more.
+    5. ``properties``, ``attachment``: as on the points path (`afford.geometry.properties`,
+       `afford.geometry.attachment`).
+
+    Departures from the points path: no voxel grid, no KD-tree neighbourhoods, no RANSAC (the
+    image grid gives neighbours and the cells' moments the fits); spheres and thin cylinders
+    (rails, legs a few pixels across) are not found, which the comparison bench
+    (``bench/organised.py``) measures.
+    """
+    from ..decompose.params import Extraction
+
+    grid = grid or GridParams()
+    notify = progress or (lambda stage, frac: None)
+    timings: dict[str, float] = {}
+    started = time.perf_counter()
+    tick = [started]
+
+    def stage(name: str) -> None:
+        now = time.perf_counter()
+        timings[name] = now - tick[0]
+        tick[0] = now
+        notify(name, 1.0)
+
+    shape = grid_shape(scene)
+    if shape is None:
+        raise ValueError("the grid path needs one organised frame (width × height points)")
+    if scene.n_valid < params.tau_min:
+        raise ValueError(f"{scene.n_valid} valid points, fewer than tau_min = {params.tau_min}")
+    points, valid = scene.points, scene.valid
+    origin = np.asarray(scene.camera_origins, dtype=np.float64).reshape(3)
+    noise = NOISE_MODELS[params.sensor]
+    cells = cell_planes(
+        points, valid, shape, origin, noise, cell_px=grid.cell_px,
+        min_valid_fraction=grid.min_valid_fraction, planar_sigmas=grid.planar_sigmas,
+    )  # fmt: skip
+    stage("cells")
+
+    region = grow_planes(
+        cells, noise, origin, plane_angle_deg=grid.plane_angle_deg,
+        plane_eps_sigmas=grid.plane_eps_sigmas,
+    )  # fmt: skip
+    region = merge_regions(
+        cells, region, noise, plane_angle_deg=grid.plane_angle_deg,
+        planar_sigmas=grid.planar_sigmas,
+    )  # fmt: skip
+    fits: list[_Fit] = []
+    if (region >= 0).any():
+        px = np.bincount(region[region >= 0], weights=cells.count[region >= 0])
+        for r in np.flatnonzero(px >= grid.min_plane_px).tolist():
+            m = region == r
+            cnt = cells.count[m].sum(keepdims=True)
+            tot = cells.sum[m].sum(axis=0)[None]
+            from .cells import plane_of_moments
+
+            mu, nn, _ = plane_of_moments(cnt, tot, cells.outer[m].sum(axis=0)[None])
+            n = nn[0]
+            fits.append(_Fit("plane", {"normal": n, "offset": float(-n @ (mu[0] + origin))}, m, r))
+    stage("grow")
+
+    in_plane = np.zeros(len(cells.count), dtype=bool)
+    for f in fits:
+        in_plane |= f.cells
+    sigma_cell = noise.sigma(cells.range_m)
+    enough = cells.count >= grid.min_valid_fraction * grid.cell_px**2
+    with np.errstate(invalid="ignore"):
+        curved = enough & ~in_plane & (cells.rms <= 2.0 * grid.planar_sigmas * sigma_cell)
+    smooth = grow_smooth(
+        cells, curved, noise, smooth_angle_deg=grid.smooth_angle_deg,
+        eps_sigmas=grid.plane_eps_sigmas,
+    )  # fmt: skip
+    eps_px = np.full(len(valid), np.inf)
+    rng = np.linalg.norm(points[valid] - origin, axis=1)
+    eps_px[valid] = np.clip(
+        grid.pixel_eps_sigmas * noise.sigma(rng), params.eps_min_m, params.eps_max_m
+    )
+    n_seg = int(smooth.max()) + 1 if (smooth >= 0).any() else 0
+    base = len(fits)
+    for s in range(n_seg):
+        m = smooth == s
+        if cells.count[m].sum() < grid.min_cylinder_px:
+            continue
+        pix = cells.pixels[m].ravel()
+        pix = pix[valid[pix]]
+        cyl = cylinder_of_segment(
+            points[pix], cells.normal[m], radius_range_m=params.radius_range_m,
+            min_arc_deg=grid.min_arc_deg, eps_m=eps_px[pix],
+        )  # fmt: skip
+        if cyl is not None:
+            fits.append(_Fit("cylinder", cyl, m, base + s))
+    stage("cylinders")
+
+    label = np.full(len(valid), -1, dtype=np.int64)
+    for _ in range(2):  # assign, refit on the pixels, assign again
+        surfaces = [(f.shape, f.params, f.cells) for f in fits]
+        label = assign_pixels(points, valid, eps_px, cells.pixels, cells.shape, surfaces)
+        counts = np.bincount(label[label >= 0], minlength=len(fits))
+        for k, f in enumerate(fits):
+            if counts[k] >= 50:
+                _refit(f, points[label == k])
+    counts = np.bincount(label[label >= 0], minlength=len(fits))
+    min_px = [grid.min_plane_px if f.shape == "plane" else grid.min_cylinder_px for f in fits]
+    keep = [k for k in np.argsort(-counts, kind="stable").tolist() if counts[k] >= min_px[k]]
+    remap = np.full(len(fits) + 1, -1, dtype=np.int64)
+    remap[keep] = np.arange(len(keep))
+    label = remap[label]
+    fits = [fits[k] for k in keep]
+    stage("pixels")
+
+    valid_idx = np.flatnonzero(valid)
+    raw = points[valid_idx]
+    raw_label = label[valid_idx].astype(np.int32)
+    for k, f in enumerate(fits):
+        f.raw = np.flatnonzero(raw_label == k)
+    up = np.asarray(scene.up, dtype=np.float64)
+    h0 = floor_height(fits, raw, up)
+    cams = scene.viewpoints()
+    primitives: list[Plane | Cylinder | Sphere] = [
+        build_primitive(
+            k, f.shape, f.params, raw[f.raw], up=up, cams=cams, floor=h0, seed=seed,
+            segment=f.segment, eps=eps_px[valid_idx[f.raw]], cams_known=True,
+        )  # fmt: skip
+        for k, f in enumerate(fits)
+    ]
+    stage("properties")
+    if params.attachment and primitives:
+        from ..attachment import attachment
+
+        att = attachment(primitives, raw, raw_label, up, floor_height_m=h0, camera_origins=cams)
+        primitives = [
+            p.model_copy(update={"free_standing": bool(free), "attachment": why})
+            for p, free, why in zip(primitives, att.free, att.reason, strict=True)
+        ]
+        stage("attachment")
+    timings["extract_total"] = time.perf_counter() - started
+    segments = np.full(len(valid), -1, dtype=np.int32)
+    for f in fits:
+        pix = cells.pixels[f.cells].ravel()
+        segments[pix] = f.segment
+    notify("done", 1.0)
+    stats = {
+        "path": "grid",
+        "n_cells": int(len(cells.count)),
+        "n_planar_cells": int(cells.planar.sum()),
+        "n_segments": len(fits),
+        "floor_height": h0,
+    }
+    return Extraction(tuple(primitives), label.astype(np.int32), segments, timings, params, stats)
