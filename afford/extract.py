@@ -242,7 +242,7 @@ def _decomposition(scene: Scene, params: ExtractParams | None, segments) -> Call
     """The extraction ``params.path`` picks for ``scene``, importing only what it needs: the
     organised-frame path (:mod:`afford.geometry.organised`) leaves open3d and most of scipy
     unloaded."""
-    path = "auto" if params is None else params.path
+    path = "points" if params is None else params.path
     if segments is None and path != "points":
         from afford.geometry.organised import chosen_path, extract_organised
 

@@ -162,8 +162,9 @@ def register(subparsers: Any) -> None:
         choices=("auto", "grid", "points"),
         default=None,
         help="decomposition: 'grid' uses the image grid of one organised frame (organised PCD, "
-        "one RGB-D frame; fast), 'points' the voxel/RANSAC path for any cloud; default auto: "
-        "grid for an organised frame, points otherwise",
+        "one RGB-D frame; fast), 'points' the voxel/RANSAC path for any cloud, 'auto' grid for "
+        "an organised frame and points otherwise; default points (the grid path does not yet "
+        "match it on every recorded frame)",
     )
     p.add_argument(
         "--no-attachment",

@@ -38,4 +38,5 @@ def __getattr__(name: str):
         return split_steps
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
+
 __all__ = ["ExtractParams", "Extraction", "Progress", "extract_primitives", "split_steps"]

@@ -66,7 +66,8 @@ class ExtractParams:
         organised-frame path (:mod:`afford.geometry.organised`: the image grid gives the
         neighbours, cells the fits); ``"points"`` the voxel, KD-tree and RANSAC path below;
         ``"auto"`` the grid path for one organised frame (organised PCD, one RGB-D frame) and
-        the points path for every other scene.
+        the points path for every other scene. Default ``"points"``: the grid path is not yet
+        as good on every recorded frame (``bench/organised.py``, docs/performance.md).
     max_incidence_deg : plane fits seen at a median incidence beyond this (deg) are veils of
         flying pixels, not surfaces, and are dropped (only when the sensor positions are known).
     """
@@ -102,7 +103,7 @@ class ExtractParams:
     noise_cell_m: float = 0.15
     noise_obliquity: float = 1.0
     attachment: bool = True
-    path: str = "auto"
+    path: str = "points"
 
     def __post_init__(self) -> None:
         if self.path not in PATHS:

@@ -9,9 +9,9 @@ Point-Cloud Shape Detection", CGF 2007).
 from __future__ import annotations
 
 import numpy as np
-from ._solve import least_squares
 
 from .._types import row_dot as _row_dot
+from ._solve import least_squares
 
 N_SAMPLES = 2
 NAME = "cylinder"

@@ -29,8 +29,8 @@ from ..noise import NoiseModel
 
 #: A cell's plane is fitted on a block spanning at least this many depth quantisation steps.
 BLOCK_SPAN_STEPS = 4.0
-#: ... and at least this wide, m (the points path's smallest normal radius, as a diameter).
-MIN_BLOCK_M = 0.05
+#: ... and at least this wide, m (0: near cells keep their own plane, so small faces stay apart).
+MIN_BLOCK_M = 0.0
 #: Largest block radius, cells (a block of at most 7 × 7 cells).
 MAX_BLOCK_RADIUS = 3
 

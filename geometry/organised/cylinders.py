@@ -26,6 +26,14 @@ import numpy as np
 
 from ..fit.cylinder import orthonormal
 
+#: Share of a segment's pixels that must lie within their threshold of the cylinder.
+MIN_INLIER_FRACTION = 0.85
+#: The cylinder's RMS residual must be at most this fraction of the segment's plane RMS.
+PLANE_MARGIN = 0.5
+
+#: Pixels a segment's cylinder test uses at most (every k-th of a larger segment).
+MAX_FIT_POINTS = 20000
+
 
 def fit_circle(u: np.ndarray, v: np.ndarray, iterations: int = 5):
     """Centre (2,) and radius of the circle through 2-D points: Kåsa, then Gauss-Newton."""
@@ -54,8 +62,8 @@ def cylinder_of_segment(
     """The cylinder ``{"axis", "axis_point", "radius"}`` of one segment, or None.
 
     ``points`` (N, 3) the segment's valid pixels, ``cell_normals`` (K, 3) its cells' normals,
-    ``eps_m`` (N,) each pixel's inlier distance; at least 80 % of the pixels must lie within
-    it of the fitted surface.
+    ``eps_m`` (N,) each pixel's inlier distance; at least ``MIN_INLIER_FRACTION`` of the pixels must
+    lie within it of the fitted surface, and its residual be well below their plane's.
     """
     if len(cell_normals) < 4 or len(points) < 50:
         return None
@@ -69,6 +77,8 @@ def cylinder_of_segment(
     spread = _angular_span(ang)
     if np.rad2deg(spread) < min_arc_deg:
         return None
+    step = max(1, len(points) // MAX_FIT_POINTS)
+    points, eps_m = points[::step], eps_m[::step]
     centre = points.mean(axis=0)
     q = points - centre
     c2, r = fit_circle(q @ e1, q @ e2)
@@ -79,7 +89,13 @@ def cylinder_of_segment(
     d = q - (axis_point - centre)
     radial = d - np.outer(d @ axis, axis)
     dist = np.abs(np.linalg.norm(radial, axis=1) - r)
-    if np.mean(dist <= eps_m) < 0.8:
+    if np.mean(dist <= eps_m) < MIN_INLIER_FRACTION:
+        return None
+    # a cylinder must explain the pixels clearly better than their plane (a wall's cells,
+    # whose normals scatter with the noise, fit a wide circle within the noise too)
+    _, _, vt = np.linalg.svd(q, full_matrices=False)
+    plane_rms = float(np.sqrt(np.mean((q @ vt[2]) ** 2)))
+    if np.sqrt(np.mean(dist**2)) > PLANE_MARGIN * plane_rms:
         return None
     return {"axis": axis, "axis_point": axis_point, "radius": r}
 

@@ -31,6 +31,18 @@ class _Fit:
     raw: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))  # valid idx
 
 
+def _dominant_plane_cells(normal: np.ndarray, mask: np.ndarray, angle_deg: float) -> np.ndarray:
+    """Cells of ``mask`` whose normal is within ``angle_deg`` of the most common normal of the
+    segment (its largest flat part), (C,) bool; CAPE separates them by its cell RANSAC."""
+    idx = np.flatnonzero(mask)
+    probe = normal[idx[:: max(1, len(idx) // 200)]]
+    near = np.abs(probe @ normal[idx].T) >= np.cos(np.deg2rad(angle_deg))
+    best = probe[np.argmax(near.sum(axis=1))]
+    out = np.zeros(len(mask), dtype=bool)
+    out[idx] = np.abs(normal[idx] @ best) >= np.cos(np.deg2rad(angle_deg))
+    return out
+
+
 def _refit(fit: _Fit, pts: np.ndarray) -> None:
     """Refit ``fit.params`` on its labelled points ``pts`` (in place)."""
     if len(pts) < 50:
@@ -127,15 +139,55 @@ def extract_organised(
     )  # fmt: skip
     stage("cells")
 
+    sigma_cell = noise.sigma(cells.range_m)
+    enough = cells.count >= grid.min_valid_fraction * grid.cell_px**2
+    with np.errstate(invalid="ignore"):
+        smooth_ok = enough & (cells.rms <= 2.0 * grid.planar_sigmas * sigma_cell)
+    smooth = grow_smooth(
+        cells, smooth_ok, noise, smooth_angle_deg=grid.smooth_angle_deg,
+        eps_sigmas=grid.plane_eps_sigmas,
+    )  # fmt: skip
+    eps_px = np.full(len(valid), np.inf)
+    rng = np.linalg.norm(points[valid] - origin, axis=1)
+    eps_px[valid] = np.clip(
+        grid.pixel_eps_sigmas * noise.sigma(rng), params.eps_min_m, params.eps_max_m
+    )
+    fits: list[_Fit] = []
+    n_seg = int(smooth.max()) + 1 if (smooth >= 0).any() else 0
+    for s in range(n_seg):  # CAPE: a smooth segment is a cylinder or left to the planes
+        m = smooth == s
+        if cells.count[m].sum() < grid.min_cylinder_px:
+            continue
+        pix = cells.pixels[m].ravel()
+        pix = pix[valid[pix]]
+        cyl = cylinder_of_segment(
+            points[pix], cells.normal[m], radius_range_m=params.radius_range_m,
+            min_arc_deg=grid.min_arc_deg, eps_m=eps_px[pix],
+        )  # fmt: skip
+        if cyl is None:  # a floor that runs smoothly into a curved wall: try without it
+            m = m & ~_dominant_plane_cells(cells.normal, m, grid.plane_angle_deg)
+            pix = cells.pixels[m].ravel()
+            pix = pix[valid[pix]]
+            if len(pix) >= grid.min_cylinder_px:
+                cyl = cylinder_of_segment(
+                    points[pix], cells.normal[m], radius_range_m=params.radius_range_m,
+                    min_arc_deg=grid.min_arc_deg, eps_m=eps_px[pix],
+                )  # fmt: skip
+        if cyl is not None:
+            fits.append(_Fit("cylinder", cyl, m, len(fits)))
+    in_cylinder = np.zeros(len(cells.count), dtype=bool)
+    for f in fits:
+        in_cylinder |= f.cells
+    stage("cylinders")
+
     region = grow_planes(
         cells, noise, origin, plane_angle_deg=grid.plane_angle_deg,
-        plane_eps_sigmas=grid.plane_eps_sigmas,
+        plane_eps_sigmas=grid.plane_eps_sigmas, candidates=cells.planar & ~in_cylinder,
     )  # fmt: skip
     region = merge_regions(
         cells, region, noise, plane_angle_deg=grid.plane_angle_deg,
-        planar_sigmas=grid.planar_sigmas,
+        planar_sigmas=grid.planar_sigmas, gap_cells=grid.merge_gap_cells,
     )  # fmt: skip
-    fits: list[_Fit] = []
     if (region >= 0).any():
         px = np.bincount(region[region >= 0], weights=cells.count[region >= 0])
         for r in np.flatnonzero(px >= grid.min_plane_px).tolist():
@@ -146,40 +198,10 @@ def extract_organised(
 
             mu, nn, _ = plane_of_moments(cnt, tot, cells.outer[m].sum(axis=0)[None])
             n = nn[0]
-            fits.append(_Fit("plane", {"normal": n, "offset": float(-n @ (mu[0] + origin))}, m, r))
+            fits.append(
+                _Fit("plane", {"normal": n, "offset": float(-n @ (mu[0] + origin))}, m, len(fits))
+            )
     stage("grow")
-
-    in_plane = np.zeros(len(cells.count), dtype=bool)
-    for f in fits:
-        in_plane |= f.cells
-    sigma_cell = noise.sigma(cells.range_m)
-    enough = cells.count >= grid.min_valid_fraction * grid.cell_px**2
-    with np.errstate(invalid="ignore"):
-        curved = enough & ~in_plane & (cells.rms <= 2.0 * grid.planar_sigmas * sigma_cell)
-    smooth = grow_smooth(
-        cells, curved, noise, smooth_angle_deg=grid.smooth_angle_deg,
-        eps_sigmas=grid.plane_eps_sigmas,
-    )  # fmt: skip
-    eps_px = np.full(len(valid), np.inf)
-    rng = np.linalg.norm(points[valid] - origin, axis=1)
-    eps_px[valid] = np.clip(
-        grid.pixel_eps_sigmas * noise.sigma(rng), params.eps_min_m, params.eps_max_m
-    )
-    n_seg = int(smooth.max()) + 1 if (smooth >= 0).any() else 0
-    base = len(fits)
-    for s in range(n_seg):
-        m = smooth == s
-        if cells.count[m].sum() < grid.min_cylinder_px:
-            continue
-        pix = cells.pixels[m].ravel()
-        pix = pix[valid[pix]]
-        cyl = cylinder_of_segment(
-            points[pix], cells.normal[m], radius_range_m=params.radius_range_m,
-            min_arc_deg=grid.min_arc_deg, eps_m=eps_px[pix],
-        )  # fmt: skip
-        if cyl is not None:
-            fits.append(_Fit("cylinder", cyl, m, base + s))
-    stage("cylinders")
 
     label = np.full(len(valid), -1, dtype=np.int64)
     for _ in range(2):  # assign, refit on the pixels, assign again
@@ -208,9 +230,18 @@ def extract_organised(
     cams = scene.viewpoints()
     primitives: list[Plane | Cylinder | Sphere] = [
         build_primitive(
-            k, f.shape, f.params, raw[f.raw], up=up, cams=cams, floor=h0, seed=seed,
-            segment=f.segment, eps=eps_px[valid_idx[f.raw]], cams_known=True,
-        )  # fmt: skip
+            k,
+            f.shape,
+            f.params,
+            raw[f.raw],
+            up=up,
+            cams=cams,
+            floor=h0,
+            seed=seed,
+            segment=f.segment,
+            eps=eps_px[valid_idx[f.raw]],
+            cams_known=True,
+        )
         for k, f in enumerate(fits)
     ]
     stage("properties")
@@ -231,7 +262,7 @@ def extract_organised(
     notify("done", 1.0)
     stats = {
         "path": "grid",
-        "n_cells": int(len(cells.count)),
+        "n_cells": len(cells.count),
         "n_planar_cells": int(cells.planar.sum()),
         "n_segments": len(fits),
         "floor_height": h0,

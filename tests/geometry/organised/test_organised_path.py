@@ -1,0 +1,145 @@
+"""The organised-frame (grid) path: accuracy on a generated depth frame and on recorded frames,
+dispatch, and an import chain without open3d / scipy.ndimage / scipy.optimize."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from afford.errors import AffordError
+from afford.extract import TOP_LEVEL_KEYS, run_extract
+from afford.geometry.decompose import ExtractParams, extract_primitives
+from afford.geometry.organised import GridParams, chosen_path, extract_organised, grid_shape
+from afford.geometry.primitives import Cylinder, Plane
+
+synthetic = pytest.importorskip("afford.geometry.synthetic")
+SCENES = Path(__file__).resolve().parents[3].parent / "shared" / "scenes"
+NO_ATT = ExtractParams(attachment=False)
+
+
+@pytest.fixture(scope="module")
+def kitchen():
+    synth = synthetic.make_scene("kitchen", n_views=1, seed=0)
+    return synth, extract_organised(synth.scene, params=NO_ATT)
+
+
+def _angle_deg(a, b) -> float:
+    return float(np.rad2deg(np.arccos(min(1.0, abs(float(np.dot(a, b)))))))
+
+
+def _part_of(synth, ex, p) -> tuple[str, float]:
+    """The generated part most of ``p``'s points lie on, and that share."""
+    lab = synth.labels[ex.labels == p.id]
+    lab = lab[lab >= 0]
+    counts = np.bincount(lab, minlength=len(synth.parts))
+    return synth.parts[int(counts.argmax())], float(counts.max() / max(len(lab), 1))
+
+
+def test_kitchen_frame_labels_every_point_and_finds_its_surfaces(kitchen):
+    synth, ex = kitchen
+    scene = synth.scene
+    assert ex.labels.shape == (scene.n_points,)
+    assert (ex.labels[~scene.valid] == -1).all()
+    ids = {p.id for p in ex.primitives}
+    assert set(np.unique(ex.labels[ex.labels >= 0]).tolist()) == ids
+    assert all(p.n_points == int((ex.labels == p.id).sum()) for p in ex.primitives)
+    assert (ex.labels >= 0).sum() >= 0.9 * scene.n_valid
+    assert ex.stats["path"] == "grid"
+    up = scene.up
+    found = {}
+    for p in ex.primitives:
+        part, share = _part_of(synth, ex, p)
+        if share >= 0.9 and isinstance(p, Plane):
+            found.setdefault(part, []).append(p)
+    floor = max(found["floor"], key=lambda p: p.n_points)
+    assert _angle_deg(floor.normal, up) < 1.0
+    assert abs(floor.height) < 0.02
+    for door in ("door_0", "door_1"):
+        d = max(found[door], key=lambda p: p.n_points)
+        assert _angle_deg(d.normal, (0.0, 1.0, 0.0)) < 1.5
+        assert d.area > 0.15  # a door face, not a sliver
+    wall = max(found["wall"], key=lambda p: p.n_points)
+    assert _angle_deg(wall.normal, (0.0, 1.0, 0.0)) < 1.0
+
+
+def test_kitchen_counter_top_is_a_support_at_its_height(kitchen):
+    synth, ex = kitchen
+    tops = [p for p in ex.primitives if isinstance(p, Plane) and _part_of(synth, ex, p)[0]
+            == "counter_top" and _part_of(synth, ex, p)[1] >= 0.8]  # fmt: skip
+    assert tops, "no plane on the counter top"
+    top = max(tops, key=lambda p: p.n_points)
+    assert _angle_deg(top.normal, synth.scene.up) < 2.0
+    assert abs(top.height - 0.9) < 0.03
+
+
+def test_dispatch_auto_grid_points():
+    organised = synthetic.make_scene("obstacle", n_views=1, width=160, height=120).scene
+    fused = synthetic.make_scene("obstacle", n_views=2, width=160, height=120).scene
+    assert grid_shape(organised) == (120, 160)
+    assert grid_shape(fused) is None
+    assert chosen_path(organised, "auto") == "grid"
+    assert chosen_path(organised, "points") == "points"
+    assert chosen_path(fused, "auto") == "points"
+    with pytest.raises(ValueError, match="organised frame"):
+        chosen_path(fused, "grid")
+    with pytest.raises(AffordError, match="organised frame"):
+        run_extract(fused, params={"path": "grid"})
+    ex = extract_primitives(organised, params=ExtractParams(path="grid", attachment=False))
+    assert ex.stats["path"] == "grid"
+    with pytest.raises(ValueError, match="path"):
+        ExtractParams(path="pixels")
+    with pytest.raises(ValueError, match="cell_px"):
+        GridParams(cell_px=1)
+
+
+def test_grid_json_is_the_same_document():
+    scene = synthetic.make_scene("obstacle", n_views=1, width=320, height=240).scene
+    doc = run_extract(scene, params={"path": "grid", "attachment": False}).to_json()
+    assert tuple(doc) == TOP_LEVEL_KEYS
+    assert doc["input"]["extract_params"]["path"] == "grid"
+    assert doc["primitives"] and all(p["type"] in ("plane", "cylinder") for p in doc["primitives"])
+
+
+def test_import_chain_leaves_open3d_and_heavy_scipy_out():
+    code = (
+        "import sys, afford.extract, afford.geometry.organised, afford.geometry.decompose.params;"
+        "print([m for m in ('open3d', 'scipy.ndimage', 'scipy.optimize') if m in sys.modules])"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert json.loads(out.stdout.replace("'", '"')) == []
+
+
+def _recorded(name: str):
+    folder = SCENES / name
+    if not folder.is_dir():
+        pytest.skip(f"recorded scene {name} not found in {SCENES}")
+    from afford.geometry.io import load_scene
+
+    return load_scene(folder)
+
+
+def test_recorded_mosd_table_and_cylinders():
+    scene = _recorded("mosd_learn33")
+    ex = extract_organised(scene, params=NO_ATT)
+    planes = [p for p in ex.primitives if isinstance(p, Plane)]
+    table = max(planes, key=lambda p: p.n_points)
+    assert _angle_deg(table.normal, scene.up) < 1.0
+    assert (ex.labels >= 0).sum() >= 0.9 * scene.n_valid
+    cylinders = [p for p in ex.primitives if isinstance(p, Cylinder)]
+    assert len(cylinders) >= 2
+    # the objects stand on the table: their axes are within 15° of up
+    assert all(_angle_deg(c.axis, scene.up) < 15.0 for c in cylinders)
+
+
+def test_recorded_mug_is_a_cylinder_of_its_radius():
+    scene = _recorded("pcl_table_scene_mug")
+    ex = extract_organised(scene, params=NO_ATT)
+    table = max((p for p in ex.primitives if isinstance(p, Plane)), key=lambda p: p.n_points)
+    assert _angle_deg(table.normal, scene.up) < 1.0
+    mugs = [p for p in ex.primitives if isinstance(p, Cylinder) and abs(p.radius - 0.04) < 0.01]
+    assert mugs, [(p.type, getattr(p, "radius", None)) for p in ex.primitives]
+    assert _angle_deg(mugs[0].axis, scene.up) < 15.0
