@@ -6,6 +6,9 @@ default command, ``afford extract FRAME --rules rules/whole_body.aff`` with ``--
 
 - ``cpu_s`` / ``wall_s`` per path (user + system time of the child; wall on a shared machine);
 - ``primitives`` by type per path;
+- ``points_in_grid`` / ``grid_in_points``: share of one path's labelled points whose primitive
+  lies at least half in one primitive of the same type of the other path (pieces joined count
+  as found; what one path does not find at all does not);
 - ``matched``: primitives of the points path for which the grid path has one of the same type
   with point IoU >= 0.5 (``matched_points_share``: their share of the points path's labelled
   points), and for those the normal angle (planes, deg) and radius difference (cylinders, m);
@@ -108,6 +111,8 @@ def match(points: dict, grid: dict) -> dict:
             radii.append(abs(p["params"]["radius"] - q["params"]["radius"]))
     total = int((la >= 0).sum())
     return {
+        "points_in_grid": _contained(la, lb, pa, pb),
+        "grid_in_points": _contained(lb, la, pb, pa),
         "matched": matched,
         "of": len(pa),
         "matched_points_share": round(matched_pts / max(total, 1), 4),
@@ -116,6 +121,25 @@ def match(points: dict, grid: dict) -> dict:
         "radius_diff_m": {"median": _r(np.median(radii)), "max": _r(np.max(radii))}
         if radii else None,
     }  # fmt: skip
+
+
+def _contained(la: np.ndarray, lb: np.ndarray, pa: list, pb: list) -> float:
+    """Share of the points labelled by path A whose primitive has at least half of its points
+    in one primitive of path B of the same type: A's pieces that B joined count as found (IoU
+    does not: a wall that A splits into quantisation layers and B holds whole matches no piece
+    at IoU >= 0.5), B's surfaces that A does not have at all do not."""
+    ok = la >= 0
+    if not ok.any():
+        return 0.0
+    found = 0
+    for i, p in enumerate(pa):
+        mine = lb[la == i]
+        if not len(mine):
+            continue
+        ids, n = np.unique(mine[mine >= 0], return_counts=True)
+        if len(ids) and n.max() >= 0.5 * len(mine) and pb[ids[n.argmax()]]["type"] == p["type"]:
+            found += len(mine)
+    return round(found / int(ok.sum()), 4)
 
 
 def _r(x: float, nd: int = 4) -> float:

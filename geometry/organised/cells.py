@@ -35,7 +35,7 @@ MIN_BLOCK_M = 0.0
 MAX_BLOCK_RADIUS = 3
 
 #: Cells whose plane is seen at a larger angle between normal and viewing ray are veils, deg.
-MAX_INCIDENCE_DEG = 80.0
+MAX_INCIDENCE_DEG = 85.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -45,7 +45,8 @@ class Cells:
     ``count`` (C,), ``sum`` (C, 3), ``outer`` (C, 3, 3): moments of the valid pixels;
     ``mean`` (C, 3), ``normal`` (C, 3) unit, towards the sensor; ``rms`` (C,) m, plane residual;
     ``range_m`` (C,) distance of the mean from the sensor; ``planar`` (C,) bool;
-    ``pixels`` (C, cell_px²) pixel indices of each cell into the flattened image.
+    ``pixels`` (C, cell_px²) pixel indices of each cell into the flattened image;
+    ``pixel_rad`` the angle between neighbouring pixels' rays (`pixel_angle`).
     """
 
     shape: tuple[int, int]
@@ -58,6 +59,7 @@ class Cells:
     range_m: np.ndarray
     planar: np.ndarray
     pixels: np.ndarray
+    pixel_rad: float
 
 
 def plane_of_moments(count, total, outer):
@@ -113,7 +115,7 @@ def cell_planes(
     # The plane of a far cell is fitted on a block of cells around it: a cell must span several
     # quantisation steps q(z) of the depth, or its pixels lie on one step and its "normal" is
     # the viewing direction (Kinect: q = 7 cm at 4.7 m, where 8 pixels span 6.5 cm).
-    pixel_rad = _pixel_angle(points, valid, shape)
+    pixel_rad = pixel_angle(points, valid, shape, origin)
     span = cell_px * pixel_rad * range_m  # lateral size of one cell, m
     need = np.maximum(BLOCK_SPAN_STEPS * noise.quant_per_m * range_m**2, MIN_BLOCK_M)
     k = np.clip(np.ceil((need / np.maximum(span, 1e-9) - 1.0) / 2.0), 0, MAX_BLOCK_RADIUS)
@@ -130,21 +132,26 @@ def cell_planes(
             & (rms <= planar_sigmas * noise.sigma(range_m))
             & (cos_inc >= np.cos(np.deg2rad(MAX_INCIDENCE_DEG)))
         )
-    return Cells((hc, wc), count, total, outer, mean, normal, rms, range_m, planar, pixels)
+    return Cells(
+        (hc, wc), count, total, outer, mean, normal, rms, range_m, planar, pixels, pixel_rad
+    )
 
 
-def _pixel_angle(points: np.ndarray, valid: np.ndarray, shape: tuple[int, int]) -> float:
-    """Angle (rad) between neighbouring pixels' rays: the median of |Δp| / range over valid
-    horizontal neighbours of every 8th row (1/f for a pinhole camera)."""
+def pixel_angle(
+    points: np.ndarray, valid: np.ndarray, shape: tuple[int, int], origin: np.ndarray
+) -> float:
+    """Angle (rad) between neighbouring pixels' rays from ``origin``: the median over valid
+    horizontal neighbours of every 8th row (1/f for a pinhole camera; depth noise and
+    quantisation do not enter, as they move a point along its ray)."""
     h, w = shape
-    img = points.reshape(h, w, 3)[::8]
+    ray = points.reshape(h, w, 3)[::8] - origin
     ok = valid.reshape(h, w)[::8]
     pair = ok[:, 1:] & ok[:, :-1]
-    d = np.linalg.norm(img[:, 1:] - img[:, :-1], axis=2)[pair]
-    z = np.linalg.norm(img[:, 1:], axis=2)[pair]
-    if not len(d):
+    a, b = ray[:, 1:][pair], ray[:, :-1][pair]
+    if not len(a):
         return 1.0 / 575.0
-    return float(np.median(d / np.maximum(z, 1e-9)))
+    cos = np.einsum("ij,ij->i", a, b) / (np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1))
+    return float(np.median(np.arccos(np.clip(cos, -1.0, 1.0))))
 
 
 def _block_moments(count, total, outer, shape: tuple[int, int], k: np.ndarray):

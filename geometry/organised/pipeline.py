@@ -16,8 +16,9 @@ from .cells import cell_planes
 from .cylinders import cylinder_of_segment, fit_circle
 from .grid import grid_shape
 from .grow import grow_planes, grow_smooth, merge_regions
+from .merge import merge_planes
 from .params import GridParams
-from .refine import assign_pixels
+from .refine import assign_pixels, members_of, pixel_normals
 
 
 @dataclass(eq=False)
@@ -41,6 +42,38 @@ def _dominant_plane_cells(normal: np.ndarray, mask: np.ndarray, angle_deg: float
     out = np.zeros(len(mask), dtype=bool)
     out[idx] = np.abs(normal[idx] @ best) >= np.cos(np.deg2rad(angle_deg))
     return out
+
+
+def _thin_cylinders(fits, raw, raw_label, origin, params, seed):
+    """The points path's thin pass (:mod:`afford.geometry.decompose.thin`) on the pixels no
+    grid primitive took: rails, legs and handles a few pixels across, which no cell resolves;
+    its cylinders, and the grid's, refitted along the sensor rays as there
+    (`refit._final_refit`)."""
+    from ..decompose.refit import _final_refit
+    from ..decompose.thin import _thin_pass
+
+    cams = origin.reshape(1, 3)
+    z_raw = np.linalg.norm(raw - origin, axis=1)
+    found: list = [None] * len(fits)  # the thin pass reads only the fits it adds
+    raw_label = raw_label.copy()
+    _thin_pass(raw, raw_label, z_raw, cams, cams, params, seed, found)
+    origins = np.broadcast_to(origin, raw.shape)
+    free = np.flatnonzero(raw_label < 0)
+    out = list(fits)
+    for f, idx in zip(fits, members_of(raw_label, len(fits)), strict=True):
+        if f.shape == "cylinder":  # the grid's circle fit, refitted along the rays
+            f.raw = idx
+            _final_refit(f, raw, origins, params, free=free)
+    for k in range(len(fits), len(found)):
+        f = found[k]
+        f.raw = np.flatnonzero(raw_label == k)
+        if len(f.raw) < params.thin_tau_min:
+            raw_label[f.raw] = -1
+            continue
+        _final_refit(f, raw, origins, params, free=free)
+        raw_label[f.raw] = len(out)
+        out.append(_Fit(f.shape, f.params, np.zeros(0, dtype=bool), f.segment, f.raw))
+    return out, raw_label
 
 
 def _refit(fit: _Fit, pts: np.ndarray) -> None:
@@ -203,14 +236,29 @@ def extract_organised(
             )
     stage("grow")
 
+    cos_px = np.full(len(valid), -1.0)  # Algorithm 1's normal tolerance, wider with range
+    t = np.clip((rng - 1.5) / 2.0, 0.0, 1.0)
+    cos_px[valid] = np.cos(
+        np.deg2rad(params.normal_tol_deg + t * (params.normal_tol_far_deg - params.normal_tol_deg))
+    )
+    step_px = np.full(len(valid), 2.0)  # span 4 depth steps: q(z) = quant · z², as the cells
+    step_px[valid] = 2.0 * noise.quant_per_m * rng**2 / (cells.pixel_rad * rng)
+    tol = {"normals": pixel_normals(points, shape, step_px), "cos_min": cos_px}
     label = np.full(len(valid), -1, dtype=np.int64)
     for _ in range(2):  # assign, refit on the pixels, assign again
         surfaces = [(f.shape, f.params, f.cells) for f in fits]
-        label = assign_pixels(points, valid, eps_px, cells.pixels, cells.shape, surfaces)
-        counts = np.bincount(label[label >= 0], minlength=len(fits))
-        for k, f in enumerate(fits):
-            if counts[k] >= 50:
-                _refit(f, points[label == k])
+        label = assign_pixels(points, valid, eps_px, cells.pixels, cells.shape, surfaces, **tol)
+        for f, idx in zip(fits, members_of(label, len(fits)), strict=True):
+            _refit(f, points[idx])
+    fits, label = merge_planes(
+        fits, label, points, eps_px, cells.shape, gap_cells=grid.merge_gap_cells,
+        angle_deg=grid.plane_angle_deg,
+    )  # fmt: skip
+    surfaces = [(f.shape, f.params, f.cells) for f in fits]  # the merged planes take their rims
+    label = assign_pixels(points, valid, eps_px, cells.pixels, cells.shape, surfaces, **tol)
+    for f, idx in zip(fits, members_of(label, len(fits)), strict=True):
+        if f.shape == "plane":
+            _refit(f, points[idx])
     counts = np.bincount(label[label >= 0], minlength=len(fits))
     min_px = [grid.min_plane_px if f.shape == "plane" else grid.min_cylinder_px for f in fits]
     keep = [k for k in np.argsort(-counts, kind="stable").tolist() if counts[k] >= min_px[k]]
@@ -223,8 +271,12 @@ def extract_organised(
     valid_idx = np.flatnonzero(valid)
     raw = points[valid_idx]
     raw_label = label[valid_idx].astype(np.int32)
-    for k, f in enumerate(fits):
-        f.raw = np.flatnonzero(raw_label == k)
+    if grid.thin_pass and params.thin_pass:
+        fits, raw_label = _thin_cylinders(fits, raw, raw_label, origin, params, seed)
+        label[valid_idx] = raw_label
+        stage("thin")
+    for f, idx in zip(fits, members_of(raw_label, len(fits)), strict=True):
+        f.raw = idx
     up = np.asarray(scene.up, dtype=np.float64)
     h0 = floor_height(fits, raw, up)
     cams = scene.viewpoints()

@@ -36,6 +36,42 @@ def dilate_cells(mask: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
     return out.ravel()
 
 
+def pixel_normals(
+    points: np.ndarray, shape: tuple[int, int], step_px: np.ndarray, steps=(2, 4, 8, 16)
+) -> np.ndarray:
+    """Unit normal per pixel (H·W, 3) from its image neighbours ``s`` pixels away (the cross
+    product of the central differences along the row and the column), ``s`` the smallest of
+    ``steps`` at least ``step_px`` (H·W,) of the pixel (wide enough to span the depth
+    quantisation steps, as the points path's normal radius grows with range); NaN where a
+    neighbour is invalid or beyond the border. The sign is arbitrary."""
+    h, w = shape
+    img = points.reshape(h, w, 3)
+    out = np.full((h * w, 3), np.nan)
+    pick = np.searchsorted(np.asarray(steps), np.minimum(step_px, steps[-1]))
+    for k, s in enumerate(steps):
+        rows = np.flatnonzero(pick == k)
+        if not len(rows) or 2 * s >= min(h, w):
+            continue
+        du = img[s:-s, 2 * s :] - img[s:-s, : -2 * s]
+        dv = img[2 * s :, s:-s] - img[: -2 * s, s:-s]
+        n = np.full((h, w, 3), np.nan)
+        n[s:-s, s:-s] = np.cross(du, dv)
+        n = n.reshape(-1, 3)[rows]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            out[rows] = n / np.linalg.norm(n, axis=1, keepdims=True)
+    return out
+
+
+def _surface_normals(shape: str, params: dict, pts: np.ndarray) -> np.ndarray:
+    """Unit normals of the surface at (the foot of) ``pts``, sign arbitrary."""
+    if shape == "plane":
+        return np.broadcast_to(np.asarray(params["normal"], dtype=np.float64), pts.shape)
+    axis = np.asarray(params["axis"], dtype=np.float64)
+    d = pts - params["axis_point"]
+    radial = d - np.outer(d @ axis, axis)
+    return radial / np.maximum(np.linalg.norm(radial, axis=1, keepdims=True), 1e-12)
+
+
 def assign_pixels(
     points: np.ndarray,
     valid: np.ndarray,
@@ -43,11 +79,18 @@ def assign_pixels(
     cell_pixels: np.ndarray,
     cell_shape: tuple[int, int],
     surfaces: list[tuple[str, dict, np.ndarray]],
+    *,
+    normals: np.ndarray | None = None,
+    cos_min: np.ndarray | None = None,
 ) -> np.ndarray:
     """Primitive index per pixel (H·W,), -1 for none.
 
     ``surfaces`` holds ``(shape, params, cell_mask)`` per primitive; ``eps_m`` (H·W,) each
-    pixel's distance threshold; ``cell_pixels`` (C, k) the pixel indices of each cell.
+    pixel's distance threshold; ``cell_pixels`` (C, k) the pixel indices of each cell. With
+    ``normals`` (H·W, 3, `pixel_normals`) and ``cos_min`` (H·W,), a pixel joins only a surface
+    within its normal tolerance, as an inlier of Algorithm 1 must (a wall pixel just above a
+    counter top is within the counter plane's distance threshold, not within its normal
+    tolerance); pixels without a normal are judged by distance alone.
     """
     label = np.full(len(valid), -1, dtype=np.int64)
     best = np.full(len(valid), 1.0)  # fraction of eps of the best surface so far
@@ -55,8 +98,22 @@ def assign_pixels(
         pix = cell_pixels[dilate_cells(cmask, cell_shape)].ravel()
         pix = pix[valid[pix]]
         d = np.abs(ransac.distance(shape, params, points[pix])) / eps_m[pix]
+        if normals is not None and cos_min is not None:
+            near = d <= best[pix]
+            pix, d = pix[near], d[near]
+            c = np.abs(
+                np.einsum("ij,ij->i", normals[pix], _surface_normals(shape, params, points[pix]))
+            )
+            d = np.where(c < cos_min[pix], np.inf, d)  # NaN normals compare False: kept
         better = d <= best[pix]
         pix = pix[better]
         best[pix] = d[better]
         label[pix] = k
     return label
+
+
+def members_of(label: np.ndarray, n: int) -> list[np.ndarray]:
+    """Indices of the entries of ``label`` equal to 0, 1, ..., n-1 (one sort, not n scans)."""
+    order = np.argsort(label, kind="stable")
+    bounds = np.searchsorted(label[order], np.arange(n + 1))
+    return [order[bounds[k] : bounds[k + 1]] for k in range(n)]
