@@ -11,7 +11,9 @@ as the floor (interpreter start-up and the CLI import).
 ``--afford A,B`` times several installations interleaved (each frame by each in turn), for a
 before/after comparison under the same load; ratios ``wall_s``/``cpu_s`` against the first are
 printed in a summary line per installation.
-Run: ``.venv/bin/python bench/frame_speed.py [--frames a,b] [--afford .venv/bin/afford,...]``.
+``--path grid,points`` times the organised-frame path against the points path likewise.
+Run: ``.venv/bin/python bench/frame_speed.py [--frames a,b] [--afford .venv/bin/afford,...]
+[--path grid,points]``.
 """
 
 from __future__ import annotations
@@ -44,11 +46,15 @@ def timed(cmd: list[str]) -> tuple[float, float, subprocess.CompletedProcess]:
     return wall, cpu, proc
 
 
-def run_frame(afford: str, frame: Path, rules: Path) -> dict:
+def run_frame(afford: str, frame: Path, rules: Path, path: str | None = None) -> dict:
     """One fresh ``afford extract`` of ``frame``: wall, CPU, stage timings, primitive counts."""
-    wall, cpu, proc = timed([afford, "extract", str(frame), "--rules", str(rules), "--json", "-"])
+    extra = [] if path is None else ["--path", path]
+    cmd = [afford, "extract", str(frame), "--rules", str(rules), "--json", "-", *extra]
+    wall, cpu, proc = timed(cmd)
     row: dict = {"frame": frame.name, "afford": afford, "wall_s": round(wall, 3),
                  "cpu_s": round(cpu, 3)}  # fmt: skip
+    if path is not None:
+        row["path"] = path
     if proc.returncode != 0:
         row["error"] = proc.stderr[-500:]
         return row
@@ -67,22 +73,28 @@ def main() -> int:
                         help="comma-separated afford executables, timed interleaved")  # fmt: skip
     parser.add_argument("--rules", default=str(ROOT / "rules" / "whole_body.aff"))
     parser.add_argument("--repeat", type=int, default=1)
+    parser.add_argument("--path", default=None,
+                        help="comma-separated afford extract --path values (grid, points, auto), "
+                        "each timed with every executable, interleaved; default: the command's "
+                        "own default")  # fmt: skip
     args = parser.parse_args()
-    affords = args.afford.split(",")
+    paths = [None] if args.path is None else args.path.split(",")
+    variants = [(a, p) for a in args.afford.split(",") for p in paths]
+    affords = [a if p is None else f"{a} --path {p}" for a, p in variants]
     frames = [SCENES / f for f in args.frames.split(",") if (SCENES / f).is_dir()]
     if not frames:
         print(json.dumps({"skipped": f"no frames under {SCENES}"}))
         return 0
     load = os.getloadavg()[0]
     rows: dict[str, list[dict]] = {a: [] for a in affords}
-    for a in affords:
+    for a in dict.fromkeys(a for a, _ in variants):
         wall, cpu, _ = timed([a, "--version"])
         print(json.dumps({"floor": "afford --version", "afford": a, "wall_s": round(wall, 3),
                           "cpu_s": round(cpu, 3)}), flush=True)  # fmt: skip
     for _ in range(args.repeat):
         for frame in frames:
-            for a in affords:
-                row = run_frame(a, frame, Path(args.rules))
+            for a, (exe, path) in zip(affords, variants, strict=True):
+                row = run_frame(exe, frame, Path(args.rules), path)
                 rows[a].append(row)
                 print(json.dumps(row), flush=True)
     base = rows[affords[0]]

@@ -24,7 +24,8 @@ class GridParams:
     pixel_eps_sigmas : pixel-level boundary refinement: a pixel joins a primitive within this
         many σ of its surface.
     thin_pass : run the points path's thin pass (``ExtractParams.thin_pass`` too) on the pixels
-        left over, for cylinders a few pixels across; it imports open3d (~0.9 s) for its normals.
+        left over, for cylinders a few pixels across, and refit cylinders along the rays; off by
+        default: it imports open3d (~0.9 s CPU) for its normals and scipy.optimize.
     merge_gap_cells : plane regions separated by at most this many cells that no region took
         (an occlusion shadow) are merged when one plane fits both.
     min_arc_deg : a cylinder must be seen over at least this arc round its axis, deg.
@@ -41,7 +42,7 @@ class GridParams:
     pixel_eps_sigmas: float = 3.5
     min_arc_deg: float = 75.0
     merge_gap_cells: int = 4
-    thin_pass: bool = True
+    thin_pass: bool = False
 
     def __post_init__(self) -> None:
         if not (isinstance(self.cell_px, int) and 3 <= self.cell_px <= 64):

@@ -45,18 +45,18 @@ def pixel_normals(
     quantisation steps, as the points path's normal radius grows with range); NaN where a
     neighbour is invalid or beyond the border. The sign is arbitrary."""
     h, w = shape
-    img = points.reshape(h, w, 3)
     out = np.full((h * w, 3), np.nan)
     pick = np.searchsorted(np.asarray(steps), np.minimum(step_px, steps[-1]))
     for k, s in enumerate(steps):
         rows = np.flatnonzero(pick == k)
-        if not len(rows) or 2 * s >= min(h, w):
+        i, j = np.divmod(rows, w)
+        inside = (i >= s) & (i < h - s) & (j >= s) & (j < w - s)
+        rows = rows[inside]
+        if not len(rows):
             continue
-        du = img[s:-s, 2 * s :] - img[s:-s, : -2 * s]
-        dv = img[2 * s :, s:-s] - img[: -2 * s, s:-s]
-        n = np.full((h, w, 3), np.nan)
-        n[s:-s, s:-s] = np.cross(du, dv)
-        n = n.reshape(-1, 3)[rows]
+        du = points[rows + s] - points[rows - s]
+        dv = points[rows + s * w] - points[rows - s * w]
+        n = np.cross(du, dv)
         with np.errstate(invalid="ignore", divide="ignore"):
             out[rows] = n / np.linalg.norm(n, axis=1, keepdims=True)
     return out
