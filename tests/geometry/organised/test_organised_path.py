@@ -154,3 +154,26 @@ def test_recorded_mug_is_a_cylinder_of_its_radius():
     mugs = [p for p in ex.primitives if isinstance(p, Cylinder) and abs(p.radius - 0.04) < 0.01]
     assert mugs, [(p.type, getattr(p, "radius", None)) for p in ex.primitives]
     assert _angle_deg(mugs[0].axis, scene.up) < 15.0
+
+
+def test_cli_path_grid_on_a_recorded_frame(tmp_path):
+    folder = SCENES / "mosd_test24"
+    if not folder.is_dir():
+        pytest.skip(f"recorded scene mosd_test24 not found in {SCENES}")
+    out = tmp_path / "out.json"
+    cmd = [sys.executable, "-m", "afford", "extract", str(folder), "--path", "grid",
+           "--json", str(out), "--labels", str(tmp_path / "l.npy"), "-q"]  # fmt: skip
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    doc = json.loads(out.read_text())
+    assert tuple(doc) == TOP_LEVEL_KEYS and doc["schema"] == "afford.extract/1"
+    assert doc["input"]["extract_params"]["path"] == "grid"
+    assert {"cells", "grow", "pixels", "properties"} <= set(doc["timings_s"])
+    labels = np.load(tmp_path / "l.npy")
+    assert labels.shape == (doc["input"]["n_points"],)
+    assert doc["hypotheses"]  # the default rules find the table's support at least
+    bad = subprocess.run(
+        [sys.executable, "-m", "afford", "extract", str(folder), "--path", "pixels", "-q"],
+        capture_output=True, text=True,
+    )  # fmt: skip
+    assert bad.returncode == 2 and "--path" in bad.stderr
