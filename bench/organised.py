@@ -21,7 +21,9 @@ default command, ``afford extract FRAME --rules rules/whole_body.aff`` with ``--
 
 ``"split"``: the grid path's defaults were tuned on mosd_learn0, mosd_learn33 and pcl_office1
 (``tune``); the other frames are held out. Run:
-``.venv/bin/python bench/organised.py [--frames a,b] [--out FILE.jsonl]``.
+``.venv/bin/python bench/organised.py [--frames a,b,/path/to/frame] [--out FILE.jsonl]``; a
+frame with a ``/`` is a folder path, e.g. one 7-Scenes frame (its depth, colour and pose files
+and ``camera-intrinsics.txt`` linked into a folder of its own, so that it loads as one frame).
 """
 
 from __future__ import annotations
@@ -188,7 +190,7 @@ def main() -> None:
         return
     with tempfile.TemporaryDirectory() as tmpdir:
         for name in args.frames.split(","):
-            frame = SCENES / name
+            frame = Path(name) if "/" in name else SCENES / name
             if not frame.is_dir():
                 print(json.dumps({"frame": name, "skipped": "not found"}))
                 continue
