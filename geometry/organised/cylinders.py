@@ -105,3 +105,46 @@ def _angular_span(ang: np.ndarray) -> float:
     a = np.sort(np.mod(ang, 2 * np.pi))
     gaps = np.diff(np.concatenate([a, a[:1] + 2 * np.pi]))
     return float(2 * np.pi - gaps.max())
+
+
+def grow_cylinder(
+    params: dict,
+    mask: np.ndarray,
+    points: np.ndarray,
+    valid: np.ndarray,
+    eps_m: np.ndarray,
+    cell_pixels: np.ndarray,
+    cell_shape: tuple[int, int],
+    *,
+    min_share: float = 0.7,
+    rounds: int = 8,
+) -> np.ndarray:
+    """``mask`` (C,) grown by the neighbouring cells whose valid pixels lie on the cylinder
+    (at least ``min_share`` within ``eps_m``), ring by ring: the cells of a mug that its smooth
+    segment missed (adjacent normals turn by cell width / radius, 20° for 1.4 cm cells on a
+    4 cm mug) would otherwise seed planes that take its pixels."""
+    from .refine import dilate_cells
+
+    mask = mask.copy()
+    for _ in range(rounds):
+        ring = np.flatnonzero(dilate_cells(mask, cell_shape) & ~mask)
+        if not len(ring):
+            break
+        pix = cell_pixels[ring]
+        ok = valid[pix]
+        d = np.full(pix.shape, np.inf)
+        d[ok] = _surface_distance(params, points[pix[ok]]) / eps_m[pix[ok]]
+        n_ok = ok.sum(axis=1)
+        share = (d <= 1.0).sum(axis=1) / np.maximum(n_ok, 1)
+        add = ring[(share >= min_share) & (n_ok >= 0.25 * pix.shape[1])]
+        if not len(add):
+            break
+        mask[add] = True
+    return mask
+
+
+def _surface_distance(params: dict, pts: np.ndarray) -> np.ndarray:
+    axis = np.asarray(params["axis"], dtype=np.float64)
+    d = pts - params["axis_point"]
+    radial = d - np.outer(d @ axis, axis)
+    return np.abs(np.linalg.norm(radial, axis=1) - params["radius"])

@@ -13,7 +13,7 @@ from ..primitives import Cylinder, Plane, Sphere
 from ..properties import build_primitive, floor_height
 from ..scene import Scene
 from .cells import cell_planes
-from .cylinders import cylinder_of_segment, fit_circle
+from .cylinders import _surface_distance, cylinder_of_segment, fit_circle, grow_cylinder
 from .grid import grid_shape
 from .grow import grow_planes, grow_smooth, merge_regions
 from .merge import merge_planes
@@ -207,7 +207,15 @@ def extract_organised(
                     min_arc_deg=grid.min_arc_deg, eps_m=eps_px[pix],
                 )  # fmt: skip
         if cyl is not None:
-            fits.append(_Fit("cylinder", cyl, m, len(fits)))
+            f = _Fit("cylinder", cyl, m, len(fits))
+            for _ in range(2):  # grow over the cells on it, refit on their pixels
+                f.cells = grow_cylinder(f.params, f.cells, points, valid, eps_px, cells.pixels,
+                                        cells.shape)  # fmt: skip
+                pix = cells.pixels[f.cells].ravel()
+                pix = pix[valid[pix]]
+                on = _surface_distance(f.params, points[pix]) <= eps_px[pix]
+                _refit(f, points[pix[on]])
+            fits.append(f)
     in_cylinder = np.zeros(len(cells.count), dtype=bool)
     for f in fits:
         in_cylinder |= f.cells
