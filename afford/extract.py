@@ -241,7 +241,7 @@ def _make_params(params: ExtractParams | Mapping[str, Any] | None) -> ExtractPar
 def _decomposition(scene: Scene, params: ExtractParams | None, segments) -> Callable[..., Any]:
     """The extraction ``params.path`` picks for ``scene``, importing only what it needs: the
     organised-frame path (:mod:`afford.geometry.organised`) leaves open3d and most of scipy
-    unloaded."""
+    unloaded. A given segmentation (``segmentation="lccp"``) always takes the points path."""
     path = "points" if params is None else params.path
     if segments is None and path != "points":
         from afford.geometry.organised import chosen_path, extract_organised

@@ -164,7 +164,7 @@ def register(subparsers: Any) -> None:
         help="decomposition: 'grid' uses the image grid of one organised frame (organised PCD, "
         "one RGB-D frame; fast), 'points' the voxel/RANSAC path for any cloud, 'auto' grid for "
         "an organised frame and points otherwise; default points (the grid path does not yet "
-        "match it on every recorded frame)",
+        "match it on every recorded frame); --segmentation lccp always takes points",
     )
     p.add_argument(
         "--no-attachment",

@@ -55,7 +55,9 @@ def extract_primitives(
     scene : Scene
         World-frame cloud with its up direction and sensor positions.
     params : ExtractParams, optional
-        Tuning parameters; defaults suit depth cameras at 0.4-4 m.
+        Tuning parameters; defaults suit depth cameras at 0.4-4 m. ``params.path`` ``"grid"``
+        (or ``"auto"`` on one organised frame) hands the scene to the organised-frame path,
+        :func:`afford.geometry.organised.extract_organised`, unless ``segments`` are given.
     seed : int
         Seeds every RANSAC iteration (each primitive records the seed of its iteration); the same
         seed and input give the same output.
