@@ -55,7 +55,9 @@ def extract_primitives(
     scene : Scene
         World-frame cloud with its up direction and sensor positions.
     params : ExtractParams, optional
-        Tuning parameters; defaults suit depth cameras at 0.4-4 m.
+        Tuning parameters; defaults suit depth cameras at 0.4-4 m. ``params.path`` ``"grid"``
+        (or ``"auto"`` on one organised frame) hands the scene to the organised-frame path,
+        :func:`afford.geometry.organised.extract_organised`, unless ``segments`` are given.
     seed : int
         Seeds every RANSAC iteration (each primitive records the seed of its iteration); the same
         seed and input give the same output.
@@ -142,6 +144,11 @@ def extract_primitives(
            Estimating Image Geometry", CVIU 78(1), 2000 (the MSAC score).
     """
     params = params or ExtractParams()
+    if segments is None and params.path != "points":
+        from ..organised import chosen_path, extract_organised
+
+        if chosen_path(scene, params.path) == "grid":  # one organised frame: its image grid
+            return extract_organised(scene, params=params, seed=seed, progress=progress)
     clock = _Stages(progress)
     valid_idx = np.flatnonzero(scene.valid)
     raw = scene.points[valid_idx]

@@ -1,0 +1,119 @@
+"""Pixel-level boundary refinement: each valid pixel near a primitive's cells joins the nearest
+surface within its threshold (CAPE [1]_ Sec. III-D refines the cells on a segment's boundary
+pixel by pixel; PEAC [2]_ likewise re-assigns the boundary pixels of its regions).
+
+A primitive's candidate pixels are those of its own cells and of the cells one step around them
+(the boundary, and the cells no plane took: the pixel-wide rim of a box face, a shadowed strip);
+a pixel joins when its distance to the surface is within its own ``eps`` and, claimed by
+several, the primitive where that distance is the smallest fraction of ``eps``.
+
+Departure: CAPE refines only the boundary cells and keeps the interior cells whole; every
+candidate pixel is tested here, so outliers inside a cell (flying pixels) stay unlabelled, as
+on the points path.
+
+References
+----------
+.. [1] P. F. Proença, Y. Gao, IROS 2018 (see :mod:`.cells`).
+.. [2] C. Feng, Y. Taguchi, V. R. Kamat, ICRA 2014 (see :mod:`.cells`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..fit import ransac
+
+
+def dilate_cells(mask: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
+    """``mask`` (C,) grown by one cell in the 8-neighbourhood of the (Hc, Wc) grid."""
+    g = mask.reshape(shape)
+    p = np.pad(g, 1)
+    h, w = shape
+    out = np.zeros_like(g)
+    for i in range(3):
+        for j in range(3):
+            out |= p[i : i + h, j : j + w]
+    return out.ravel()
+
+
+def pixel_normals(
+    points: np.ndarray, shape: tuple[int, int], step_px: np.ndarray, steps=(2, 4, 8, 16)
+) -> np.ndarray:
+    """Unit normal per pixel (H·W, 3) from its image neighbours ``s`` pixels away (the cross
+    product of the central differences along the row and the column), ``s`` the smallest of
+    ``steps`` at least ``step_px`` (H·W,) of the pixel (wide enough to span the depth
+    quantisation steps, as the points path's normal radius grows with range); NaN where a
+    neighbour is invalid or beyond the border. The sign is arbitrary."""
+    h, w = shape
+    out = np.full((h * w, 3), np.nan)
+    pick = np.searchsorted(np.asarray(steps), np.minimum(step_px, steps[-1]))
+    for k, s in enumerate(steps):
+        rows = np.flatnonzero(pick == k)
+        i, j = np.divmod(rows, w)
+        inside = (i >= s) & (i < h - s) & (j >= s) & (j < w - s)
+        rows = rows[inside]
+        if not len(rows):
+            continue
+        du = points[rows + s] - points[rows - s]
+        dv = points[rows + s * w] - points[rows - s * w]
+        n = np.cross(du, dv)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            out[rows] = n / np.linalg.norm(n, axis=1, keepdims=True)
+    return out
+
+
+def _surface_normals(shape: str, params: dict, pts: np.ndarray) -> np.ndarray:
+    """Unit normals of the surface at (the foot of) ``pts``, sign arbitrary."""
+    if shape == "plane":
+        return np.broadcast_to(np.asarray(params["normal"], dtype=np.float64), pts.shape)
+    axis = np.asarray(params["axis"], dtype=np.float64)
+    d = pts - params["axis_point"]
+    radial = d - np.outer(d @ axis, axis)
+    return radial / np.maximum(np.linalg.norm(radial, axis=1, keepdims=True), 1e-12)
+
+
+def assign_pixels(
+    points: np.ndarray,
+    valid: np.ndarray,
+    eps_m: np.ndarray,
+    cell_pixels: np.ndarray,
+    cell_shape: tuple[int, int],
+    surfaces: list[tuple[str, dict, np.ndarray]],
+    *,
+    normals: np.ndarray | None = None,
+    cos_min: np.ndarray | None = None,
+) -> np.ndarray:
+    """Primitive index per pixel (H·W,), -1 for none.
+
+    ``surfaces`` holds ``(shape, params, cell_mask)`` per primitive; ``eps_m`` (H·W,) each
+    pixel's distance threshold; ``cell_pixels`` (C, k) the pixel indices of each cell. With
+    ``normals`` (H·W, 3, `pixel_normals`) and ``cos_min`` (H·W,), a pixel joins only a surface
+    within its normal tolerance, as an inlier of Algorithm 1 must (a wall pixel just above a
+    counter top is within the counter plane's distance threshold, not within its normal
+    tolerance); pixels without a normal are judged by distance alone.
+    """
+    label = np.full(len(valid), -1, dtype=np.int64)
+    best = np.full(len(valid), 1.0)  # fraction of eps of the best surface so far
+    for k, (shape, params, cmask) in enumerate(surfaces):
+        pix = cell_pixels[dilate_cells(cmask, cell_shape)].ravel()
+        pix = pix[valid[pix]]
+        d = np.abs(ransac.distance(shape, params, points[pix])) / eps_m[pix]
+        if normals is not None and cos_min is not None:
+            near = d <= best[pix]
+            pix, d = pix[near], d[near]
+            c = np.abs(
+                np.einsum("ij,ij->i", normals[pix], _surface_normals(shape, params, points[pix]))
+            )
+            d = np.where(c < cos_min[pix], np.inf, d)  # NaN normals compare False: kept
+        better = d <= best[pix]
+        pix = pix[better]
+        best[pix] = d[better]
+        label[pix] = k
+    return label
+
+
+def members_of(label: np.ndarray, n: int) -> list[np.ndarray]:
+    """Indices of the entries of ``label`` equal to 0, 1, ..., n-1 (one sort, not n scans)."""
+    order = np.argsort(label, kind="stable")
+    bounds = np.searchsorted(label[order], np.arange(n + 1))
+    return [order[bounds[k] : bounds[k + 1]] for k in range(n)]
