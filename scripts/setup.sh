@@ -11,6 +11,9 @@
 # 3. pip install -e '.[test]', skipped when pyproject.toml is unchanged since the last run
 #    (a stamp file .venv/.afford-setup holds its hash). AFFORD_SETUP_FORCE=1 reinstalls.
 # 4. build/typing: the package laid out as links for mypy and editors (scripts/typing_tree.py).
+# 5. afford's own modules byte-compiled (compileall), as pip does for a regular install: an
+#    editable install leaves it to the first import, and with PYTHONDONTWRITEBYTECODE=1 set
+#    (as on some CI images) every fresh process would recompile them (about 0.45 s CPU).
 #
 # Environment: PYTHON (default python3), VENV (default .venv), AFFORD_SETUP_FORCE.
 set -euo pipefail
@@ -111,3 +114,9 @@ fi
 # build/typing/afford: links laying out the installed package for mypy and pyright/Pylance,
 # which cannot follow the editable install's import hook (scripts/typing_tree.py explains).
 "$VENV/bin/python" scripts/typing_tree.py || say "warning: could not write build/typing (editor support only)"
+
+# -- byte-compiled modules --------------------------------------------------------------------
+# Python reads these even under PYTHONDONTWRITEBYTECODE (it only stops writing them); a stale
+# .pyc is ignored (its source's mtime is checked), so re-running after an edit is enough.
+"$VENV/bin/python" -m compileall -q -j 0 afford api engine experiment geometry rules validation >/dev/null \
+    || say "warning: could not byte-compile afford's modules (start-up only)"
