@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import numpy as np
-import open3d as o3d
 from scipy.spatial import cKDTree
 
+from ._open3d import import_open3d
 from ._types import Normals, Points
 
 
@@ -32,6 +32,7 @@ def estimate_normals(
     """
     from .voxel import voxel_downsample  # local: voxel imports nothing heavy, avoids a cycle
 
+    o3d = import_open3d()
     n = len(points)
     normals = np.zeros((n, 3))
     radii = np.broadcast_to(np.asarray(radius_m, dtype=np.float64), (n,))

@@ -21,7 +21,6 @@ from dataclasses import replace
 
 import numpy as np
 import numpy.typing as npt
-from scipy import ndimage
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
@@ -366,6 +365,8 @@ def _cut_necks(cell_layer, ci, cj, count, min_points: float) -> np.ndarray:
     cells by one cell breaks such bridges; a layer that falls into two or more pieces of at
     least ``min_points`` points is split, its eroded cells going to the nearest piece.
     """
+    from scipy import ndimage  # here: only planes with a step edge get here (0.3 s import)
+
     grid = np.full((int(ci.max()) + 1, int(cj.max()) + 1), -1, dtype=np.int64)
     grid[ci, cj] = cell_layer
     out = cell_layer.copy()
