@@ -357,6 +357,37 @@ def split_steps(
     return out
 
 
+def _eroded_pieces(mask: np.ndarray) -> tuple[np.ndarray, int]:
+    """The 4-connected pieces of ``mask`` eroded by a full 3×3 square (outside the grid empty),
+    numbered 1.. in raster order of their first cell, 0 elsewhere: ``scipy.ndimage.label(
+    scipy.ndimage.binary_erosion(mask, structure=np.ones((3, 3))))`` in numpy and csgraph, so
+    that a frame with a step edge does not import scipy.ndimage (0.3-0.4 s of start-up)."""
+    h, w = mask.shape
+    pad = np.pad(mask, 1)
+    eroded = np.logical_and.reduce([pad[i : i + h, j : j + w] for i in range(3) for j in range(3)])
+    cells = np.flatnonzero(eroded)  # raster order
+    pieces = np.zeros(mask.shape, dtype=np.int32)
+    if len(cells) == 0:
+        return pieces, 0
+    index = np.full(h * w, -1, dtype=np.int64)
+    index[cells] = np.arange(len(cells))
+    right = cells[(cells % w < w - 1) & eroded.ravel()[np.minimum(cells + 1, h * w - 1)]]
+    below = cells[cells + w < h * w]
+    below = below[eroded.ravel()[below + w]]
+    src = np.r_[index[right], index[below]]
+    dst = np.r_[index[right + 1], index[below + w]]
+    m = len(cells)
+    n, comp = connected_components(
+        coo_matrix((np.ones(len(src)), (src, dst)), shape=(m, m)), directed=False
+    )
+    first = np.full(n, m, dtype=np.int64)  # number the pieces by their first cell
+    np.minimum.at(first, comp, np.arange(m))
+    rank = np.empty(n, dtype=np.int32)
+    rank[np.argsort(first)] = np.arange(1, n + 1, dtype=np.int32)
+    pieces.ravel()[cells] = rank[comp]
+    return pieces, int(n)
+
+
 def _cut_necks(cell_layer, ci, cj, count, min_points: float) -> np.ndarray:
     """Split each layer where it narrows to a neck of one or two cells.
 
@@ -365,14 +396,12 @@ def _cut_necks(cell_layer, ci, cj, count, min_points: float) -> np.ndarray:
     cells by one cell breaks such bridges; a layer that falls into two or more pieces of at
     least ``min_points`` points is split, its eroded cells going to the nearest piece.
     """
-    from scipy import ndimage  # here: only planes with a step edge get here (0.3 s import)
-
     grid = np.full((int(ci.max()) + 1, int(cj.max()) + 1), -1, dtype=np.int64)
     grid[ci, cj] = cell_layer
     out = cell_layer.copy()
     next_id = int(cell_layer.max()) + 1
     for k in range(int(cell_layer.max()) + 1):
-        pieces, n = ndimage.label(ndimage.binary_erosion(grid == k, structure=np.ones((3, 3))))
+        pieces, n = _eroded_pieces(grid == k)
         if n < 2:
             continue
         piece = pieces[ci, cj]
