@@ -9,9 +9,9 @@ Point-Cloud Shape Detection", CGF 2007).
 from __future__ import annotations
 
 import numpy as np
-from scipy.optimize import least_squares
 
 from .._types import row_dot as _row_dot
+from . import _lsq
 
 N_SAMPLES = 2
 NAME = "cylinder"
@@ -168,7 +168,7 @@ def refine(
     # Robust (soft L1) loss scaled to the residuals' own spread: clutter at a pipe's mouth or
     # a patch of an adjacent surface must not inflate the radius.
     scale = max(1.4826 * float(np.median(np.abs(fun(x0)))), 1e-4)
-    sol = least_squares(fun, x0, jac=jac, method="trf", loss="soft_l1", f_scale=scale, max_nfev=100)
+    sol = _lsq.solve(fun, jac, x0, loss="soft_l1", f_scale=scale, max_nfev=100)
     return _solution(sol.x, a0, u0, v0, centre, params)
 
 
@@ -314,15 +314,15 @@ def refine_along_rays(
     )
     x0 = np.array([0.0, 0.0, 0.0, 0.0, params["radius"]])
     args = (ray, measured, rel, inv_sigma, a0, u0, v0)
-    kw = {"method": "trf", "loss": "cauchy", "f_scale": 2.0, "max_nfev": 100}
-    sol = least_squares(_ray_residuals(*args), x0, jac=_ray_jacobian(*args), **kw)
+    kw = {"loss": "cauchy", "f_scale": 2.0, "max_nfev": 100}
+    sol = _lsq.solve(_ray_residuals(*args), _ray_jacobian(*args), x0, **kw)
     # a second solve without the points the first leaves beyond 3 σ (a post's top, a patch of
     # the surface behind): the Cauchy loss bounds their pull but does not remove it
     res = np.abs(sol.fun).reshape(2, -1).max(axis=0)
     keep = res <= 3.0
     if 20 <= keep.sum() < len(keep):
         args = (ray[keep], measured[keep], rel[keep], inv_sigma[keep], a0, u0, v0)
-        sol = least_squares(_ray_residuals(*args), sol.x, jac=_ray_jacobian(*args), **kw)
+        sol = _lsq.solve(_ray_residuals(*args), _ray_jacobian(*args), sol.x, **kw)
     return _solution(sol.x, a0, u0, v0, centre, params)
 
 
@@ -335,11 +335,10 @@ def _ray_solve(
     )
     x0 = np.array([0.0, 0.0, 0.0, 0.0, params["radius"]])
     args = (ray, measured, rel, inv_sigma, a0, u0, v0)
-    sol = least_squares(
+    sol = _lsq.solve(
         _ray_residuals(*args),
+        _ray_jacobian(*args),
         x0,
-        jac=_ray_jacobian(*args),
-        method="trf",
         loss="cauchy",
         f_scale=2.0,
         max_nfev=max_nfev,

@@ -7,9 +7,9 @@ segment between the two normal lines (Schnabel, Wahl & Klein 2007).
 from __future__ import annotations
 
 import numpy as np
-from scipy.optimize import least_squares
 
 from .._types import row_dot as _row_dot
+from . import _lsq
 
 N_SAMPLES = 2
 NAME = "sphere"
@@ -92,7 +92,14 @@ def refine(
     def fun(x: np.ndarray) -> np.ndarray:
         return np.linalg.norm(points - x[:3], axis=1) - x[3]
 
-    sol = least_squares(fun, x0, method="lm", max_nfev=200)
+    def jac(x: np.ndarray) -> np.ndarray:
+        vec = points - x[:3]
+        out = np.empty((len(points), 4))
+        out[:, :3] = -vec / np.maximum(np.linalg.norm(vec, axis=1), 1e-12)[:, None]
+        out[:, 3] = -1.0
+        return out
+
+    sol = _lsq.solve(fun, jac, x0, max_nfev=200)
     if not np.isfinite(sol.x).all() or sol.x[3] <= 0:
         return params
     return {"center": sol.x[:3], "radius": float(sol.x[3])}
