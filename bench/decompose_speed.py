@@ -3,7 +3,10 @@
 Prints JSON lines: per-stage and total wall time, peak RSS, points/s, and the time of open3d's
 own plane-only loop (``segment_plane`` repeated until 5 % of the points remain) on the same
 cloud, with the ratio.
-Run: ``.venv/bin/python bench/decompose_speed.py [--views 6] [--scene obstacle]``.
+``cpu_s`` is the process CPU time of the extraction (all threads). ``--bare`` extracts from the
+views fused into one bare x y z cloud without sensor positions (issue 14: 1.5 M points in
+<= 10 s).
+Run: ``.venv/bin/python bench/decompose_speed.py [--views 6] [--scene obstacle] [--bare]``.
 Targets (issue 2): total <= 10 s, peak RSS <= 2.5 GB, no slower than the open3d loop.
 """
 
@@ -42,18 +45,20 @@ def main() -> None:
     ap.add_argument("--scene", default="obstacle")
     ap.add_argument("--views", type=int, default=6)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--bare", action="store_true", help="one bare x y z cloud, no sensors")
+    ap.add_argument("--no-open3d", action="store_true", help="skip open3d's plane loop")
     args = ap.parse_args()
-    synth = make_scene(args.scene, n_views=args.views, seed=args.seed)
+    synth = make_scene(args.scene, n_views=args.views, seed=args.seed, bare=args.bare)
     scene = synth.scene
     base = {
         "bench": "extract",
-        "scene": args.scene,
+        "scene": args.scene + (" (bare)" if args.bare else ""),
         "n_points": scene.n_points,
         "n_valid": scene.n_valid,
     }
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     ex = extract_primitives(scene, seed=args.seed)
-    total = time.perf_counter() - t0
+    total, cpu = time.perf_counter() - t0, time.process_time() - c0
     rec = primitive_recovery(
         ex.labels,
         [p.type for p in ex.primitives],
@@ -66,6 +71,7 @@ def main() -> None:
             {
                 **base,
                 "total_s": round(total, 3),
+                "cpu_s": round(cpu, 3),
                 "stages_s": {k: round(v, 3) for k, v in ex.timings_s.items()},
                 "points_per_s": round(scene.n_valid / total),
                 "peak_rss_mb": round(peak_rss_mb()),
@@ -76,6 +82,8 @@ def main() -> None:
             }
         )
     )
+    if args.no_open3d:
+        return
     o3d_s, planes = open3d_plane_loop(scene.points[scene.valid], threshold_m=0.02, seed=args.seed)
     print(
         json.dumps(

@@ -13,13 +13,17 @@ the detection, not reading or writing files.
 
 Prints one JSON line per scene (``afford_s``, ``cgal_s``, ``ratio`` = afford / CGAL, shapes found
 by each) and a summary line.
-Run: ``.venv/bin/python bench/peer_cgal.py [--scenes a,b] [--rules F]``.
+``--afford A,B`` runs each of several afford executables on every scene in turn (CGAL once per
+scene), each line then also naming it; ``afford_cpu_s`` is the child's CPU time.
+Run: ``.venv/bin/python bench/peer_cgal.py [--scenes a,b] [--rules F] [--afford A,B]``.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
+import resource
 import shutil
 import subprocess
 import sys
@@ -82,20 +86,27 @@ def run_cgal(binary: Path, points: np.ndarray, origin: np.ndarray, voxel_m: floa
     return found
 
 
-def run_afford(scene: Path, rules: Path) -> dict:
-    """``afford extract SCENE --rules RULES --json -`` in a fresh process, wall time."""
+def run_afford(scene: Path, rules: Path, afford: list[str] | None = None) -> dict:
+    """``afford extract SCENE --rules RULES --json -`` in a fresh process: wall time and the
+    child's CPU time (user + system; steadier than the wall on a loaded machine). ``afford``:
+    the command to run (default: this interpreter's ``-m afford``)."""
+    cmd = afford or [sys.executable, "-m", "afford"]
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     proc = subprocess.run(
-        [sys.executable, "-m", "afford", "extract", str(scene), "--rules", str(rules), "--json",
-         "-", "-q"], capture_output=True, text=True,
+        [*cmd, "extract", str(scene), "--rules", str(rules), "--json", "-", "-q"],
+        capture_output=True, text=True,
     )  # fmt: skip
     wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
     if proc.returncode != 0:
         return {"afford_error": proc.stderr.strip()[-300:]}
     doc = json.loads(proc.stdout)
     kinds = [p["type"] for p in doc["primitives"]]
     return {
         "afford_s": round(wall, 3),
+        "afford_cpu_s": round(cpu, 3),
         "afford_total_s": doc["timings_s"].get("total"),
         "afford_primitives": {k: kinds.count(k) for k in sorted(set(kinds))},
         "n_valid": doc["input"]["n_valid"],
@@ -107,7 +118,11 @@ def main() -> int:
     ap.add_argument("--scenes", default=",".join(DEFAULT_SCENES))
     ap.add_argument("--rules", type=Path, default=ROOT / "rules" / "table1.aff")
     ap.add_argument("--voxel", type=float, default=0.0, help="thin CGAL's input to a grid, m")
+    ap.add_argument("--afford", default=None,
+                    help="comma-separated afford executables, each run on every scene in turn "
+                         "(before/after under one load); default: python -m afford")  # fmt: skip
     args = ap.parse_args()
+    affords = [[a] for a in args.afford.split(",")] if args.afford else [None]
     if not SCENES.is_dir():
         print(json.dumps({"skipped": f"no recorded scenes at {SCENES}"}))
         return 0
@@ -116,24 +131,30 @@ def main() -> int:
     binary = build_cgal()
     if binary is None:
         print(json.dumps({"cgal": "not built: install Debian's libcgal-dev (and g++)"}))
-    ratios = []
+    ratios: dict[str, list[float]] = {}
     for name in args.scenes.split(","):
         folder = SCENES / name
-        line: dict = {"bench": "peer_cgal", "scene": name}
-        line.update(run_afford(folder, args.rules))
+        cgal: dict = {}
         if binary is not None:
             scene = load_scene(folder)
             points = scene.points[scene.valid]
             origins = scene.viewpoints()
             origin = np.asarray(origins[0] if len(origins) else np.zeros(3), dtype=float)
-            line.update(run_cgal(binary, points, origin, args.voxel))
-            if "afford_s" in line:
+            cgal = run_cgal(binary, points, origin, args.voxel)
+        for afford in affords:
+            label = afford[0] if afford else "python -m afford"
+            line: dict = {"bench": "peer_cgal", "scene": name, "afford": label,
+                          "load_avg_1min": round(os.getloadavg()[0], 2)}  # fmt: skip
+            line.update(run_afford(folder, args.rules, afford))
+            line.update(cgal)
+            if cgal and "afford_s" in line:
                 line["ratio"] = round(line["afford_s"] / line["cgal_s"], 2)
-                ratios.append(line["ratio"])
-        print(json.dumps(line), flush=True)
-    if ratios:
-        print(json.dumps({"bench": "peer_cgal", "summary": True, "ratio_min": min(ratios),
-                          "ratio_max": max(ratios), "target": "<= 1 (goal 0.33)"}))  # fmt: skip
+                ratios.setdefault(label, []).append(line["ratio"])
+            print(json.dumps(line), flush=True)
+    for label, found in ratios.items():
+        print(json.dumps({"bench": "peer_cgal", "summary": True, "afford": label,
+                          "ratio_min": min(found), "ratio_max": max(found),
+                          "target": "<= 1 (goal 0.33)"}))  # fmt: skip
     return 0
 
 
