@@ -52,6 +52,17 @@ def inlier_mask(shape: str, params: dict, points, normals, eps, cos_min) -> np.n
     return score_single(shape, params, points, normals, eps, cos_min)[0]
 
 
+def _msac_gain(dist, cos, eps, cos_min, out=None):
+    """Inlier mask and per-point MSAC gain 1 − (d/ε)² (0 outside), written to ``out``."""
+    inl = dist <= eps
+    inl &= cos >= cos_min
+    gain = np.divide(dist, eps, out=out)  # then 1 − gain² in place, 0 outside
+    gain *= gain
+    np.subtract(1.0, gain, out=gain)
+    np.copyto(gain, 0.0, where=~inl)
+    return inl, gain
+
+
 def msac(dist: np.ndarray, cos: np.ndarray, eps: np.ndarray, cos_min: np.ndarray):
     """Inlier masks and MSAC scores: each inlier adds 1 − (d/ε)², so tighter fits score higher.
 
@@ -59,22 +70,48 @@ def msac(dist: np.ndarray, cos: np.ndarray, eps: np.ndarray, cos_min: np.ndarray
     thresholds are as loose as far-range depth noise needs; the truncated quadratic cost
     (Torr & Zisserman, "MLESAC", CVIU 2000) can.
     """
-    inl = dist <= eps
-    inl &= cos >= cos_min
-    gain = np.divide(dist, eps)  # then 1 − gain² in place, 0 outside: no more (K, M) arrays
-    gain *= gain
-    np.subtract(1.0, gain, out=gain)
-    np.copyto(gain, 0.0, where=~inl)
+    inl, gain = _msac_gain(dist, cos, eps, cos_min)
     return inl, gain.sum(axis=-1)
+
+
+#: Points scored per block: a (K, block) temporary of 64 hypotheses stays in cache and the
+#: (K, 3) @ (3, block) products below OpenBLAS's threading threshold; 3-4× less CPU than one
+#: block of 20 000 points, and the same bits (only the final sums run over all points).
+BLOCK = 2048
+
+
+def scores_by_block(mod: ShapeModel, params: dict, points, normals, eps, cos_min, terms,
+                    *, masks: bool = False):  # fmt: skip
+    """MSAC scores (K,) of a batch of hypotheses (and their (K, M) inlier masks if ``masks``),
+    as `msac` of the shape's `residuals` gives them, computed over blocks of `BLOCK` points."""
+    k, m = len(next(iter(params.values()))), len(points)
+    eps, cos_min = np.broadcast_to(eps, (m,)), np.broadcast_to(cos_min, (m,))
+    gain = inliers = None
+    for start in range(0, m, BLOCK):
+        sl = slice(start, start + BLOCK)
+        block_terms = {key: value[sl] for key, value in terms.items()}
+        dist, cos = mod.residuals(params, points[sl], normals[sl], block_terms)
+        if gain is None:  # the layout `msac` would give (a plane's distances are (M, K)ᵀ),
+            order = "F" if dist.flags.f_contiguous and not dist.flags.c_contiguous else "C"
+            gain = np.empty((k, m), order=order)  # so that the sums run in the same order
+            inliers = np.empty((k, m), dtype=bool, order=order) if masks else None
+        inl, _ = _msac_gain(dist, cos, eps[sl], cos_min[sl], out=gain[:, sl])
+        if inliers is not None:
+            inliers[:, sl] = inl
+    if gain is None:  # no points
+        return (np.zeros((k, 0), dtype=bool) if masks else None), np.zeros(k)
+    return inliers, gain.sum(axis=-1)
 
 
 def score_single(shape: str, params: dict, points, normals, eps, cos_min, terms=None):
     """Inlier mask (M,) and MSAC score of one hypothesis (``terms``: the shape's
     ``point_terms`` of these points, computed when not given)."""
     mod = SHAPES[shape]
-    dist, cos = mod.residuals(batch_of(params), points, normals, terms)
-    inl, score = msac(dist[0], cos[0], eps, cos_min)
-    return inl, float(score)
+    terms = mod.point_terms(points, normals) if terms is None else terms
+    inl, score = scores_by_block(
+        mod, batch_of(params), points, normals, eps, cos_min, terms, masks=True
+    )
+    return inl[0], float(score[0])
 
 
 def _sample(mod: ShapeModel, pts, nrm, tree, sub, knn, k, rng, cos_tol, radius_range):
@@ -129,8 +166,7 @@ def best_fit(
         tried += batch
         if ok.any():
             hyp = {key: value[ok] for key, value in hyp.items()}
-            dist, cos = mod.residuals(hyp, sp, sn, terms)
-            scores = msac(dist, cos, se, sc)[1]
+            scores = scores_by_block(mod, hyp, sp, sn, se, sc, terms)[1]
             top = np.argsort(-scores)[:3]
             best_scores = np.r_[best_scores, scores[top]]
             best_params += [one(hyp, int(t)) for t in top]
