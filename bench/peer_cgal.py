@@ -14,7 +14,9 @@ the detection, not reading or writing files.
 Prints one JSON line per scene (``afford_s``, ``cgal_s``, ``ratio`` = afford / CGAL, shapes found
 by each) and a summary line.
 ``--afford A,B`` runs each of several afford executables on every scene in turn (CGAL once per
-scene), each line then also naming it; ``afford_cpu_s`` is the child's CPU time.
+scene), each line then also naming it. ``afford_cpu_s`` and ``cgal_cpu_s`` are CPU times
+(afford's process; CGAL's normals and detector) and ``cpu_ratio`` their ratio: on a loaded
+machine the wall ratio says little.
 Run: ``.venv/bin/python bench/peer_cgal.py [--scenes a,b] [--rules F] [--afford A,B]``.
 """
 
@@ -65,24 +67,30 @@ def build_cgal() -> Path | None:
 def run_cgal(binary: Path, points: np.ndarray, origin: np.ndarray, voxel_m: float) -> dict:
     import open3d as o3d
 
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points.astype(np.float64)))
     if voxel_m > 0:
         cloud = cloud.voxel_down_sample(voxel_m)
     cloud.estimate_normals(o3d.geometry.KDTreeSearchParamHybrid(radius=0.03, max_nn=30))
     cloud.orient_normals_towards_camera_location(origin)
-    normals_s = time.perf_counter() - t0
+    normals_s, normals_cpu = time.perf_counter() - t0, time.process_time() - c0
     rows = np.hstack([np.asarray(cloud.points), np.asarray(cloud.normals)]).astype(np.float32)
     with tempfile.TemporaryDirectory() as tmp:
         src, dst = Path(tmp) / "in.bin", Path(tmp) / "out.bin"
         rows.tofile(src)
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
         proc = subprocess.run(
             [str(binary), str(src), str(dst), "0.01", "0.03", "200", "0.9"],
             capture_output=True, text=True, check=True,
         )  # fmt: skip
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
     found = json.loads(proc.stdout)
     found["normals_s"] = round(normals_s, 3)
     found["cgal_s"] = round(normals_s + found["detect_s"], 3)
+    # CPU: the normals (all of open3d's threads) and the detector's process (reading its
+    # input file included: a few ms)
+    detect_cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    found["cgal_cpu_s"] = round(normals_cpu + detect_cpu, 3)
     return found
 
 
@@ -149,6 +157,7 @@ def main() -> int:
             line.update(cgal)
             if cgal and "afford_s" in line:
                 line["ratio"] = round(line["afford_s"] / line["cgal_s"], 2)
+                line["cpu_ratio"] = round(line["afford_cpu_s"] / line["cgal_cpu_s"], 2)
                 ratios.setdefault(label, []).append(line["ratio"])
             print(json.dumps(line), flush=True)
     for label, found in ratios.items():
