@@ -71,7 +71,7 @@ def _remove_orphans(db: Database, scenes_dir: Path) -> None:
 def open_service(settings: Settings) -> Service:
     """Database upgraded, folders cleaned, rule sets seeded: everything but the worker."""
     scenes_dir, tmp_dir = _prepare_data(settings.data_dir)
-    db = Database(settings.db_url)
+    db = Database(settings.db_url, sqlite_synchronous=settings.sqlite_synchronous)
     try:
         revision = db.upgrade()
         _remove_orphans(db, scenes_dir)

@@ -38,6 +38,10 @@ class Settings:
         Largest total size of an uploaded zip's members once extracted (422 beyond).
     run_jobs : bool
         Start the extraction worker (tests of the queue alone turn it off).
+    sqlite_synchronous : str
+        SQLite's ``PRAGMA synchronous``: ``full`` (the default: an answered write survives a
+        power loss) or ``normal`` (it survives a kill of the server, not an OS crash); see
+        docs/service.md. Ignored with PostgreSQL.
     """
 
     db_url: str = "sqlite:///afford.db"
@@ -48,6 +52,7 @@ class Settings:
     max_upload_bytes: int = 512 * MB
     max_unzipped_bytes: int = 2048 * MB
     run_jobs: bool = True
+    sqlite_synchronous: str = "full"
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "data_dir", Path(self.data_dir))

@@ -54,6 +54,25 @@ def register(subparsers: Any) -> None:
         "--max-upload-mb", metavar="N", type=positive_int, default=512, help="upload size limit"
     )
     p.add_argument("--access-log", action="store_true", help="log every request on stderr")
+    p.add_argument(
+        "--http",
+        choices=("auto", "h11", "httptools"),
+        default="auto",
+        help="uvicorn's HTTP parser (auto: httptools when installed)",
+    )
+    p.add_argument(
+        "--loop",
+        choices=("auto", "asyncio", "uvloop"),
+        default="auto",
+        help="uvicorn's event loop (auto: uvloop when installed)",
+    )
+    p.add_argument(
+        "--sqlite-synchronous",
+        choices=("full", "normal"),
+        default="full",
+        help="SQLite commits: full survives a power loss, normal only a kill of the server "
+        "(faster updates; docs/service.md)",
+    )
     p.set_defaults(func=run)
 
 
@@ -98,9 +117,17 @@ def run(args: argparse.Namespace) -> int:
         token=_token(args),
         public_read=args.public_read,
         max_upload_bytes=args.max_upload_mb * 1024 * 1024,
+        sqlite_synchronous=args.sqlite_synchronous,
     )
     service = open_service(settings)  # a bad --db, --rules or --data: one line, exit 2
     app = create_app(settings)
     app.state.preopened = service
-    uvicorn.run(app, host=args.host, port=args.port, access_log=args.access_log)
+    uvicorn.run(
+        app,
+        host=args.host,
+        port=args.port,
+        access_log=args.access_log,
+        http=args.http,
+        loop=args.loop,
+    )
     return 0

@@ -62,8 +62,8 @@ def list_hypotheses(
     if (near is None) != (radius is None):
         raise _bad("near" if near is None else "radius", "near and radius go together")
     point = _near(near) if near is not None else None
-    with service.db.read() as s:
-        exists, ruleset = repo.scene_ruleset(s, scene_id)
+    with service.db.read_rows() as c:
+        exists, ruleset = repo.scene_ruleset(c, scene_id)
         if not exists:
             raise not_found("scene", scene_id)
         classes = None
@@ -83,7 +83,7 @@ def list_hypotheses(
             near=point,
             radius=radius,
         )
-        items, nxt = repo.list_hypotheses(s, scene_id, filt, after=page.after, limit=page.limit)
+        items, nxt = repo.list_hypotheses(c, scene_id, filt, after=page.after, limit=page.limit)
     body = f'{{"items":[{",".join(items)}],"next":{json.dumps(nxt)}}}'
     return Response(body, media_type="application/json")  # type: ignore[return-value]
 

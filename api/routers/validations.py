@@ -15,6 +15,7 @@ from ..auth import Writer
 from ..beliefs import belief_of
 from ..deps import Id, ServiceDep
 from ..problems import PROBLEM_RESPONSES, Problem, key_reused, not_found
+from ..storage import repo
 from ..storage.models import Evidence, Hypothesis, utcnow
 from ..storage.updates import Answer, KeyReused, request_digest, run_update, select_for_update
 
@@ -174,6 +175,7 @@ def _post(service: Any, hypothesis_id: int, body: ValidationIn, key: str | None)
         h.n_evidence += 1
         h.version += 1
         h.updated_at = utcnow()
+        h.item = repo.item_of(h)
         s.flush()
         result = {**result, "evidence_id": row.id, "version": h.version}
         row.result = result

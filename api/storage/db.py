@@ -2,19 +2,23 @@
 
 Write transactions serialise: on SQLite they start with ``BEGIN IMMEDIATE`` (pysqlite would
 otherwise begin lazily, and a read-then-write upgrade fails with "database is locked" whatever
-the busy timeout); on PostgreSQL the repository functions lock the rows they update
-(``SELECT ... FOR UPDATE``). Every write commits before the caller returns, so an answered
-request is on disk (SQLite ``synchronous=FULL``).
+the busy timeout), and the writers of one process queue on a lock before that (SQLite's busy
+handler would otherwise poll the file lock with sleeps of up to 100 ms: the tail of the update
+latency); on PostgreSQL the repository functions lock the rows they update (``SELECT ... FOR
+UPDATE``). Every write commits before the caller returns. With SQLite ``synchronous=FULL`` (the
+default) an answered request survives a power loss; with ``normal`` it survives a kill of the
+process but the last commits before an OS crash or power loss may be lost (docs/service.md).
 """
 
 from __future__ import annotations
 
 import contextlib
+import threading
 from collections.abc import Iterator
 from pathlib import Path
 
 from sqlalchemy import create_engine, event, inspect
-from sqlalchemy.engine import Engine, make_url
+from sqlalchemy.engine import Connection, Engine, make_url
 from sqlalchemy.exc import ArgumentError, NoSuchModuleError
 from sqlalchemy.orm import Session, sessionmaker
 
@@ -23,10 +27,21 @@ from ..errors import ServiceConfigError
 MIGRATIONS = Path(__file__).resolve().parent.parent / "migrations"
 
 
-class Database:
-    """One engine per service; ``read()`` and ``write()`` hand out sessions in a transaction."""
+SQLITE_SYNCHRONOUS = ("full", "normal")
 
-    def __init__(self, url: str) -> None:
+
+class Database:
+    """One engine per service; ``read()`` and ``write()`` hand out sessions in a transaction.
+
+    ``sqlite_synchronous`` is SQLite's ``PRAGMA synchronous`` in WAL mode: ``full`` (fsync of
+    the log at every commit) or ``normal`` (fsync at checkpoints only).
+    """
+
+    def __init__(self, url: str, *, sqlite_synchronous: str = "full") -> None:
+        if sqlite_synchronous not in SQLITE_SYNCHRONOUS:
+            raise ServiceConfigError(
+                f"--sqlite-synchronous: expected full or normal, got {sqlite_synchronous!r}"
+            )
         try:
             parsed = make_url(url)
         except ArgumentError:
@@ -45,7 +60,7 @@ class Database:
                 self.engine = create_engine(
                     parsed, connect_args={"check_same_thread": False, "timeout": 30}
                 )
-                _sqlite_events(self.engine)
+                _sqlite_events(self.engine, sqlite_synchronous.upper())
             else:
                 self.engine = create_engine(
                     parsed, pool_size=10, max_overflow=20, pool_pre_ping=True
@@ -55,6 +70,11 @@ class Database:
         self._read = sessionmaker(self.engine, expire_on_commit=False, autoflush=False)
         writer = self.engine.execution_options(afford_write=True)
         self._write = sessionmaker(writer, expire_on_commit=False, autoflush=False)
+        # SQLite has one writer at a time: this process's writers wait here, in FIFO-ish order,
+        # instead of in SQLite's sleeping busy handler (other processes still meet that one)
+        self._writer: contextlib.AbstractContextManager[object] = (
+            threading.Lock() if backend == "sqlite" else contextlib.nullcontext()
+        )
 
     @contextlib.contextmanager
     def read(self) -> Iterator[Session]:
@@ -63,9 +83,15 @@ class Database:
             yield session
 
     @contextlib.contextmanager
+    def read_rows(self) -> Iterator[Connection]:
+        """A bare connection in a read transaction: Core queries without an ORM session."""
+        with self.engine.connect() as conn, conn.begin():
+            yield conn
+
+    @contextlib.contextmanager
     def write(self) -> Iterator[Session]:
         """A write transaction, committed when the block exits without an exception."""
-        with self._write() as session, session.begin():
+        with self._writer, self._write() as session, session.begin():
             yield session
 
     def lock(self, stmt):
@@ -111,13 +137,13 @@ class Database:
         self.engine.dispose()
 
 
-def _sqlite_events(engine: Engine) -> None:
+def _sqlite_events(engine: Engine, synchronous: str) -> None:
     @event.listens_for(engine, "connect")
     def _connect(dbapi_conn, _record) -> None:
         dbapi_conn.isolation_level = None  # we emit BEGIN ourselves (below)
         cur = dbapi_conn.cursor()
         cur.execute("PRAGMA journal_mode=WAL")
-        cur.execute("PRAGMA synchronous=FULL")
+        cur.execute(f"PRAGMA synchronous={synchronous}")
         cur.execute("PRAGMA foreign_keys=ON")
         cur.execute("PRAGMA busy_timeout=30000")
         cur.close()

@@ -107,6 +107,9 @@ class Hypothesis(Base):
     n_evidence: Mapped[int] = mapped_column(Integer, default=0)
     version: Mapped[int] = mapped_column(Integer, default=1)  # +1 per committed update
     updated_at: Mapped[dt.datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
+    # the list item (HypothesisOut) as JSON text without its leading '{"id":N,': written with
+    # every change of the row (`afford.api.storage.repo.hypothesis_item`), read as is
+    item: Mapped[str] = mapped_column(Text, server_default="")
 
 
 class Evidence(Base):

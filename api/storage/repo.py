@@ -7,12 +7,14 @@ from __future__ import annotations
 
 import base64
 import datetime as dt
+import functools
 import json
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from sqlalchemy import Text, cast, delete, func, select, update
+from sqlalchemy import Float, Select, bindparam, delete, func, select, update
+from sqlalchemy.engine import Connection
 from sqlalchemy.orm import Session
 
 from .models import Evidence, Hypothesis, Job, Primitive, Scene, utcnow
@@ -249,6 +251,7 @@ def store_result(
     hyps = doc.get("hypotheses", [])
     shapes: dict[int, str] = {}
     where: dict[int, tuple[float, float, float]] = {}
+    now = utcnow()
     for p in prims:
         pos = _position(p)
         shapes[int(p["id"])], where[int(p["id"])] = p["type"], pos
@@ -269,25 +272,28 @@ def store_result(
         pos = where.get(pid, (0.0, 0.0, 0.0))
         conf = float(h["confidence"])
         plan = h.get("validation") or {}
-        s.add(
-            Hypothesis(
-                scene_id=scene_id,
-                key=str(h["id"]),
-                affordance=h["affordance"],
-                class_=h.get("class") or "",
-                primitive=pid,
-                shape=shapes.get(pid, "plane"),
-                cx=pos[0],
-                cy=pos[1],
-                cz=pos[2],
-                prior=conf,
-                confidence=conf,
-                state=state_of(conf, plan),
-                rule=h.get("rule") or "",
-                validation=plan,
-                explanation=h.get("explanation") or [],
-            )
+        row = Hypothesis(
+            scene_id=scene_id,
+            key=str(h["id"]),
+            affordance=h["affordance"],
+            class_=h.get("class") or "",
+            primitive=pid,
+            shape=shapes.get(pid, "plane"),
+            cx=pos[0],
+            cy=pos[1],
+            cz=pos[2],
+            prior=conf,
+            confidence=conf,
+            state=state_of(conf, plan),
+            rule=h.get("rule") or "",
+            validation=plan,
+            explanation=h.get("explanation") or [],
+            n_evidence=0,
+            version=1,
+            updated_at=now,
         )
+        row.item = item_of(row)
+        s.add(row)
     summary = {k: doc.get(k) for k in ("schema", "input", "up", "up_source", "timings_s")}
     s.execute(
         update(Scene)
@@ -324,55 +330,18 @@ def list_primitives(
     ], nxt
 
 
-_LIST_COLUMNS = (
-    Hypothesis.id,
-    Hypothesis.key,
-    Hypothesis.scene_id,
-    Hypothesis.affordance,
-    Hypothesis.class_,
-    Hypothesis.primitive,
-    Hypothesis.shape,
-    Hypothesis.confidence,
-    Hypothesis.prior,
-    Hypothesis.state,
-    Hypothesis.rule,
-    Hypothesis.n_evidence,
-    Hypothesis.version,
-    Hypothesis.updated_at,
-)
+_SCENE_RULESET = select(Scene.__table__.c.ruleset).where(Scene.__table__.c.id == bindparam("scene"))
 
 
-def scene_ruleset(s: Session, scene_id: int) -> tuple[bool, str | None]:
+def scene_ruleset(c: Connection | Session, scene_id: int) -> tuple[bool, str | None]:
     """(whether the scene exists, the rule set its hypotheses came from): one small query."""
-    row = s.execute(select(Scene.ruleset).where(Scene.id == scene_id)).first()
+    row = c.execute(_SCENE_RULESET, {"scene": scene_id}).first()
     return (False, None) if row is None else (True, row[0])
 
 
-def _hypothesis_fields(h: Any) -> dict[str, Any]:
-    """The fields of a hypothesis item but ``validation`` and ``updated_at``."""
-    return {
-        "id": h.id,
-        "key": h.key,
-        "scene": h.scene_id,
-        "affordance": h.affordance,
-        "class": h.class_,
-        "primitive": h.primitive,
-        "shape": h.shape,
-        "confidence": h.confidence,
-        "prior": h.prior,
-        "state": h.state,
-        "rule": h.rule,
-        "n_evidence": h.n_evidence,
-        "version": h.version,
-    }
-
-
 def hypothesis_dict(h: Hypothesis) -> dict[str, Any]:
-    return {
-        **_hypothesis_fields(h),
-        "validation": h.validation,
-        "updated_at": utc(h.updated_at),
-    }
+    """The `HypothesisOut` fields of a row, computed from its columns (not the stored item)."""
+    return {"id": h.id, **json.loads("{" + item_of(h))}
 
 
 @dataclass(frozen=True)
@@ -389,50 +358,135 @@ class HypothesisFilter:
 
 
 def list_hypotheses(
-    s: Session, scene_id: int, f: HypothesisFilter, *, after: int | None, limit: int
+    c: Connection, scene_id: int, f: HypothesisFilter, *, after: int | None, limit: int
 ) -> tuple[list[str], str | None]:
     """One page of hypotheses, each already as JSON text (the shape of `HypothesisOut`).
 
-    The hot read of the service: the stored ``validation`` JSON is spliced in as text, never
-    decoded and encoded again, and no model is built per row.
+    The hot read of the service: each row's item was serialised when the row was written
+    (`hypothesis_item`), so a page is two columns per row joined as text: no row object, no
+    model, no JSON encoding per request (and Core on a bare connection: no ORM session).
     """
-    q = select(*_LIST_COLUMNS, cast(Hypothesis.validation, Text).label("validation_text"))
-    q = q.where(Hypothesis.scene_id == scene_id)
+    params: dict[str, Any] = {"scene": scene_id, "n": limit + 1}
     if f.affordance is not None:
-        q = q.where(func.lower(Hypothesis.affordance) == f.affordance.lower())
+        params["affordance"] = f.affordance.lower()
     if f.classes is not None:
-        names = list(f.classes)
-        q = q.where(Hypothesis.affordance.in_(names) | Hypothesis.class_.in_(names))
+        params["classes"] = list(f.classes)
     if f.min_confidence is not None:
-        q = q.where(Hypothesis.confidence >= f.min_confidence)
+        params["min_confidence"] = f.min_confidence
     if f.state is not None:
-        q = q.where(Hypothesis.state == f.state)
+        params["state"] = f.state
     if f.shape is not None:
-        q = q.where(Hypothesis.shape == f.shape)
+        params["shape"] = f.shape
     if f.near is not None and f.radius is not None:
-        x, y, z = f.near
-        r = f.radius
-        q = q.where(
-            Hypothesis.cx.between(x - r, x + r),
-            Hypothesis.cy.between(y - r, y + r),
-            Hypothesis.cz.between(z - r, z + r),
-            (Hypothesis.cx - x) * (Hypothesis.cx - x)
-            + (Hypothesis.cy - y) * (Hypothesis.cy - y)
-            + (Hypothesis.cz - z) * (Hypothesis.cz - z)
-            <= r * r,
-        )
+        (x, y, z), r = f.near, f.radius
+        params.update(x=x, y=y, z=z, r2=r * r)
+        params.update(x0=x - r, x1=x + r, y0=y - r, y1=y + r, z0=z - r, z1=z + r)
     if after is not None:
-        q = q.where(Hypothesis.id > after)
-    rows, nxt = _page(s.execute(q.order_by(Hypothesis.id).limit(limit + 1)).all(), limit)
-    return [_hypothesis_json(h) for h in rows], nxt
+        params["after"] = after
+    q = _list_statement(frozenset(params))
+    rows, nxt = _page(c.execute(q, params).all(), limit)
+    return [f'{{"id":{i},{item}' for i, item in rows], nxt
+
+
+_HYP = Hypothesis.__table__.c  # the Core columns of the hot read
+
+
+@functools.cache
+def _list_statement(names: frozenset[str]) -> Select:
+    """The page query with the filters ``names`` as bound parameters, built once per set of
+    filters (SQLAlchemy then finds its compiled form by the statement's memoised cache key)."""
+    h, p = _HYP, bindparam
+    q = select(h.id, h.item).where(h.scene_id == p("scene"))
+    if "affordance" in names:
+        q = q.where(func.lower(h.affordance) == p("affordance"))
+    if "classes" in names:
+        classes = p("classes", expanding=True)
+        q = q.where(h.affordance.in_(classes) | h["class"].in_(classes))
+    if "min_confidence" in names:
+        q = q.where(h.confidence >= p("min_confidence"))
+    if "state" in names:
+        q = q.where(h.state == p("state"))
+    if "shape" in names:
+        q = q.where(h.shape == p("shape"))
+    if "r2" in names:
+        x, y, z = p("x", type_=Float), p("y", type_=Float), p("z", type_=Float)
+        q = q.where(
+            h.cx.between(p("x0"), p("x1")),
+            h.cy.between(p("y0"), p("y1")),
+            h.cz.between(p("z0"), p("z1")),
+            (h.cx - x) * (h.cx - x) + (h.cy - y) * (h.cy - y) + (h.cz - z) * (h.cz - z) <= p("r2"),
+        )
+    if "after" in names:
+        q = q.where(h.id > p("after"))
+    return q.order_by(h.id).limit(p("n"))
 
 
 _COMPACT = json.JSONEncoder(separators=(",", ":"))
 
 
-def _hypothesis_json(h: Any) -> str:
-    head = _COMPACT.encode({**_hypothesis_fields(h), "updated_at": iso(h.updated_at)})
-    return f'{head[:-1]},"validation":{h.validation_text}}}'
+def hypothesis_item(
+    *,
+    key: str,
+    scene_id: int,
+    affordance: str,
+    class_: str,
+    primitive: int,
+    shape: str,
+    confidence: float,
+    prior: float,
+    state: str,
+    rule: str,
+    n_evidence: int,
+    version: int,
+    updated_at: dt.datetime,
+    validation: dict[str, Any],
+    **_: Any,
+) -> str:
+    """The `HypothesisOut` JSON of a row without its leading ``{"id":N,`` (ids come at insert).
+
+    Stored in ``hypotheses.item`` whenever the row is written, so every field of the item must
+    be an argument here: a write that changes one of them and not ``item`` would serve stale
+    data (`item_of` is the one way the service computes it).
+    """
+    text = _COMPACT.encode(
+        {
+            "key": key,
+            "scene": scene_id,
+            "affordance": affordance,
+            "class": class_,
+            "primitive": primitive,
+            "shape": shape,
+            "confidence": confidence,
+            "prior": prior,
+            "state": state,
+            "rule": rule,
+            "n_evidence": n_evidence,
+            "version": version,
+            "updated_at": iso(updated_at),
+            "validation": validation,
+        }
+    )
+    return text[1:]
+
+
+def item_of(h: Hypothesis) -> str:
+    """`hypothesis_item` of an ORM row (after its fields were set)."""
+    return hypothesis_item(
+        key=h.key,
+        scene_id=h.scene_id,
+        affordance=h.affordance,
+        class_=h.class_,
+        primitive=h.primitive,
+        shape=h.shape,
+        confidence=h.confidence,
+        prior=h.prior,
+        state=h.state,
+        rule=h.rule,
+        n_evidence=h.n_evidence,
+        version=h.version,
+        updated_at=h.updated_at,
+        validation=h.validation,
+    )
 
 
 def iso(t: dt.datetime | None) -> str | None:

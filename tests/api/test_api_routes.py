@@ -38,7 +38,7 @@ def test_health_and_docs(client) -> None:
     body = r.json()
     assert body["status"] == "ok"
     assert body["version"] == afford.__version__
-    assert body["schema_revision"] == "0001"
+    assert body["schema_revision"] == "0002"
     docs = client.get("/docs")
     assert docs.status_code == 200
     assert "/docs/assets/swagger-ui-bundle.js" in docs.text

@@ -21,8 +21,8 @@ def test_mappers_configure() -> None:
 def test_upgrade_is_idempotent_and_refuses_unknown_revisions(db_url: str) -> None:
     db = Database(db_url)
     try:
-        assert db.upgrade() == "0001"
-        assert db.upgrade() == "0001"
+        assert db.upgrade() == "0002"
+        assert db.upgrade() == "0002"
         with db.engine.begin() as c:
             c.execute(text("UPDATE alembic_version SET version_num = '9999'"))
         with pytest.raises(ServiceConfigError, match="'9999' is newer than this afford"):
