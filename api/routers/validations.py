@@ -9,6 +9,7 @@ from afford import validation as V
 from afford.extract import jsonable
 from fastapi import APIRouter, Header, Response
 from pydantic import BaseModel, ConfigDict, Field, model_validator
+from sqlalchemy import bindparam, insert, select, update
 from starlette.concurrency import run_in_threadpool
 
 from ..auth import Writer
@@ -17,7 +18,7 @@ from ..deps import Id, ServiceDep
 from ..problems import PROBLEM_RESPONSES, Problem, key_reused, not_found
 from ..storage import repo
 from ..storage.models import Evidence, Hypothesis, utcnow
-from ..storage.updates import Answer, KeyReused, request_digest, run_update, select_for_update
+from ..storage.updates import Answer, KeyReused, request_digest, run_update
 
 router = APIRouter(tags=["validations"], responses=PROBLEM_RESPONSES)
 SCHEMA = "afford.validation/1"
@@ -98,7 +99,7 @@ def _evidence(body: ValidationIn, plan: dict[str, Any], key: str) -> V.Evidence:
         raise Problem(422, "Invalid validation", str(exc)) from None
 
 
-def _result(h: Hypothesis, ev: V.Evidence, before: V.Belief, after: V.Belief) -> dict[str, Any]:
+def _result(h: Any, ev: V.Evidence, before: V.Belief, after: V.Belief) -> dict[str, Any]:
     resist = ev.measure == "resistance"
     upd = after.history[-1]
     return jsonable(
@@ -130,26 +131,39 @@ def _result(h: Hypothesis, ev: V.Evidence, before: V.Belief, after: V.Belief) ->
     )
 
 
+_HYP, _EVIDENCE = Hypothesis.__table__, Evidence.__table__
+# what an update reads of the row it changes (not the explanation, the one big column)
+_LOCKED = select(
+    *(c for c in _HYP.c if c.name not in ("explanation", "item", "class")),
+    _HYP.c["class"].label("class_"),
+).where(_HYP.c.id == bindparam("id"))
+# built once: the statements of every update, parameters bound at execution
+_INSERT_EVIDENCE = insert(_EVIDENCE)
+_UPDATE_HYPOTHESIS = update(_HYP).where(_HYP.c.id == bindparam("row"))  # SET: the other keys
+_UPDATE_RESULT = update(_EVIDENCE).where(_EVIDENCE.c.id == bindparam("row"))
+_PLAN = select(Hypothesis.validation, Hypothesis.key).where(Hypothesis.id == bindparam("id"))
+
+
 def _post(service: Any, hypothesis_id: int, body: ValidationIn, key: str | None) -> Answer:
     route = f"POST /v1/hypotheses/{hypothesis_id}/validations"
-    with service.db.read() as s:
-        h = s.get(Hypothesis, hypothesis_id)
-        if h is None:
-            raise not_found("hypothesis", hypothesis_id)
-        plan, hkey = h.validation, h.key
+    with service.db.read_rows() as c:
+        found = c.execute(_PLAN, {"id": hypothesis_id}).first()
+    if found is None:
+        raise not_found("hypothesis", hypothesis_id)
+    plan, hkey = found
     if plan.get("strategy") is None:
         raise Problem(422, "Invalid validation", f"hypothesis {hypothesis_id} has no strategy")
     digest = request_digest(route, body.model_dump(mode="json"))
 
-    def lock(s: Any) -> Hypothesis:
-        row = s.scalar(select_for_update(service.db, Hypothesis, hypothesis_id))
+    def lock(s: Any) -> Any:
+        row = s.execute(service.db.lock(_LOCKED), {"id": hypothesis_id}).first()
         if row is None:
             raise not_found("hypothesis", hypothesis_id)
         return row
 
     evidence: list[V.Evidence] = []
 
-    def apply(s: Any, h: Hypothesis) -> Answer:
+    def apply(s: Any, h: Any) -> Answer:
         if not evidence:
             evidence.append(_evidence(body, plan, hkey))
         ev = evidence[0]
@@ -159,26 +173,32 @@ def _post(service: Any, hypothesis_id: int, body: ValidationIn, key: str | None)
         except V.ValidationInputError as exc:
             raise Problem(422, "Invalid validation", str(exc)) from None
         result = _result(h, ev, before, after)
-        row = Evidence(
-            hypothesis_id=h.id,
-            kind="forces" if body.forces is not None else "evidence",
-            decision=ev.decision,
-            confidence_before=before.confidence,
-            confidence_after=after.confidence,
-            log_likelihood_ratio=after.history[-1].log_likelihood_ratio,
-            evidence=jsonable(ev.to_json()),
-            result=result,
-            created_at=utcnow(),
-        )
-        s.add(row)
-        h.confidence, h.state = after.confidence, after.status
-        h.n_evidence += 1
-        h.version += 1
-        h.updated_at = utcnow()
-        h.item = repo.item_of(h)
-        s.flush()
-        result = {**result, "evidence_id": row.id, "version": h.version}
-        row.result = result
+        now = utcnow()
+        evidence_id = s.execute(
+            _INSERT_EVIDENCE,
+            {
+                "hypothesis_id": h.id,
+                "kind": "forces" if body.forces is not None else "evidence",
+                "decision": ev.decision,
+                "confidence_before": before.confidence,
+                "confidence_after": after.confidence,
+                "log_likelihood_ratio": after.history[-1].log_likelihood_ratio,
+                "evidence": jsonable(ev.to_json()),
+                "result": result,
+                "created_at": now,
+            },
+        ).inserted_primary_key[0]
+        changed = {
+            "confidence": after.confidence,
+            "state": after.status,
+            "n_evidence": h.n_evidence + 1,
+            "version": h.version + 1,
+            "updated_at": now,
+        }
+        item = repo.hypothesis_item(**{**h._asdict(), **changed})
+        s.execute(_UPDATE_HYPOTHESIS, {"row": h.id, **changed, "item": item})
+        result = {**result, "evidence_id": evidence_id, "version": changed["version"]}
+        s.execute(_UPDATE_RESULT, {"row": evidence_id, "result": result})
         return Answer(201, result)
 
     try:
