@@ -1,47 +1,28 @@
-"""Background extraction: one worker thread runs queued jobs through `afford.extract.run_extract`.
+"""Background extraction: one job thread takes queued jobs; `afford.api.extract_worker`'s process
+runs each through `afford.extract.run_extract`, so extraction does not hold the server's GIL.
 
 A job moves ``queued`` → ``running`` → ``done`` | ``failed``; while it runs, ``stage`` and
-``percent`` (of that stage) come from run_extract's ``progress`` callback, written to the
-database at most every 0.2 s. Jobs are rows, so a restart finds the queue: jobs a stopped server
+``percent`` (of that stage) come from run_extract's ``progress`` callback in the process, written
+to the database by the job thread (at most every 0.2 s per stage). A process that dies mid-job
+(killed, out of memory, a native crash) fails that job with a message saying so, and a new one
+serves the next job. Jobs are rows, so a restart finds the queue: jobs a stopped or killed server
 left ``running`` are queued again at start. Results (primitives, hypotheses, the scene summary)
-are committed in one transaction after the arrays (``points.npy`` float32 (N, 3), ``labels.npy``
-int32 (N,)) are written to the scene folder and renamed into place.
+are committed in one transaction after the process wrote the arrays (``points.npy`` float32
+(N, 3), ``labels.npy`` int32 (N,)) to the scene folder and renamed them into place.
 """
 
 from __future__ import annotations
 
-import json
 import logging
 import os
 import threading
-import time
 from pathlib import Path
-from typing import Any
 
-import numpy as np
-
+from .extract_worker import ExtractionFailed, ExtractSpec, ExtractWorker, Stopped, WorkerDied
 from .rules import RuleRegistry
 from .storage import Database, repo
 
 log = logging.getLogger("afford.api.jobs")
-
-
-def save_array(path: Path, array: np.ndarray) -> None:
-    """Write ``array`` as .npy beside ``path`` and rename it into place (never half a file)."""
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "wb") as f:
-        np.save(f, array)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
-
-
-def _strip_paths(doc: dict[str, Any], prefixes: list[Path]) -> dict[str, Any]:
-    """``doc`` with the server's own folders removed from every path (rule lines, inputs)."""
-    text = json.dumps(doc)
-    for prefix in prefixes:
-        text = text.replace(json.dumps(str(prefix) + os.sep)[1:-1], "")
-    return json.loads(text)
 
 
 class JobRunner:
@@ -52,6 +33,7 @@ class JobRunner:
         self._wake = threading.Event()
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
+        self.worker = ExtractWorker()
 
     def start(self) -> None:
         with self._db.write() as s:
@@ -69,6 +51,7 @@ class JobRunner:
         self._wake.set()
         if self._thread is not None:
             self._thread.join(timeout)
+        self.worker.close()
 
     def _loop(self) -> None:
         while not self._stop.is_set():
@@ -85,16 +68,9 @@ class JobRunner:
             self.run(job)
 
     def run(self, job: repo.ClaimedJob) -> None:
-        """Run one claimed job to ``done`` or ``failed``."""
-        from afford.extract import run_extract
-
-        last = [0.0, ""]
+        """Run one claimed job to ``done`` or ``failed`` (left ``running`` if the server stops)."""
 
         def progress(stage: str, done: float) -> None:
-            now = time.monotonic()
-            if stage == last[1] and now - last[0] < 0.2:
-                return
-            last[0], last[1] = now, stage
             pct = max(0.0, min(100.0, 100.0 * float(done)))
             try:
                 with self._db.write() as s:
@@ -106,21 +82,17 @@ class JobRunner:
         try:
             compiled = self._rules.get(self._db, job.ruleset)
             if compiled is None:
-                raise ValueError(f"ruleset: no rule set {job.ruleset!r}")
-            opts: dict[str, Any] = job.options
-            result = run_extract(
-                folder / job.input_path,
-                up=opts.get("up"),
-                scale=opts.get("scale"),
-                seed=int(opts.get("seed", 0)),
-                rules=compiled.ruleset,
-                progress=progress,
+                raise ExtractionFailed(f"ruleset: no rule set {job.ruleset!r}", bad_input=True)
+            spec = ExtractSpec(
+                folder=folder,
+                input_path=job.input_path,
+                options=job.options,
+                rules_name=compiled.name,
+                rules_version=compiled.version,
+                rules_text=compiled.text,
+                rules_dir=self._rules.base_dir,
             )
-            doc = _strip_paths(result.to_json(), [folder, self._rules.base_dir])
-            doc["input"]["path"] = job.input_path
-            doc["input"]["rules"] = f"{compiled.name} v{compiled.version}"
-            save_array(folder / "labels.npy", result.labels)
-            save_array(folder / "points.npy", np.asarray(result.scene.points, dtype=np.float32))
+            doc = self.worker.run(spec, progress, self._stop)
             with self._db.write() as s:
                 repo.store_result(
                     s,
@@ -130,11 +102,20 @@ class JobRunner:
                     ruleset=compiled.name,
                     ruleset_version=compiled.version,
                 )
-        except Exception as exc:
-            if isinstance(exc, ValueError):  # bad input: the loaders name file and field
+            return
+        except Stopped:
+            return  # still running in the database: queued again at the next start
+        except ExtractionFailed as exc:
+            if exc.bad_input:
                 error = str(exc).replace(str(folder) + os.sep, "")
             else:
-                log.exception("extraction job %d failed", job.job_id)
-                error = f"internal error during extraction ({type(exc).__name__}); see the log"
-            with self._db.write() as s:
-                repo.fail_job(s, job.job_id, job.scene_id, error[:2000])
+                log.error("extraction job %d failed:\n%s", job.job_id, exc)
+                error = "internal error during extraction; see the log"
+        except WorkerDied as exc:
+            log.error("extraction job %d: %s", job.job_id, exc)
+            error = f"{exc}: see the server log"
+        except Exception as exc:
+            log.exception("extraction job %d failed", job.job_id)
+            error = f"internal error during extraction ({type(exc).__name__}); see the log"
+        with self._db.write() as s:
+            repo.fail_job(s, job.job_id, job.scene_id, error[:2000])

@@ -35,6 +35,7 @@ class Compiled:
     version: int
     ruleset: engine.RuleSet
     diagnostics: tuple[engine.Diagnostic, ...]
+    text: str  # the source (the extraction process compiles it again)
 
 
 class RuleRegistry:
@@ -122,7 +123,7 @@ class RuleRegistry:
         ruleset, diags = self.compile(name, row.text)
         if ruleset is None:  # cannot happen: only clean texts are stored
             raise RuntimeError(f"stored rule set {name} v{row.version} does not compile")
-        compiled = Compiled(name, row.version, ruleset, tuple(diags))
+        compiled = Compiled(name, row.version, ruleset, tuple(diags), row.text)
         with self._lock:
             self._cache[name] = compiled
         return compiled

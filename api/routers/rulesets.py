@@ -123,7 +123,7 @@ async def put_ruleset(
         version = row.version
         if row.updated_at is None:
             row.updated_at = utcnow()
-    compiled = Compiled(name, version, ruleset, tuple(diags))
+    compiled = Compiled(name, version, ruleset, tuple(diags), text)
     service.rules.remember(compiled)
     response.status_code = 201 if created else 200
     warnings = [d for d in diags if d.severity != "error"]

@@ -9,7 +9,7 @@ from afford import validation as V
 from afford.extract import jsonable
 from fastapi import APIRouter, Header, Response
 from pydantic import BaseModel, ConfigDict, Field, model_validator
-from sqlalchemy import bindparam, insert, select, update
+from sqlalchemy import Table, bindparam, insert, select, update
 from starlette.concurrency import run_in_threadpool
 
 from ..auth import Writer
@@ -131,7 +131,8 @@ def _result(h: Any, ev: V.Evidence, before: V.Belief, after: V.Belief) -> dict[s
     )
 
 
-_HYP, _EVIDENCE = Hypothesis.__table__, Evidence.__table__
+_HYP: Table = Hypothesis.__table__  # type: ignore[assignment]
+_EVIDENCE: Table = Evidence.__table__  # type: ignore[assignment]
 # what an update reads of the row it changes (not the explanation, the one big column)
 _LOCKED = select(
     *(c for c in _HYP.c if c.name not in ("explanation", "item", "class")),

@@ -400,7 +400,7 @@ def _list_statement(names: frozenset[str]) -> Select:
     if "affordance" in names:
         q = q.where(func.lower(h.affordance) == p("affordance"))
     if "classes" in names:
-        classes = p("classes", expanding=True)
+        classes: Any = p("classes", expanding=True)
         q = q.where(h.affordance.in_(classes) | h["class"].in_(classes))
     if "min_confidence" in names:
         q = q.where(h.confidence >= p("min_confidence"))

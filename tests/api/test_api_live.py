@@ -171,3 +171,63 @@ def test_many_clients_update_one_hypothesis(server) -> None:
         assert cur["confidence_before"] == pytest.approx(prev["confidence_after"])
     assert detail["confidence"] == pytest.approx(chain[-1]["confidence_after"])
     assert sorted(r["evidence_id"] for r in results) == sorted(e["id"] for e in chain)
+
+
+def children_of(pid: int) -> list[int]:
+    """Live processes whose parent is ``pid`` (Linux /proc)."""
+    out = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[1]) == pid and fields[0] != "Z":
+            out.append(int(stat.parent.name))
+    return out
+
+
+def test_sigkill_mid_extraction_leaves_no_worker_and_the_job_runs_after_restart(
+    db_url: str, tmp_path: Path
+) -> None:
+    from afford.geometry.synthetic import make_scene, save_scene
+    from api_helpers import zip_folder
+
+    folder = tmp_path / "scene"
+    save_scene(make_scene("obstacle", n_views=1, width=320, height=240), folder)
+    live = LiveServer(db_url, tmp_path / "data").start()
+    try:
+        with httpx2.Client(base_url=live.url, headers=AUTH, timeout=30) as c:
+            files = {"file": ("obstacle.zip", zip_folder(folder, prefix="o/"), "application/zip")}
+            created = c.post("/v1/scenes", files=files).json()
+            deadline = time.monotonic() + 60
+            while not children_of(live.proc.pid) and time.monotonic() < deadline:
+                time.sleep(0.02)
+            workers = children_of(live.proc.pid)
+            assert workers, "the extraction process should have started"
+        live.kill()
+        deadline = time.monotonic() + 10
+        while time.monotonic() < deadline and any(_alive(w) for w in workers):
+            time.sleep(0.1)
+        assert not any(_alive(w) for w in workers), "the worker outlived its killed server"
+
+        live.start()  # same database and data: the interrupted job is queued again
+        with httpx2.Client(base_url=live.url, headers=AUTH, timeout=30) as c:
+            deadline = time.monotonic() + 180
+            while time.monotonic() < deadline:
+                job = c.get(f"/v1/jobs/{created['job']}").json()
+                if job["state"] in ("done", "failed"):
+                    break
+                time.sleep(0.2)
+            assert job["state"] == "done", job
+            assert c.get(f"/v1/scenes/{created['id']}").json()["n_hypotheses"] > 0
+    finally:
+        live.stop()
+
+
+def _alive(pid: int) -> bool:
+    """``pid`` runs (not a zombie)."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except OSError:
+        return False
+    return fields[0] != "Z"

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import io
+import os
+import signal
 import time
 
 import afford
@@ -116,6 +118,30 @@ def test_failed_extraction_names_the_problem(make_client) -> None:
     assert "/tmp" not in job["error"]
     scene = client.get(f"/v1/scenes/{r.json()['id']}", headers=AUTH).json()
     assert scene["state"] == "failed"
+
+
+def test_a_killed_extraction_process_fails_its_job_only(make_client, scene_zip: bytes) -> None:
+    """Extraction runs in a child process: SIGKILL it mid-job and that job is failed, saying
+    so; the service answers meanwhile and the next job runs in a new process."""
+    client = make_client(run_jobs=True)
+    worker = client.app.state.service.runner.worker
+    files = {"file": ("obstacle.zip", scene_zip, "application/zip")}
+    first = client.post("/v1/scenes", headers=AUTH, files=files).json()
+    deadline = time.monotonic() + 60
+    while worker.pid is None and time.monotonic() < deadline:
+        time.sleep(0.01)
+    pid = worker.pid
+    assert pid is not None and pid != os.getpid()
+    os.kill(pid, signal.SIGKILL)
+    job = wait_job(client, first["job"])
+    assert job["state"] == "failed"
+    assert job["error"].startswith("the extraction process ended (signal 9)"), job["error"]
+    assert client.get("/v1/health").status_code == 200
+    assert client.get(f"/v1/scenes/{first['id']}", headers=AUTH).json()["state"] == "failed"
+
+    second = client.post("/v1/scenes", headers=AUTH, files=files).json()
+    assert wait_job(client, second["job"])["state"] == "done"
+    assert worker.pid not in (None, pid)
 
 
 def test_queued_job_state(client) -> None:
