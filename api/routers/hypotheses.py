@@ -63,11 +63,11 @@ def list_hypotheses(
         raise _bad("near" if near is None else "radius", "near and radius go together")
     point = _near(near) if near is not None else None
     with service.db.read_rows() as c:
-        exists, ruleset = repo.scene_ruleset(c, scene_id)
-        if not exists:
-            raise not_found("scene", scene_id)
         classes = None
         if class_ is not None:
+            exists, ruleset = repo.scene_ruleset(c, scene_id)
+            if not exists:
+                raise not_found("scene", scene_id)
             compiled = service.rules.get(service.db, ruleset)
             onto = compiled.ruleset.ontology if compiled is not None else None
             if onto is None or class_ not in onto:
@@ -84,8 +84,11 @@ def list_hypotheses(
             radius=radius,
         )
         items, nxt = repo.list_hypotheses(c, scene_id, filt, after=page.after, limit=page.limit)
+        # a hypothesis belongs to a scene that exists: look the scene up only for an empty page
+        if not items and class_ is None and not repo.scene_ruleset(c, scene_id)[0]:
+            raise not_found("scene", scene_id)
     body = f'{{"items":[{",".join(items)}],"next":{json.dumps(nxt)}}}'
-    return Response(body, media_type="application/json")  # type: ignore[return-value]
+    return Response(body.encode(), media_type="application/json")  # type: ignore[return-value]
 
 
 @router.get("/hypotheses/{hypothesis_id}", response_model=HypothesisDetail)

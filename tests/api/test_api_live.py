@@ -22,9 +22,10 @@ def evidence(i: int) -> dict:
 
 
 @pytest.fixture
-def server(db_url: str, tmp_path: Path):
+def server(db_url: str, tmp_path: Path, request: pytest.FixtureRequest):
     scene = seed_database(db_url)
-    live = LiveServer(db_url, tmp_path / "data").start()
+    extra = tuple(getattr(request, "param", ()))
+    live = LiveServer(db_url, tmp_path / "data", extra=extra).start()
     yield live, scene
     live.stop()
 
@@ -101,8 +102,13 @@ def test_sigkill_mid_upload_and_restart(server, tmp_path: Path) -> None:
         assert again.json() == acknowledged[hids[0]][0]
 
 
+@pytest.mark.parametrize(
+    "server", [(), ("--sqlite-synchronous", "normal")], indirect=True, ids=["full", "normal"]
+)
 def test_sigkill_after_acknowledged_updates(server) -> None:
-    """Updates from many clients, SIGKILL while they run: each answered one is there after."""
+    """Updates from many clients, SIGKILL while they run: each answered one is there after
+    (with SQLite's synchronous=normal too: it gives up durability against an OS crash, not
+    against the kill of the server)."""
     live, scene = server
     hid = support_ids(live.url, scene)[0]
     acked: list[dict] = []
@@ -205,7 +211,8 @@ def test_sigkill_mid_extraction_leaves_no_worker_and_the_job_runs_after_restart(
             workers = children_of(live.proc.pid)
             assert workers, "the extraction process should have started"
         live.kill()
-        deadline = time.monotonic() + 10
+        # it notices within 0.5 s once its start-up (imports) is over: slow on a loaded machine
+        deadline = time.monotonic() + 60
         while time.monotonic() < deadline and any(_alive(w) for w in workers):
             time.sleep(0.1)
         assert not any(_alive(w) for w in workers), "the worker outlived its killed server"

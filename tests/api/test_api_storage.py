@@ -10,6 +10,7 @@ import pytest
 from afford.api import ServiceConfigError, Settings
 from afford.api.app import open_service
 from afford.api.storage import Database, repo
+from sqlalchemy import inspect as sa_inspect
 from sqlalchemy import text
 from sqlalchemy.orm import configure_mappers
 
@@ -64,6 +65,51 @@ def test_sqlite_is_wal_and_durable(tmp_path: Path) -> None:
             assert s.execute(text("PRAGMA foreign_keys")).scalar() == 1
     finally:
         db.dispose()
+
+
+def test_sqlite_synchronous_normal_is_a_choice(tmp_path: Path) -> None:
+    db = Database(f"sqlite:///{tmp_path / 'a.db'}", sqlite_synchronous="normal")
+    try:
+        with db.read() as s:
+            assert s.execute(text("PRAGMA synchronous")).scalar() == 1  # NORMAL
+            assert s.execute(text("PRAGMA journal_mode")).scalar() == "wal"
+    finally:
+        db.dispose()
+    with pytest.raises(ServiceConfigError, match="--sqlite-synchronous: expected full or normal"):
+        Database(f"sqlite:///{tmp_path / 'b.db'}", sqlite_synchronous="off")
+
+
+def test_upgrade_from_0001_fills_the_list_items(db_url: str, tmp_path: Path) -> None:
+    """A database of revision 0001 (no ``hypotheses.item``): the upgrade serialises every row's
+    item, and the list answers what the detail computes from the columns."""
+    from afford.api import create_app
+    from afford.api.storage.db import MIGRATIONS
+    from alembic import command
+    from alembic.config import Config
+    from api_helpers import seed_database
+    from fastapi.testclient import TestClient
+
+    scene = seed_database(db_url, 12)  # at head; then back to 0001, which drops the column
+    db = Database(db_url)
+    try:
+        cfg = Config()
+        cfg.set_main_option("script_location", str(MIGRATIONS))
+        with db.engine.begin() as conn:
+            cfg.attributes["connection"] = conn
+            command.downgrade(cfg, "0001")
+        with db.engine.connect() as conn:
+            columns = {c["name"] for c in sa_inspect(conn).get_columns("hypotheses")}
+        assert "item" not in columns
+    finally:
+        db.dispose()
+    settings = Settings(db_url=db_url, data_dir=tmp_path / "data", token="t", run_jobs=False)
+    with TestClient(create_app(settings)) as client:
+        auth = {"Authorization": "Bearer t"}
+        page = client.get(f"/v1/scenes/{scene}/hypotheses?limit=1000", headers=auth).json()
+        assert page["items"]
+        for item in page["items"]:
+            detail = client.get(f"/v1/hypotheses/{item['id']}", headers=auth).json()
+            assert {k: detail[k] for k in item} == item
 
 
 def test_start_cleans_temp_files_orphans_and_requeues(tmp_path: Path) -> None:
