@@ -66,7 +66,13 @@ def _convert(loader: yaml.SafeLoader, node: yaml.Node, file: Path) -> Any:
 
 def load_marked(text: str, file: Path) -> Any:
     """Parse one YAML document into marked values; syntax errors name ``file:line``."""
-    loader = yaml.SafeLoader(text)
+    try:
+        loader = yaml.SafeLoader(text)  # checks the characters first
+    except yaml.reader.ReaderError as exc:  # a control character, e.g. NUL
+        line = text.count("\n", 0, exc.position) + 1
+        raise ExpectationError(
+            file, line, None, f"character #x{exc.character:04x} is not allowed in YAML"
+        ) from None
     try:
         node = loader.get_single_node()
         return None if node is None else _convert(loader, node, file)

@@ -22,6 +22,8 @@ from __future__ import annotations
 
 import json
 import os
+import zipfile
+import zlib
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from typing import Any
@@ -92,6 +94,29 @@ class ReachGrid:
         }
 
 
+def _grid_from_header(g: Any, orientations: Any, path: str) -> ReachGrid:
+    """The grid of a map file's header; RobotError naming the field when it is not one."""
+    if not isinstance(g, dict):
+        raise RobotError(f"{path}: header field `grid`: expected an object")
+    try:
+        lo = tuple(float(v) for v in g["lo_m"])
+        voxel = float(g["voxel_m"])
+        shape = tuple(int(v) for v in g["shape"])
+        q = np.asarray(orientations, float).reshape(-1, 4)
+    except (KeyError, TypeError, ValueError, OverflowError) as exc:
+        raise RobotError(f"{path}: header field `grid`: incomplete ({exc})") from None
+    if len(lo) != 3 or not all(np.isfinite(lo)):
+        raise RobotError(f"{path}: header field `grid.lo_m`: expected 3 finite numbers")
+    if not (np.isfinite(voxel) and voxel > 0):
+        raise RobotError(f"{path}: header field `grid.voxel_m`: {voxel!r}, expected > 0")
+    if len(shape) != 3 or min(shape) < 1 or np.prod(shape, dtype=float) > 2.0**40:
+        raise RobotError(f"{path}: header field `grid.shape`: {shape}, expected 3 counts >= 1")
+    norms = np.linalg.norm(q, axis=1) if q.size else np.zeros(0)
+    if len(q) == 0 or not np.all(np.abs(norms - 1.0) < 1e-3):
+        raise RobotError(f"{path}: field `orientations`: expected unit quaternions (K, 4)")
+    return ReachGrid(lo, voxel, shape, q)  # type: ignore[arg-type]
+
+
 @dataclass(frozen=True)
 class ReachMap:
     """Sparse hit counts of one tool frame over a :class:`ReachGrid`, with where it came from.
@@ -138,11 +163,15 @@ class ReachMap:
         """Read a map written by :meth:`save`; RobotError naming the file and field otherwise."""
         path = os.fspath(path)
         try:
-            with np.load(path, allow_pickle=False) as z:
+            # our own handle: np.load leaks the one it opens when the zip directory is bad
+            with open(path, "rb") as fh, np.load(fh, allow_pickle=False) as z:
                 arrays = {k: z[k] for k in z.files}
         except FileNotFoundError:
             raise RobotError(f"{path}: no such file") from None
-        except (OSError, ValueError) as exc:
+        except (OSError, ValueError, EOFError, zipfile.BadZipFile, zlib.error) as exc:
+            why = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+            raise RobotError(f"{path}: not a reachability map (.npz): {why}") from None
+        except (NotImplementedError, RuntimeError) as exc:  # zipfile: unknown method, encrypted
             raise RobotError(f"{path}: not a reachability map (.npz): {exc}") from None
         for name in ("keys", "hits", "orientations", "header"):
             if name not in arrays:
@@ -151,20 +180,13 @@ class ReachMap:
             header = json.loads(str(arrays["header"]))
         except json.JSONDecodeError as exc:
             raise RobotError(f"{path}: field `header`: not JSON ({exc})") from None
+        if not isinstance(header, dict):
+            raise RobotError(f"{path}: field `header`: expected a JSON object")
         if header.get("schema") != MAP_SCHEMA:
             raise RobotError(
                 f"{path}: header field `schema`: {header.get('schema')!r}, expected {MAP_SCHEMA}"
             )
-        g = header.get("grid", {})
-        try:
-            grid = ReachGrid(
-                tuple(float(v) for v in g["lo_m"]),  # type: ignore[arg-type]
-                float(g["voxel_m"]),
-                tuple(int(v) for v in g["shape"]),  # type: ignore[arg-type]
-                np.asarray(arrays["orientations"], float).reshape(-1, 4),
-            )
-        except (KeyError, TypeError, ValueError) as exc:
-            raise RobotError(f"{path}: header field `grid`: incomplete ({exc})") from None
+        grid = _grid_from_header(header.get("grid"), arrays["orientations"], path)
         keys, hits = np.asarray(arrays["keys"], np.int64), np.asarray(arrays["hits"], np.uint32)
         if keys.shape != hits.shape or (len(keys) > 1 and np.any(np.diff(keys) <= 0)):
             raise RobotError(f"{path}: field `keys`: not sorted unique keys matching `hits`")

@@ -27,6 +27,9 @@ from hypothesis import strategies as st
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "geometry" / "io"))
 from _io_writers import pack_rgb_float, write_pcd, write_ply
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import fuzz_cli_inputs as cli_in
+
 REPO = Path(__file__).resolve().parents[2]
 SCENES = REPO.parent / "shared" / "scenes"
 
@@ -514,6 +517,61 @@ TARGETS: dict[str, Target] = {
             lambda: [(REPO / "rules" / n).read_bytes() for n in ("table1.aff", "whole_body.aff")],
             _check_rules,
             names_file=False,
+        ),
+        # the command line's other inputs (fuzz_cli_inputs): each read by its command's code
+        Target(
+            "forces_csv",
+            "forces.csv",
+            lambda: [cli_in.forces_csv(), cli_in.forces_csv(95.0, seed=1, torque=True)],
+            cli_in.validate_forces,
+            folder=lambda: {"extract.json": cli_in.extract_doc()},
+        ),
+        Target(
+            "forces_json",
+            "forces.json",
+            lambda: [cli_in.forces_json(), cli_in.forces_json(nested=True)],
+            cli_in.validate_forces,
+            folder=lambda: {"extract.json": cli_in.extract_doc()},
+        ),
+        Target(
+            "extract_json",
+            "extract.json",
+            lambda: [cli_in.extract_doc(), cli_in.extract_doc(robot=True)],
+            cli_in.read_extract,
+            folder=lambda: {"forces.csv": cli_in.forces_csv(), "state.json": cli_in.state_doc()},
+        ),
+        Target(
+            "state",
+            "state.json",
+            lambda: [cli_in.state_doc()],
+            cli_in.read_state,
+            folder=lambda: {
+                "extract.json": cli_in.extract_doc(robot=True),
+                "forces.csv": cli_in.forces_csv(50.0, seed=7),
+            },
+        ),
+        Target(
+            "oac",
+            "oac.json",
+            lambda: [cli_in.oac_doc()],
+            cli_in.oac_outcome,
+            folder=lambda: {"state.json": cli_in.state_doc()},
+        ),
+        Target(
+            "expect",
+            "expect.yaml",
+            list,
+            cli_in.check_expectations,
+            real=cli_in.expectation_files,
+        ),
+        Target(
+            "reach_map",
+            "map.npz",
+            lambda: [cli_in.reach_map(), cli_in.reach_map(4, seed=1, stored=True)],
+            cli_in.query_map,
+        ),
+        Target(
+            "reach_header", "header.json", lambda: [cli_in.reach_header()], cli_in.query_map_header
         ),
     ]
 }
