@@ -107,7 +107,18 @@ def _visit(
 ) -> SourceFile | None:
     """`load_files` one file and, first, what it includes (a function, not a closure that refers to
     itself: that cycle would keep every loaded tree alive until the cyclic collector runs)."""
-    key = path.resolve() if text is None else path
+    try:
+        key = path.resolve() if text is None else path
+    except (ValueError, OSError, RuntimeError) as exc:  # a NUL in the path, a symlink loop
+        why = "the path holds a NUL character" if "\x00" in str(path) else str(exc)
+        shown = display.replace("\x00", "\\0")
+        span = at or syntax.Span(display, 1, 1, 1, 1)
+        diags.append(
+            make_diagnostic(
+                span, "error", "include-not-found", f"cannot read `{shown}`: {why}", lines
+            )
+        )
+        return None
     if key in stack:
         assert at is not None  # only an include (which has a span) closes a cycle
         chain = " -> ".join(files[k].display for k in stack[stack.index(key) :] if k in files)

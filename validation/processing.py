@@ -221,6 +221,12 @@ def analyse_force(
         hint = ""
         if n >= 2 and series.duration_s > 0 and (n - 1) / series.duration_s < 20:
             hint = f" (rate {(n - 1) / series.duration_s:.3g} Hz: is t in seconds?)"
+        if n >= 2 and series.duration_s >= need_s:  # long enough, too sparse at the start
+            raise SeriesError(
+                f"{series.source}: {n} samples over {series.duration_s:.3g} s, but only "
+                f"{n_bias} in the pre-contact window ({p.bias_window_s:g} s), which needs "
+                f"≥ {_MIN_PRE_SAMPLES}{hint}"
+            )
         raise SeriesError(
             f"{series.source}: {n} samples over {series.duration_s:.3g} s: too short; the "
             f"pre-contact ({p.bias_window_s:g} s, ≥ {_MIN_PRE_SAMPLES} samples) and push "

@@ -436,7 +436,11 @@ def _scene(ctx: _Ctx, value: Any, line: int) -> SceneRef:
             + did_you_mean(name, SCENES),
         )  # fmt: skip
     args = {"seed": 0, "views": 3}
-    for key, raw in parse_qsl(query, keep_blank_values=True, strict_parsing=bool(query)):
+    try:
+        options = parse_qsl(query, keep_blank_values=True, strict_parsing=bool(query))
+    except ValueError:  # "seed=0&views": a field without `=`
+        raise ctx.fail(line, "scene", f"options {query!r}: expected seed=N&views=N") from None
+    for key, raw in options:
         if key not in args:
             raise ctx.fail(line, "scene", f"unknown option `{key}`" + did_you_mean(key, args))
         if not raw.isdigit() or (key == "views" and int(raw) < 1):

@@ -69,9 +69,9 @@ def load_marked(text: str, file: Path) -> Any:
     try:
         loader = yaml.SafeLoader(text)  # checks the characters first
     except yaml.reader.ReaderError as exc:  # a control character, e.g. NUL
-        line = text.count("\n", 0, exc.position) + 1
+        at = text.count("\n", 0, exc.position) + 1
         raise ExpectationError(
-            file, line, None, f"character #x{exc.character:04x} is not allowed in YAML"
+            file, at, None, f"character #x{exc.character:04x} is not allowed in YAML"
         ) from None
     try:
         node = loader.get_single_node()

@@ -35,6 +35,8 @@ def _read_image_array(path: Path) -> np.ndarray:
                 return np.asarray(img)
     except FileNotFoundError:
         raise SceneReadError(path, "file not found") from None
+    except SceneReadError:
+        raise
     except Exception as exc:  # PIL/tifffile raise many types for corrupt files
         raise SceneReadError(path, f"cannot read the image: {exc}") from None
 
@@ -49,8 +51,8 @@ class _Records(logging.Handler):
 
 
 def _read_tiff(path: Path) -> np.ndarray:
-    """tifffile's read; what it logs about a corrupt file (it logs, then often reads on) is
-    kept off the terminal and makes the file an error instead."""
+    """tifffile's read of the first page; what it logs about a corrupt file (it logs, then
+    often reads on) is kept off the terminal and makes the file an error instead."""
     import tifffile
 
     log = logging.getLogger("tifffile")
@@ -58,7 +60,10 @@ def _read_tiff(path: Path) -> np.ndarray:
     log.addHandler(handler)
     log.propagate = False
     try:
-        arr = np.asarray(tifffile.imread(path))
+        # the first page only: imread walks the whole page chain, and a damaged next-page
+        # offset makes that chain endless (a mutant took minutes and gigabytes)
+        with tifffile.TiffFile(path) as tif:
+            arr = np.asarray(tif.pages[0].asarray())
     finally:
         log.removeHandler(handler)
         log.propagate = propagate

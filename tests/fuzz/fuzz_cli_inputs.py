@@ -123,6 +123,7 @@ def oac_doc() -> bytes:
     return _lifecycle()[1]
 
 
+@cache
 def reach_map(n_orientations: int = 8, seed: int = 0, *, stored: bool = False) -> bytes:
     """A small reachability map as `ReachMap.save` writes it (one hand, 20^3 voxels of 10 cm);
     ``stored``: the same arrays uncompressed (``np.savez``), so that mutations reach the header

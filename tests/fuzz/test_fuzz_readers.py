@@ -17,7 +17,7 @@ from fuzzlib import MUTATIONS, TARGETS, apply_mutations, prepare, run_mutant, se
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-EXAMPLES = 40  # per target; ~19 targets stay well under the minute of CI time the issue allows
+EXAMPLES = 40  # per target; 28 targets stay under the minute of CI time the issue allows
 
 SETTINGS = settings(
     max_examples=EXAMPLES,
@@ -45,6 +45,9 @@ def test_seeds_load(key, root):
 def test_mutants_load_or_raise_afford_error(key, root):
     path = prepare(key, root)
     seeds = seeds_of(key)
+    # hypothesis' first example, outside the deadline: a reader's error path may import or
+    # compile something once (the rule parser's diagnostics took 7 s under load, then 4 ms)
+    run_mutant(key, path, apply_mutations(seeds[0], [("flip", 0, 1)]))
 
     @SETTINGS
     @given(st.integers(0, len(seeds) - 1), MUTATIONS)

@@ -365,12 +365,33 @@ def test_corrupt_tiff_is_an_error_not_a_log_line(tmp_path, caplog):
     assert not [r for r in caplog.records if r.name == "tifffile"]
 
 
+# 262 bytes of a mutant: its page chain never ends (tifffile.imread walked it for minutes,
+# gigabytes of pages); only the first page is read now
+ENDLESS_TIFF = bytes.fromhex(
+    "49492a00080000000e00000104000100000020afadaf33a7c2fbf03161b7afadaf33a7c2fbf03161b7afadaf"
+    "33a7c2fbf03161b7000000010104000100000018000000020103000100000010000000030103000100000001"
+    "0000000601030001000000010000000e01020014000000b60000001101040001000000000100001501030001"
+    "000000010000001601040001000000180000001701040001000000000600001a01050001000000da0000001b"
+    "01050001000000e2000000280103000100000001000000310102000c000000ea000000000000007b22736861"
+    "7065223a205b32342c2033325d7d00000000000000000000000000000000000100000001000000010000"
+)
+
+
+def test_tiff_with_an_endless_page_chain_is_read_at_once(tmp_path):
+    import time
+
+    t0 = time.process_time()
+    _raises(_tiff_frames(tmp_path, ENDLESS_TIFF), "corrupt TIFF")
+    assert time.process_time() - t0 < 5.0  # was a hang
+
+
 def test_one_dimensional_depth_image(tmp_path):  # was "not enough values to unpack"
     import tifffile
 
     buf = io.BytesIO()
     tifffile.imwrite(buf, np.zeros(4, np.uint16))
-    _raises(_tiff_frames(tmp_path, buf.getvalue()), r"one channel, this one has shape \(4,\)")
+    # the first page is read, as TIFF describes it: one row of 4 zeros (0 = no depth)
+    _raises(_tiff_frames(tmp_path, buf.getvalue()), r"no valid points: all 4 points")
 
 
 # -- TUM trajectories --------------------------------------------------------------------------

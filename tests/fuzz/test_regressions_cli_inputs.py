@@ -142,3 +142,24 @@ def test_expectation_file_with_a_nul_character(tmp_path, capsys):  # was yaml's 
     assert main(["test", str(rules), str(path), "--no-cache", "-q"]) == 2
     err = capsys.readouterr().err.strip()
     assert "kitchen.yaml:3" in err and "\n" not in err
+
+
+def test_expectation_scene_options_without_a_value(tmp_path):  # was parse_qsl's ValueError
+    path = tmp_path / "kitchen.yaml"
+    path.write_text(
+        "schema: afford.expect/1\nscene: generated:kitchen?seed=0&views\nexpect:\n"
+        "  - name: x\n    select: {shape: plane}\n    must: [Support]\n"
+    )
+    with pytest.raises(AffordError, match=r"kitchen.yaml:2: scene: options 'seed=0&views'"):
+        load_expect_file(path)
+
+
+def test_rule_file_including_a_path_with_a_nul(tmp_path, capsys):  # was ValueError from resolve
+    from afford.engine import load_rules
+
+    path = tmp_path / "r.aff"
+    path.write_bytes(b'include "ta\x00ble1.aff"\n')
+    with pytest.raises(AffordError, match=r"r.aff:1:1: error\[include-not-found\].*NUL"):
+        load_rules(path)
+    assert main(["rules", "check", str(path)]) == 1
+    assert "the path holds a NUL character" in capsys.readouterr().out

@@ -144,17 +144,44 @@ def test_bad_params_are_rejected():
 # ---- recorded scenes (skipped when ../shared/scenes is absent) ----
 
 
-@pytest.mark.parametrize(
-    ("scene_id", "nominal_radius_m"), [("sewer_pipe_180mm", 0.09), ("sewer_pipe_340mm_1453", 0.17)]
-)
-def test_sewer_pipe_radius(scene_path, scene_id, nominal_radius_m):
+_PIPE_RADII: dict[str, float] = {}
+
+
+def _pipe_radius(scene_path, scene_id: str) -> float:
+    """The radius of the largest cylinder extracted from a pipe scene (once per scene)."""
     from afford.geometry.io import load_scene
 
-    scene = load_scene(scene_path(scene_id))
-    ex = extract_primitives(scene, params=ExtractParams(sensor="realsense"))
-    cylinders = [p for p in ex.primitives if p.type == "cylinder"]
-    pipe = max(cylinders, key=lambda p: p.n_points)
-    assert abs(pipe.radius - nominal_radius_m) / nominal_radius_m < 0.06
+    folder = scene_path(scene_id)  # skips when the scene is absent
+    if scene_id not in _PIPE_RADII:
+        ex = extract_primitives(load_scene(folder), params=ExtractParams(sensor="realsense"))
+        cylinders = [p for p in ex.primitives if p.type == "cylinder"]
+        _PIPE_RADII[scene_id] = max(cylinders, key=lambda p: p.n_points).radius
+    return _PIPE_RADII[scene_id]
+
+
+def test_sewer_pipe_340mm_radius_matches_the_recording_authors_fit(scene_path):
+    # Reference: the authors' own cylinder fit of this recording (Schnabel RANSAC, their
+    # cloud2021-12-14-14-53.ply-cylinders.txt: r = 0.176843 m), which a full-wall robust circle
+    # fit repeats (0.1771 m) and which 4 recordings of the rig repeat (0.1767-0.1770 m). The
+    # nominal 0.17 m is 4.0 % below what the recording measures: docs/performance.md.
+    assert abs(_pipe_radius(scene_path, "sewer_pipe_340mm_1453") - 0.176843) / 0.176843 < 0.03
+
+
+def test_sewer_pipe_180mm_radius_within_the_nominal(scene_path):
+    # The recorded cross-section is oval (semi-axes 89.9 and 83.4 mm, a full-wall circle fit
+    # 0.0854 m, the authors' fit 0.0831 m); with the sensor position known the range-scaled
+    # inlier thresholds (about 3 mm at 0.25 m) keep only the far-wall arc, of radius 0.0935 m.
+    r = _pipe_radius(scene_path, "sewer_pipe_180mm")
+    assert abs(r - 0.09) / 0.09 < 0.06
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="oval section: the extraction keeps the far-wall arc (r 0.0935 m, +9.5 % over the "
+    "full-wall fit 0.0854 m); docs/performance.md, 2026-12-17 session 5",
+)
+def test_sewer_pipe_180mm_radius_matches_the_full_wall(scene_path):
+    assert abs(_pipe_radius(scene_path, "sewer_pipe_180mm") - 0.0854) / 0.0854 < 0.03
 
 
 @pytest.mark.parametrize("scene_id", ["pcl_office1", "pcl_table_scene_mug"])

@@ -172,6 +172,13 @@ def test_series_shorter_than_the_windows_is_rejected():
         validate(ForceSeries.from_arrays(t, f, source="short.csv"), plan("1b", 80.0))
 
 
+def test_series_sparse_at_the_start_says_so():  # said "too short" of an 8 s series
+    t, f = push_series(peak_n=40.0, duration_s=8.0, rate_hz=50.0)
+    f[3, 1] = np.nan  # one dropped row leaves 9 samples in the first 0.2 s
+    with pytest.raises(SeriesError, match=r"399 samples over 7.98 s, but only 9 in the pre-con"):
+        validate(ForceSeries.from_arrays(t, f, source="sparse.csv"), plan("1b", 80.0))
+
+
 def test_sensor_frame_and_reaction_sign():
     # a wrist sensor turned 90 deg about z reports the reaction: -R^T f
     s_world = series(peak_n=40.0, noise_n=0.5, seed=3)
