@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from pathlib import Path
 from typing import Any
@@ -95,7 +96,12 @@ def _primitives_from_json(path: str) -> tuple[list[Any], tuple[float, float, flo
         raise AffordError(f"{path}: not an afford.extract JSON (field `schema`)")
     kinds = {"plane": Plane, "cylinder": Cylinder, "sphere": Sphere}
     prims = []
-    for k, item in enumerate(data.get("primitives", [])):
+    items = data.get("primitives", [])
+    if not isinstance(items, list):
+        raise AffordError(f"{path}: field `primitives`: expected a list")
+    for k, item in enumerate(items):
+        if not isinstance(item, dict) or not isinstance(item.get("params"), dict):
+            raise AffordError(f"{path}: primitives[{k}]: field `params`: expected an object")
         try:
             cls = kinds[item["type"]]
             # the writer stores non-finite numbers as null (strict JSON): read them back as NaN
@@ -106,8 +112,14 @@ def _primitives_from_json(path: str) -> tuple[list[Any], tuple[float, float, flo
         except (TypeError, ValueError) as exc:
             first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
             raise AffordError(f"{path}: primitives[{k}]: {first}") from None
-    up = tuple(float(x) for x in data.get("up", (0.0, 0.0, 1.0)))
-    return prims, up  # type: ignore[return-value]
+    up = data.get("up", (0.0, 0.0, 1.0))
+    try:
+        x, y, z = (float(v) for v in up)
+    except (TypeError, ValueError):
+        raise AffordError(f"{path}: field `up`: expected 3 numbers, got {up!r}"[:200]) from None
+    if not all(map(math.isfinite, (x, y, z))) or (x, y, z) == (0.0, 0.0, 0.0):
+        raise AffordError(f"{path}: field `up`: expected a finite non-zero vector, got {up!r}")
+    return prims, (x, y, z)
 
 
 def _cmd_explain(args: argparse.Namespace) -> int:

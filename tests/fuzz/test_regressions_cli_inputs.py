@@ -163,3 +163,26 @@ def test_rule_file_including_a_path_with_a_nul(tmp_path, capsys):  # was ValueEr
         load_rules(path)
     assert main(["rules", "check", str(path)]) == 1
     assert "the path holds a NUL character" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        ({"up": [{"id": 4}]}, "field `up`: expected 3 numbers"),  # a mutant: was a TypeError
+        ({"up": [0, 0, 0]}, "field `up`: expected a finite non-zero vector"),
+        ({"primitives": {"id": 4}}, "field `primitives`: expected a list"),
+        ({"primitives": [{"id": 4, "type": "plane", "n_points": 9, "params": [1]}]},
+         r"primitives\[0\]: field `params`: expected an object"),  # was an AttributeError
+    ],
+)  # fmt: skip
+def test_rules_explain_of_a_damaged_extract_json(tmp_path, capsys, change, message):
+    from pathlib import Path
+
+    rules = Path(__file__).resolve().parents[2] / "rules" / "table1.aff"
+    path = tmp_path / "extract.json"
+    path.write_text(json.dumps({"schema": "afford.extract/1", "primitives": [], **change}))
+    argv = ["rules", "explain", str(rules), "--scene", str(path), "--primitive", "4"]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert str(path) in err and "\n" not in err and "internal error" not in err
+    assert __import__("re").search(message, err)
