@@ -243,6 +243,11 @@ def read_pose(path: str | Path) -> npt.NDArray[np.float64]:
             f"pose translation {T[:3, 3].tolist()} is beyond {MAX_COORD_M:g} m (corrupt pose?)",
         )
     R = T[:3, :3]
-    if np.abs(R.T @ R - np.eye(3)).max() > 1e-3 or np.abs(T[3] - [0, 0, 0, 1]).max() > 1e-9:
+    # a rotation's entries lie in [-1, 1]: checked first, R^T R of 1e308s overflows
+    if (
+        np.abs(R).max() > 1.0 + 1e-3
+        or np.abs(R.T @ R - np.eye(3)).max() > 1e-3
+        or np.abs(T[3] - [0, 0, 0, 1]).max() > 1e-9
+    ):
         raise SceneReadError(path, "pose is not a rigid transform (rotation not orthonormal)")
     return T

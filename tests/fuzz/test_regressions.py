@@ -322,7 +322,11 @@ def test_read_intrinsics_refuses_absurd_image_size(tmp_path):
     ("pose", "match"),
     [(b"", "4 x 4 matrix, got 0 rows"),  # was numpy's "input contained no data" UserWarning
      (b"1 0 0 1e5\n0 1 0 0\n0 0 1 0\n0 0 0 1\n", "beyond 10000 m"),
-     (b"1 0 0 0\n0 1 0 0\n0 0 1 0\n", "got 3 rows")],
+     (b"1 0 0 0\n0 1 0 0\n0 0 1 0\n", "got 3 rows"),
+     # a mutant (session 5): R^T R overflowed, a RuntimeWarning
+     (b"1.000000 0.000000 0.000000 0.100000\n1e11 1.000000 0.000000 0.000000\n"
+      b"1e308 0.000000 1.000000 0.200000\n0.000000 0.000000 0.000000 1.000000\n",
+      "not a rigid transform")],
 )  # fmt: skip
 def test_bad_pose_files(tmp_path, pose, match):
     _frames(tmp_path)
