@@ -1,7 +1,9 @@
 """Fuzz every reader: mutants of real and generated seed files load, or raise afford's error.
 
 One hypothesis test per target (``fuzzlib.TARGETS``: PLY, PCD, XYZ/TXT, NPY, raw .bin,
-manifests, RGB-D frames, camera models, poses, TUM trajectories, rule files), with a fixed seed
+manifests, RGB-D frames, camera models, poses, TUM trajectories, rule files, and through the
+commands that read them force series, extract / state / OAC JSON, expectation files and
+reachability maps: ``fuzz_cli_inputs``), with a fixed seed
 (``derandomize``), a bounded number of examples and a deadline per example, so CI stays fast
 and reproducible. Each mutant must load or raise `afford.errors.AffordError` naming the file in
 one line, and must not emit any warning (warnings are errors inside `fuzzlib.run_mutant`).
