@@ -7,7 +7,7 @@ import pytest
 from _kitchen import kitchen
 from _register_synth import CAMERA, render, trajectory
 from afford.geometry.register import (
-    OdometryConfig,
+    OdometryParams,
     RegisterInputError,
     absolute_trajectory_error,
     relative_pose_error,
@@ -79,9 +79,9 @@ def test_integer_depth_and_empty_sequence_raise(synth):
 
 def test_config_is_checked():
     with pytest.raises(ValueError, match="method"):
-        OdometryConfig(method="magic")
+        OdometryParams(method="magic")
     with pytest.raises(ValueError, match="voxel_m"):
-        OdometryConfig(voxel_m=0)
+        OdometryParams(voxel_m=0)
 
 
 # -- the real 7-Scenes kitchen ------------------------------------------------------------------
@@ -124,7 +124,7 @@ def test_kitchen_every_tenth_frame(scene_path):
 
 def test_too_large_motion_is_a_failure_not_a_jump(synth):
     depths, _ = synth
-    cfg = OdometryConfig(max_step_translation_m=0.005, relocalize=False)  # steps are 1.5 cm
+    cfg = OdometryParams(max_step_translation_m=0.005, relocalize=False)  # steps are 1.5 cm
     r = rgbd_odometry(depths[:3], CAMERA, config=cfg)
     assert [s.tracked for s in r.status] == [True, False, False]
     assert "exceeds" in r.status[1].reason
@@ -140,3 +140,11 @@ def test_first_frame_invalid_next_one_is_the_origin(synth):
     assert r.status[1].method == "first"
     np.testing.assert_allclose(r.poses[1], np.eye(4))
     assert absolute_trajectory_error(r.poses[1:], gt[:4], align=False).rmse_m < 0.01
+
+
+def test_the_old_name_odometry_config_warns_and_is_odometry_params():
+    import afford.geometry.register as register
+
+    with pytest.deprecated_call(match="OdometryParams"):
+        old = register.OdometryConfig
+    assert old is OdometryParams
