@@ -310,7 +310,8 @@ def run_extract(
     startup_s : float, optional
         Seconds the calling process spent before this call (interpreter start, imports); the
         command line passes it so that ``timings_s["total"]`` is what the user waited. It is
-        recorded as ``timings_s["startup"]``.
+        recorded as ``timings_s["startup"]``; ``timings_s["setup"]`` is this call's own time
+        before loading (argument checks, imports) outside ``rules``.
     robot : path or rule set, optional
         A rule file with a robot block (``rules/robots/talos.aff``): every primitive gets
         ``grasp_points``; without ``rules`` its rules are the ones evaluated.
@@ -389,7 +390,8 @@ def run_extract(
         if ruleset is None:
             ruleset, rules_path = robot_rules, getattr(robot_rules, "path", None)
 
-    timings: dict[str, float] = {}
+    # Checks, the parameter classes' imports and the rule engine's: what no stage below counts.
+    timings: dict[str, float] = {"setup": time.perf_counter() - t_start - t_rules_load}
     report("load", 0.0)
     t0 = time.perf_counter()
     if isinstance(scene, (str, os.PathLike)):

@@ -5,7 +5,8 @@ recorded Kinect-class frame takes at most 1 s wall (goal 0.2 s) on a 2-core mach
 included. For each frame in ``../shared/scenes`` (skipped when absent) this runs that command
 in a fresh process and prints one JSON line: ``wall_s`` (what the user waits), ``cpu_s`` (user
 + system time of the child, steadier than the wall on a loaded machine), the ``timings_s``
-breakdown the command reports and the primitives found. ``afford --version`` is timed first
+breakdown the command reports, ``unaccounted_s`` (the wall time outside ``timings_s["total"]``:
+process exit, the JSON text, the pipe) and the primitives found. ``afford --version`` is timed first
 as the floor (interpreter start-up and the CLI import).
 
 ``--afford A,B`` times several installations interleaved (each frame by each in turn), for a
@@ -60,6 +61,8 @@ def run_frame(afford: str, frame: Path, rules: Path, path: str | None = None) ->
         return row
     doc = json.loads(proc.stdout)
     row["timings_s"] = {k: round(float(v), 3) for k, v in doc.get("timings_s", {}).items()}
+    if "total" in row["timings_s"]:  # what timings_s does not account for (exit, JSON text)
+        row["unaccounted_s"] = round(wall - row["timings_s"]["total"], 3)
     kinds = [p.get("type", p.get("shape")) for p in doc.get("primitives", [])]
     row["primitives"] = {k: kinds.count(k) for k in sorted(set(map(str, kinds)))}
     row["hypotheses"] = len(doc.get("hypotheses", []))

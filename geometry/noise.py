@@ -12,7 +12,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
-from scipy.spatial import cKDTree
 
 from ._types import row_dot
 
@@ -60,6 +59,8 @@ def nearest_sensor_distance(points: np.ndarray, sensors: np.ndarray) -> np.ndarr
     if not len(points):
         return np.zeros(0)
     if len(sensors) > 16:
+        from scipy.spatial import cKDTree  # imported when used: ~0.3 s of a fresh process
+
         return cKDTree(sensors).query(points, workers=-1)[0]
     best = np.full(len(points), np.inf)
     for c in sensors:

@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import gc
 import json
 import sys
+import time
 from collections import Counter
 from collections.abc import Sequence
 from typing import Any
@@ -228,6 +230,17 @@ def format_summary(result: Any, *, max_rows: int = 30) -> str:
     return "\n".join(lines)
 
 
+def _add_output_time(timings: dict[str, float], doc: dict[str, Any], seconds: float) -> None:
+    """Record the seconds spent writing labels, segments and figures and building the JSON as
+    ``timings_s["output"]`` (in the result and its document) and add them to ``total``, so that
+    ``total`` is what the user waited up to the JSON text itself."""
+    total = timings.pop("total", 0.0) + seconds
+    timings.update(output=seconds, total=total)
+    doc_timings = doc["timings_s"]
+    doc_timings.pop("total", None)
+    doc_timings.update(output=round(seconds, 6), total=round(total, 6))
+
+
 def run(args: argparse.Namespace) -> int:
     """``afford extract``."""
     from afford.extract import run_extract
@@ -284,6 +297,7 @@ def run(args: argparse.Namespace) -> int:
                 reach_map=args.map,
                 robot_base=args.base,
             )
+            t_output = time.perf_counter()
             if labels_out is not None:
                 save_npy(labels_out, result.labels)
             segments = result.extraction.segments
@@ -317,6 +331,7 @@ def run(args: argparse.Namespace) -> int:
                 )
                 progress("figure", 1.0)
             doc = result.to_json()
+            _add_output_time(result.timings_s, doc, time.perf_counter() - t_output)
             text = json.dumps(doc, indent=2, allow_nan=False) + "\n"
             if json_out is not None:
                 json_out.write_text(text)
@@ -333,4 +348,9 @@ def run(args: argparse.Namespace) -> int:
         print(format_summary(result))
         if note is not None:
             print(note)
+    # The command is done and its process about to end: keep the interpreter's exit from
+    # traversing every object left (numpy's, scipy's, pydantic's): 0.13-0.2 s of a grid
+    # extraction's wall time, after timings_s["total"]. Reference counting still frees what
+    # is dropped; only cycles made before this point stay uncollected (nothing when it exits).
+    gc.freeze()
     return 0

@@ -1,15 +1,22 @@
-"""LZF decompression in pure Python (the codec of PCD ``DATA binary_compressed``).
+"""LZF decompression (the codec of PCD ``DATA binary_compressed``).
 
-PCL compresses with liblzf; the Python binding ``python-lzf`` ships no wheels, so this module
-decodes the format itself. The stream is a sequence of tokens, each led by a control byte ``c``:
+PCL compresses with liblzf. :func:`lzf_decompress` decodes with liblzf's own decoder as the
+``imagecodecs`` wheel ships it (~15 ms for a 640x480 frame); a stream it refuses, or a machine
+without it, is decoded by this module's token-by-token reference decoder in pure Python
+(0.3-0.6 s per frame), whose error says where the stream broke. Both follow ``lzf_d.c`` [1]_
+and give the same bytes for every valid stream (``tests/geometry/io/test_lzf.py`` checks
+both). The stream is a sequence of tokens, each led by a control byte ``c``:
 
 * ``c < 32``: a literal run of ``c + 1`` bytes follows;
 * otherwise a back reference: length ``(c >> 5) + 2`` (when ``c >> 5 == 7`` one more byte is added
   to the length), offset ``((c & 0x1f) << 8) + next_byte + 1`` bytes back from the output end.
 
-Literal runs and non-overlapping back references are copied as slices; an overlapping reference
-(offset shorter than the length: a repeated byte or pattern) is expanded by repeating its period,
-so no byte is copied one at a time.
+The reference decoder copies literal runs and non-overlapping back references as slices; an
+overlapping reference (offset shorter than the length: a repeated byte or pattern) is expanded by
+repeating its period, so no byte is copied one at a time. No numpy formulation beat it: the
+token boundaries form one sequential chain (a walk started mid-stream joins it within 512 bytes
+only half the time), and byte-level pointer jumping over the back references needs ~19 passes
+over ~5 MB on a PCD frame (chains of copies of copies run deeper than 2^18), 1.2-1.6 s.
 
 References
 ----------
@@ -20,7 +27,7 @@ from __future__ import annotations
 
 from afford.errors import AffordError
 
-__all__ = ["MAX_RATIO", "LZFError", "lzf_decompress"]
+__all__ = ["MAX_RATIO", "LZFError", "lzf_decompress", "lzf_decompress_reference"]
 
 MAX_RATIO = 88
 """Largest expansion of an LZF stream: a 3-byte back reference yields at most 264 bytes."""
@@ -55,6 +62,36 @@ def lzf_decompress(data: bytes | bytearray | memoryview, expected_size: int) -> 
     src = bytes(data)
     n_in = len(src)
     if not 0 <= expected_size <= MAX_RATIO * n_in:  # refused before allocating the output
+        raise LZFError(
+            f"{n_in} compressed bytes cannot expand to {expected_size} (LZF expands at most "
+            f"{MAX_RATIO}x)"
+        )
+    decode = _liblzf_decode()
+    if decode is not None and expected_size > 0:
+        try:
+            out = decode(src, out=expected_size)
+        except Exception:  # any refusal (LzfError, ...): the reference decoder says where
+            out = None
+        if out is not None and len(out) == expected_size:
+            return bytearray(out)
+    return lzf_decompress_reference(src, expected_size)
+
+
+def _liblzf_decode():
+    """imagecodecs' ``lzf_decode`` (liblzf compiled), or None when imagecodecs is missing."""
+    try:
+        from imagecodecs import lzf_decode
+    except ImportError:
+        return None
+    return lzf_decode
+
+
+def lzf_decompress_reference(data: bytes | bytearray | memoryview, expected_size: int) -> bytearray:
+    """:func:`lzf_decompress` token by token in pure Python, liblzf's ``lzf_decompress``
+    transcribed; raises :class:`LZFError` saying where a corrupt stream broke."""
+    src = bytes(data)
+    n_in = len(src)
+    if not 0 <= expected_size <= MAX_RATIO * n_in:
         raise LZFError(
             f"{n_in} compressed bytes cannot expand to {expected_size} (LZF expands at most "
             f"{MAX_RATIO}x)"

@@ -97,15 +97,15 @@ def assign_pixels(
     for k, (shape, params, cmask) in enumerate(surfaces):
         pix = cell_pixels[dilate_cells(cmask, cell_shape)].ravel()
         pix = pix[valid[pix]]
-        d = np.abs(ransac.distance(shape, params, points[pix])) / eps_m[pix]
+        pts = points[pix]  # gathered once per surface: the copies cost more than the maths
+        d = np.abs(ransac.distance(shape, params, pts)) / eps_m[pix]
+        b = best[pix]
         if normals is not None and cos_min is not None:
-            near = d <= best[pix]
-            pix, d = pix[near], d[near]
-            c = np.abs(
-                np.einsum("ij,ij->i", normals[pix], _surface_normals(shape, params, points[pix]))
-            )
+            near = d <= b
+            pix, d, b, pts = pix[near], d[near], b[near], pts[near]
+            c = np.abs(np.einsum("ij,ij->i", normals[pix], _surface_normals(shape, params, pts)))
             d = np.where(c < cos_min[pix], np.inf, d)  # NaN normals compare False: kept
-        better = d <= best[pix]
+        better = d <= b
         pix = pix[better]
         best[pix] = d[better]
         label[pix] = k
