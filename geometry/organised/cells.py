@@ -105,7 +105,9 @@ def cell_planes(
     idx = np.arange(h * w).reshape(h, w)[: hc * cell_px, : wc * cell_px]
     pixels = idx.reshape(hc, cell_px, wc, cell_px).transpose(0, 2, 1, 3).reshape(hc * wc, -1)
     ok = valid[pixels]
-    p = np.where(ok[:, :, None], points[pixels] - origin, 0.0)  # about the sensor: stable sums
+    p = np.where(
+        ok[:, :, None], np.take(points, pixels, axis=0) - origin, 0.0
+    )  # about the sensor: stable sums
     count = ok.sum(axis=1).astype(np.float64)
     total = p.sum(axis=1)
     outer = np.einsum("cki,ckj->cij", p, p)

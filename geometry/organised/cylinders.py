@@ -133,7 +133,7 @@ def grow_cylinder(
         pix = cell_pixels[ring]
         ok = valid[pix]
         d = np.full(pix.shape, np.inf)
-        d[ok] = _surface_distance(params, points[pix[ok]]) / eps_m[pix[ok]]
+        d[ok] = _surface_distance(params, np.take(points, pix[ok], axis=0)) / eps_m[pix[ok]]
         n_ok = ok.sum(axis=1)
         share = (d <= 1.0).sum(axis=1) / np.maximum(n_ok, 1)
         add = ring[(share >= min_share) & (n_ok >= 0.25 * pix.shape[1])]

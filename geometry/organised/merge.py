@@ -44,7 +44,11 @@ def merge_planes(
     def share(params: dict, idx: np.ndarray) -> float:
         if not len(idx):
             return 0.0
-        return float(np.mean(np.abs(ransac.distance("plane", params, points[idx])) <= eps_m[idx]))
+        return float(
+            np.mean(
+                np.abs(ransac.distance("plane", params, np.take(points, idx, axis=0))) <= eps_m[idx]
+            )
+        )
 
     reach = []
     for f in fits:

@@ -213,8 +213,8 @@ def extract_organised(
                                         cells.shape)  # fmt: skip
                 pix = cells.pixels[f.cells].ravel()
                 pix = pix[valid[pix]]
-                on = _surface_distance(f.params, points[pix]) <= eps_px[pix]
-                _refit(f, points[pix[on]])
+                on = _surface_distance(f.params, np.take(points, pix, axis=0)) <= eps_px[pix]
+                _refit(f, np.take(points, pix[on], axis=0))
             fits.append(f)
     in_cylinder = np.zeros(len(cells.count), dtype=bool)
     for f in fits:
@@ -257,7 +257,7 @@ def extract_organised(
         surfaces = [(f.shape, f.params, f.cells) for f in fits]
         label = assign_pixels(points, valid, eps_px, cells.pixels, cells.shape, surfaces, **tol)
         for f, idx in zip(fits, members_of(label, len(fits)), strict=True):
-            _refit(f, points[idx])
+            _refit(f, np.take(points, idx, axis=0))
     fits, label = merge_planes(
         fits, label, points, eps_px, cells.shape, gap_cells=grid.merge_gap_cells,
         angle_deg=grid.plane_angle_deg,
@@ -266,7 +266,7 @@ def extract_organised(
     label = assign_pixels(points, valid, eps_px, cells.pixels, cells.shape, surfaces, **tol)
     for f, idx in zip(fits, members_of(label, len(fits)), strict=True):
         if f.shape == "plane":
-            _refit(f, points[idx])
+            _refit(f, np.take(points, idx, axis=0))
     counts = np.bincount(label[label >= 0], minlength=len(fits))
     min_px = [grid.min_plane_px if f.shape == "plane" else grid.min_cylinder_px for f in fits]
     keep = [k for k in np.argsort(-counts, kind="stable").tolist() if counts[k] >= min_px[k]]
@@ -277,7 +277,7 @@ def extract_organised(
     stage("pixels")
 
     valid_idx = np.flatnonzero(valid)
-    raw = points[valid_idx]
+    raw = np.take(points, valid_idx, axis=0)
     raw_label = label[valid_idx].astype(np.int32)
     if grid.thin_pass and params.thin_pass:
         fits, raw_label = _thin_cylinders(fits, raw, raw_label, origin, params, seed)
@@ -293,7 +293,7 @@ def extract_organised(
             k,
             f.shape,
             f.params,
-            raw[f.raw],
+            np.take(raw, f.raw, axis=0),
             up=up,
             cams=cams,
             floor=h0,
