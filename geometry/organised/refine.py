@@ -118,6 +118,9 @@ def assign_pixels(
 
 def members_of(label: np.ndarray, n: int) -> list[np.ndarray]:
     """Indices of the entries of ``label`` equal to 0, 1, ..., n-1 (one sort, not n scans)."""
+    if n < 2**15 and (not label.size or -(2**15) <= label.min() <= label.max() < 2**15):
+        # numpy radix-sorts 16-bit keys: 3x faster, the same stable order
+        label = label.astype(np.int16)
     order = np.argsort(label, kind="stable")
     bounds = np.searchsorted(label[order], np.arange(n + 1))
     return [order[bounds[k] : bounds[k + 1]] for k in range(n)]
