@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import atexit
 import contextlib
 import gc
 import json
@@ -348,9 +349,19 @@ def run(args: argparse.Namespace) -> int:
         print(format_summary(result))
         if note is not None:
             print(note)
-    # The command is done and its process about to end: keep the interpreter's exit from
-    # traversing every object left (numpy's, scipy's, pydantic's): 0.13-0.2 s of a grid
-    # extraction's wall time, after timings_s["total"]. Reference counting still frees what
-    # is dropped; only cycles made before this point stay uncollected (nothing when it exits).
-    gc.freeze()
+    _freeze_at_exit()
     return 0
+
+
+def _freeze_at_exit() -> None:
+    """Keep the interpreter's exit from traversing every object left (numpy's, scipy's,
+    pydantic's): 0.13-0.2 s of a grid extraction's wall time, after ``timings_s["total"]``.
+    `gc.freeze` runs at exit (`atexit`), not now, so a program that calls the command in its
+    own process (tests, a planner) keeps collecting its cycles as before."""
+    global _FREEZE_REGISTERED
+    if not _FREEZE_REGISTERED:
+        atexit.register(gc.freeze)
+        _FREEZE_REGISTERED = True
+
+
+_FREEZE_REGISTERED = False
