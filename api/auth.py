@@ -40,13 +40,14 @@ def _check(request: Request, *, write: bool) -> None:
         raise Problem(403, "Forbidden", "the bearer token is not this server's token")
 
 
-def require_read(request: Request) -> None:
-    """Dependency of every read route."""
+async def require_read(request: Request) -> None:
+    """Dependency of every read route (``async``: it only reads memory, so FastAPI runs it on
+    the event loop instead of handing it to its thread pool)."""
     _check(request, write=False)
 
 
-def require_write(request: Request) -> None:
-    """Dependency of every write route."""
+async def require_write(request: Request) -> None:
+    """Dependency of every write route (``async``, as `require_read`)."""
     _check(request, write=True)
 
 

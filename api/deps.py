@@ -29,7 +29,8 @@ class Service:
     schema_revision: str
 
 
-def get_service(request: Request) -> Service:
+async def get_service(request: Request) -> Service:
+    """The app's `Service` (``async``: no I/O, so no thread-pool hop per request)."""
     return request.app.state.service
 
 
@@ -42,7 +43,7 @@ class Page:
     limit: int
 
 
-def page(
+async def page(
     cursor: Annotated[
         str | None, Query(max_length=200, description="the 'next' of the previous page")
     ] = None,
