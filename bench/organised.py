@@ -30,22 +30,14 @@ from __future__ import annotations
 
 import argparse
 import json
-import resource
-import subprocess
 import sys
 import tempfile
-import time
 from collections import Counter
 from pathlib import Path
 
 import numpy as np
+from frame_speed import FRAMES, ROOT, SCENES, timed  # bench/ is on sys.path when run
 
-ROOT = Path(__file__).resolve().parents[1]
-SCENES = ROOT.parent / "shared" / "scenes"
-FRAMES = (
-    "pcl_office1", "cape_tunnel", "pcl_table_scene_mug", "mosd_learn0", "mosd_learn33",
-    "mosd_test24", "mosd_test55", "pcl_milk_cartoon_clorox", "pcl_region_growing_rgb",
-)  # fmt: skip
 TUNE = {"mosd_learn0", "mosd_learn33", "pcl_office1"}
 AFFORD = str(ROOT / ".venv" / "bin" / "afford")
 
@@ -55,12 +47,7 @@ def run_path(frame: Path, path: str, tmp: Path) -> dict:
     out, lab = tmp / f"{frame.name}-{path}.json", tmp / f"{frame.name}-{path}.npy"
     cmd = [AFFORD, "extract", str(frame), "--rules", "rules/whole_body.aff", "--json", str(out),
            "--labels", str(lab), "--path", path, "-q"]  # fmt: skip
-    before = resource.getrusage(resource.RUSAGE_CHILDREN)
-    t0 = time.perf_counter()
-    proc = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT)
-    wall = time.perf_counter() - t0
-    after = resource.getrusage(resource.RUSAGE_CHILDREN)
-    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    wall, cpu, proc = timed(cmd)
     if proc.returncode != 0:
         return {"error": proc.stderr[-400:]}
     return {"cpu_s": cpu, "wall_s": wall, "doc": json.loads(out.read_text()),
