@@ -251,13 +251,8 @@ def _decomposition(scene: Scene, params: ExtractParams | None, segments) -> Call
         except ValueError as exc:
             where = scene.source.get("path") if scene.source else None
             raise AffordError(f"{where}: {exc}" if where else str(exc)) from None
-        if chosen == "grid":
-            from afford.geometry.decompose.params import ExtractParams
-
-            fixed = params or ExtractParams()
-            return lambda scene, *, params, seed, segments, progress: extract_organised(
-                scene, params=params or fixed, seed=seed, progress=progress
-            )
+        if chosen == "grid":  # segments is None here: the grid path takes none
+            return lambda scene, *, segments, **kw: extract_organised(scene, **kw)
     from afford.geometry.decompose import extract_primitives
 
     return extract_primitives

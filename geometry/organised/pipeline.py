@@ -101,7 +101,7 @@ def _refit(fit: _Fit, pts: np.ndarray) -> None:
 def extract_organised(
     scene: Scene,
     *,
-    params,
+    params=None,
     grid: GridParams | None = None,
     seed: int = 0,
     progress=None,
@@ -112,9 +112,10 @@ def extract_organised(
     ----------
     scene : Scene
         One organised frame (:func:`~afford.geometry.organised.grid_shape` is not None).
-    params : ExtractParams
-        The points path's parameters; ``sensor``, ``eps_min_m``/``eps_max_m``,
-        ``radius_range_m``, ``min_arc_deg`` and ``attachment`` apply here too.
+    params : ExtractParams, optional
+        The points path's parameters (its defaults when omitted, as in `extract_primitives`);
+        ``sensor``, ``eps_min_m``/``eps_max_m``, ``radius_range_m``, ``min_arc_deg`` and
+        ``attachment`` apply here too.
     grid : GridParams, optional
         The image-grid tuning; defaults tuned on mosd_learn0/learn33 and pcl_office1.
     seed : int
@@ -144,8 +145,9 @@ def extract_organised(
     (rails, legs a few pixels across) are not found, which the comparison bench
     (``bench/organised.py``) measures.
     """
-    from ..decompose.params import Extraction
+    from ..decompose.params import Extraction, ExtractParams
 
+    params = params or ExtractParams()
     grid = grid or GridParams()
     notify = progress or (lambda stage, frac: None)
     timings: dict[str, float] = {}
