@@ -21,6 +21,7 @@ from fastapi_offline import FastAPIOffline
 from . import problems
 from .deps import Service
 from .errors import ServiceConfigError
+from .fast_read import FastRead
 from .jobs import JobRunner
 from .routers import (
     health,
@@ -110,6 +111,7 @@ def create_app(settings: Settings) -> FastAPI:
     )
     app.state.settings = settings
     problems.install(app)
+    app.add_middleware(FastRead)  # the hot list of hypotheses below the framework
     for module in (health, scenes, jobs, hypotheses, validations, oacs, rulesets, ontology):
         app.include_router(module.router, prefix="/v1")
     app.include_router(viewer.router)  # GET /: the viewer page

@@ -1,0 +1,133 @@
+"""The hot read, ``GET /v1/scenes/{id}/hypotheses``, answered below FastAPI when it plainly can be.
+
+A robot polls this route; FastAPI's dependency solving and query validation cost it more server
+CPU than the database (bench/serve.py; docs/performance.md, 2026-12-17 session 6). This ASGI
+middleware answers the requests whose every part it can check in a few string tests — a
+well-formed path id, the bearer token (or ``--public-read``), only the parameters ``cursor``,
+``limit``, ``affordance``, ``min_confidence``, ``state``, ``shape``, each once, with a value in
+the strict form below, and a non-empty page — with the same query and the same bytes as the
+route. Everything else (``class``, ``near``/``radius``, a missing or wrong token, a value in any
+other spelling, an unknown scene, an empty page) falls through to the FastAPI route, which stays
+the documented contract (OpenAPI, RFC 9457 problems naming the field): the fast path only takes
+requests the route would answer 200, and answers them as the route does.
+
+On SQLite the page is read on the event loop (a read of 100 rows in WAL mode does not wait on
+writers and costs less than the hop to a worker thread); on PostgreSQL, whose reads wait on the
+network, in the thread pool.
+"""
+
+from __future__ import annotations
+
+import hmac
+import re
+from typing import Any
+from urllib.parse import parse_qsl
+
+from anyio import to_thread
+
+from .storage import repo
+
+_PATH = re.compile(r"/v1/scenes/([1-9][0-9]{0,9})/hypotheses")
+_LIMIT = re.compile(r"[1-9][0-9]{0,3}")
+_CONFIDENCE = re.compile(r"[01](?:\.[0-9]{1,17})?")
+_STATES = frozenset({"hypothesis", "validated", "refuted"})
+_SHAPES = frozenset({"plane", "cylinder", "sphere"})
+_MAX_ID = 2**31 - 1
+_HEADERS = [(b"content-type", b"application/json")]
+
+
+def _query(raw: bytes) -> dict[str, Any] | None:
+    """The page's arguments from the query string, or None for anything not plainly valid."""
+    out: dict[str, Any] = {"after": None, "limit": 100}
+    if not raw:
+        return out
+    try:
+        pairs = parse_qsl(raw.decode("latin-1"), keep_blank_values=True)
+    except ValueError:
+        return None
+    seen: set[str] = set()
+    for name, value in pairs:
+        if name in seen or not value:
+            return None
+        seen.add(name)
+        if name == "limit":
+            if not _LIMIT.fullmatch(value) or int(value) > 1000:
+                return None
+            out["limit"] = int(value)
+        elif name == "cursor":
+            if len(value) > 200:
+                return None
+            try:
+                out["after"] = repo.decode_cursor(value)
+            except ValueError:
+                return None
+        elif name == "affordance":
+            if len(value) > 64:
+                return None
+            out["affordance"] = value
+        elif name == "min_confidence":
+            if not _CONFIDENCE.fullmatch(value) or float(value) > 1.0:
+                return None
+            out["min_confidence"] = float(value)
+        elif name == "state" and value in _STATES:
+            out["state"] = value
+        elif name == "shape" and value in _SHAPES:
+            out["shape"] = value
+        else:  # class, near, radius, anything unknown or misspelt: the route's
+            return None
+    return out
+
+
+def _authorised(scope: dict[str, Any], settings: Any) -> bool:
+    if settings.public_read:
+        return True
+    if settings.token is None:
+        return False
+    for name, value in scope["headers"]:
+        if name == b"authorization":
+            scheme, _, token = value.decode("latin-1").partition(" ")
+            return scheme.lower() == "bearer" and hmac.compare_digest(
+                token.strip().encode(), settings.token.encode()
+            )
+    return False
+
+
+def _page(service: Any, scene_id: int, args: dict[str, Any]) -> bytes | None:
+    after, limit = args.pop("after"), args.pop("limit")
+    filt = repo.HypothesisFilter(**args)
+    with service.db.read_rows() as c:
+        items, nxt = repo.list_hypotheses(c, scene_id, filt, after=after, limit=limit)
+    if not items:  # an unknown scene (404) or an empty page: the route decides
+        return None
+    tail = "null" if nxt is None else f'"{nxt}"'
+    return f'{{"items":[{",".join(items)}],"next":{tail}}}'.encode()
+
+
+class FastRead:
+    """ASGI middleware: the plainly valid lists of hypotheses, answered without the framework."""
+
+    def __init__(self, app: Any) -> None:
+        self.app = app
+
+    async def __call__(self, scope: dict[str, Any], receive: Any, send: Any) -> None:
+        if scope["type"] == "http" and scope["method"] == "GET":
+            m = _PATH.fullmatch(scope["path"])
+            if m is not None and int(m[1]) <= _MAX_ID:
+                body = await self._answer(scope, int(m[1]))
+                if body is not None:
+                    headers = [(b"content-length", str(len(body)).encode()), *_HEADERS]
+                    await send({"type": "http.response.start", "status": 200, "headers": headers})
+                    await send({"type": "http.response.body", "body": body})
+                    return
+        await self.app(scope, receive, send)
+
+    async def _answer(self, scope: dict[str, Any], scene_id: int) -> bytes | None:
+        service = getattr(scope["app"].state, "service", None)
+        if service is None or not _authorised(scope, service.settings):
+            return None
+        args = _query(scope["query_string"])
+        if args is None:
+            return None
+        if service.db.dialect == "sqlite":
+            return _page(service, scene_id, args)
+        return await to_thread.run_sync(_page, service, scene_id, args)
