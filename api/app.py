@@ -69,19 +69,29 @@ def _remove_orphans(db: Database, scenes_dir: Path) -> None:
             shutil.rmtree(entry, ignore_errors=True) if entry.is_dir() else entry.unlink()
 
 
-def open_service(settings: Settings) -> Service:
-    """Database upgraded, folders cleaned, rule sets seeded: everything but the worker."""
-    scenes_dir, tmp_dir = _prepare_data(settings.data_dir)
+def open_service(settings: Settings, *, primary: bool = True) -> Service:
+    """Database upgraded, folders cleaned, rule sets seeded: everything but the worker.
+
+    ``primary=False`` opens the service of one of ``afford serve --workers N``'s processes,
+    after the parent opened the primary one: the same database, folders and rule sets, but no
+    schema upgrade, no clean-up of the upload folder (a sibling may be receiving into it), no
+    seeding and no job runner (the parent runs the jobs).
+    """
+    if primary:
+        scenes_dir, tmp_dir = _prepare_data(settings.data_dir)
+    else:
+        scenes_dir, tmp_dir = settings.data_dir / "scenes", settings.data_dir / "tmp"
     db = Database(settings.db_url, sqlite_synchronous=settings.sqlite_synchronous)
     try:
-        revision = db.upgrade()
-        _remove_orphans(db, scenes_dir)
+        revision = db.upgrade() if primary else db.revision()
         rules = RuleRegistry(settings.rules)
-        rules.seed(db)
+        if primary:
+            _remove_orphans(db, scenes_dir)
+        rules.seed(db, store=primary)
     except BaseException:
         db.dispose()
         raise
-    runner = JobRunner(db, rules, scenes_dir) if settings.run_jobs else None
+    runner = JobRunner(db, rules, scenes_dir) if settings.run_jobs and primary else None
     return Service(settings, db, rules, runner, scenes_dir, tmp_dir, revision)
 
 

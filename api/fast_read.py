@@ -34,6 +34,7 @@ _STATES = frozenset({"hypothesis", "validated", "refuted"})
 _SHAPES = frozenset({"plane", "cylinder", "sphere"})
 _MAX_ID = 2**31 - 1
 _HEADERS = [(b"content-type", b"application/json")]
+INLINE = frozenset({"sqlite"})  # the databases read on the event loop (the others: thread pool)
 
 
 def _query(raw: bytes) -> dict[str, Any] | None:
@@ -128,6 +129,6 @@ class FastRead:
         args = _query(scope["query_string"])
         if args is None:
             return None
-        if service.db.dialect == "sqlite":
+        if service.db.dialect in INLINE:
             return _page(service, scene_id, args)
         return await to_thread.run_sync(_page, service, scene_id, args)

@@ -77,8 +77,12 @@ class RuleRegistry:
             d, file=d.file[len(base) :] if d.file.startswith(base) else d.file
         )
 
-    def seed(self, db: Database) -> None:
-        """Load the seed files; a rule set replaced over HTTP keeps the database's version."""
+    def seed(self, db: Database, *, store: bool = True) -> None:
+        """Load the seed files; a rule set replaced over HTTP keeps the database's version.
+
+        ``store=False`` (a worker of ``afford serve --workers N``, whose parent stored them)
+        only checks them and picks the default rule set.
+        """
         with_affordances: list[str] = []
         for path in self.seeds:
             name = path.stem
@@ -91,6 +95,8 @@ class RuleRegistry:
                 raise ServiceConfigError(f"{path}: the rule file has errors:\n{shown}")
             if ruleset.affordances:
                 with_affordances.append(name)
+            if not store:
+                continue
             with db.write() as s:
                 row = s.get(Ruleset, name)
                 if row is None:

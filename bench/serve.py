@@ -20,7 +20,7 @@ over the requests) is the figure that does not depend on how busy the machine is
 ``client_cpu_ms_per_request`` is this process's.
 
 Run: ``.venv/bin/python bench/serve.py [--db URL] [--clients 4] [--requests 3000]
-[--serve-args "--synchronous normal"]``.
+[--serve-args "--sqlite-synchronous normal"] [--workers 2]``.
 """
 
 from __future__ import annotations
@@ -54,9 +54,20 @@ Request = Callable[[int], tuple[str, str, bytes | None]]
 
 
 def cpu_seconds(pid: int) -> float:
-    """User + system CPU time of process ``pid`` (Linux /proc), seconds."""
-    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+    """User + system CPU time of process ``pid`` and its live descendants (Linux /proc), seconds:
+    with ``--workers N`` the server is a parent and N worker processes."""
+    total = 0.0
+    todo = [pid]
+    while todo:
+        p = todo.pop()
+        try:
+            fields = Path(f"/proc/{p}/stat").read_text().rsplit(")", 1)[1].split()
+            kids = Path(f"/proc/{p}/task/{p}/children").read_text().split()
+        except OSError:  # it exited between the two reads
+            continue
+        total += (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+        todo += [int(k) for k in kids]
+    return total
 
 
 def run(
@@ -149,6 +160,7 @@ def main() -> None:
     ap.add_argument("--seconds", type=float, default=20.0, help="per measurement (at most)")
     ap.add_argument("--primitives", type=int, default=500)
     ap.add_argument("--serve-args", default="", help="extra options of afford serve")
+    ap.add_argument("--workers", type=int, default=1, help="afford serve --workers N")
     ap.add_argument("--label", default="", help="copied into every line (e.g. before/after)")
     ap.add_argument(
         "--only",
@@ -161,9 +173,10 @@ def main() -> None:
     with tempfile.TemporaryDirectory(prefix="afford-bench-") as tmp:
         db_url = args.db or f"sqlite:///{tmp}/bench.db"
         scene = seed_database(db_url, args.primitives)
-        server = LiveServer(
-            db_url, Path(tmp) / "data", extra=tuple(shlex.split(args.serve_args))
-        ).start()
+        extra = tuple(shlex.split(args.serve_args))
+        if args.workers != 1:
+            extra += ("--workers", str(args.workers))
+        server = LiveServer(db_url, Path(tmp) / "data", extra=extra).start()
         try:
             conn = http.client.HTTPConnection("127.0.0.1", server.port, timeout=30)
             conn.request("GET", f"/v1/scenes/{scene}/hypotheses?limit=1000", headers=AUTH)
@@ -171,7 +184,8 @@ def main() -> None:
             conn.close()
             print(json.dumps({"bench": "serve.setup", "primitives": args.primitives,
                               "hypotheses": len(ids), "db": db_url.split(":")[0],
-                              "serve_args": args.serve_args, "label": args.label}))  # fmt: skip
+                              "serve_args": args.serve_args, "workers": args.workers,
+                              "label": args.label}))  # fmt: skip
             path = f"/v1/scenes/{scene}/hypotheses"
             common = {
                 "clients": args.clients,

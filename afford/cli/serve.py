@@ -73,6 +73,14 @@ def register(subparsers: Any) -> None:
         help="SQLite commits: full survives a power loss, normal only a kill of the server "
         "(faster updates; docs/service.md)",
     )
+    p.add_argument(
+        "--workers",
+        metavar="N",
+        type=positive_int,
+        default=1,
+        help="server processes on the one port (the parent runs the extraction jobs); more "
+        "than one uses more cores for reads and updates, and more memory (docs/service.md)",
+    )
     p.set_defaults(func=run)
 
 
@@ -120,14 +128,29 @@ def run(args: argparse.Namespace) -> int:
         sqlite_synchronous=args.sqlite_synchronous,
     )
     service = open_service(settings)  # a bad --db, --rules or --data: one line, exit 2
-    app = create_app(settings)
-    app.state.preopened = service
-    uvicorn.run(
-        app,
-        host=args.host,
-        port=args.port,
-        access_log=args.access_log,
-        http=args.http,
-        loop=args.loop,
-    )
+    common: dict[str, Any] = {
+        "host": args.host,
+        "port": args.port,
+        "access_log": args.access_log,
+        "http": args.http,
+        "loop": args.loop,
+    }
+    if args.workers == 1:
+        app = create_app(settings)
+        app.state.preopened = service
+        uvicorn.run(app, **common)
+        return 0
+    from afford.api.workers import ENV, settings_env
+
+    os.environ[ENV] = settings_env(settings)  # the workers' settings, token included
+    if service.runner is not None:
+        service.runner.start()  # jobs left running are queued again before any worker starts
+    try:
+        uvicorn.run(
+            "afford.api.workers:create_worker_app", factory=True, workers=args.workers, **common
+        )
+    finally:
+        if service.runner is not None:
+            service.runner.stop()
+        service.db.dispose()
     return 0

@@ -6,9 +6,10 @@ from typing import Annotated, Any
 
 from fastapi import APIRouter, Path, Request, Response
 from sqlalchemy import select
+from starlette.concurrency import run_in_threadpool
 
 from ..auth import Reader, Writer
-from ..deps import ServiceDep
+from ..deps import Service, ServiceDep
 from ..problems import PROBLEM_RESPONSES, Problem, not_found
 from ..rules import NAME_RE, Compiled, sha256
 from ..schemas import Diagnostic, RulesetList, RulesetOut
@@ -70,6 +71,24 @@ def get_ruleset(name: Name, service: ServiceDep, _: Reader) -> Response:
     )
 
 
+def _store(service: Service, name: str, text: str) -> tuple[Ruleset, bool]:
+    """Write rule set ``name`` (a new version if its text changed): (the row, whether new)."""
+    with service.db.write() as s:
+        row = s.get(Ruleset, name)
+        created = row is None
+        if row is None:
+            row = Ruleset(name=name, version=1, text=text, sha256=sha256(text), source="api")
+            s.add(row)
+        elif row.text != text:
+            row.text, row.sha256, row.source = text, sha256(text), "api"
+            row.version += 1
+            row.updated_at = utcnow()
+        s.flush()
+        if row.updated_at is None:
+            row.updated_at = utcnow()
+    return row, created
+
+
 @router.put(
     "/{name}",
     response_model=RulesetOut,
@@ -109,20 +128,9 @@ async def put_ruleset(
         raise Problem(
             422, "Invalid rule set", f"{name}.aff: the default rule set needs affordances"
         )
-    with service.db.write() as s:
-        row = s.get(Ruleset, name)
-        created = row is None
-        if row is None:
-            row = Ruleset(name=name, version=1, text=text, sha256=sha256(text), source="api")
-            s.add(row)
-        elif row.text != text:
-            row.text, row.sha256, row.source = text, sha256(text), "api"
-            row.version += 1
-            row.updated_at = utcnow()
-        s.flush()
-        version = row.version
-        if row.updated_at is None:
-            row.updated_at = utcnow()
+    # in the thread pool: the writer lock may wait for another process (--workers N)
+    row, created = await run_in_threadpool(_store, service, name, text)
+    version = row.version
     compiled = Compiled(name, version, ruleset, tuple(diags), text)
     service.rules.remember(compiled)
     response.status_code = 201 if created else 200

@@ -13,6 +13,7 @@ process but the last commits before an OS crash or power loss may be lost (docs/
 from __future__ import annotations
 
 import contextlib
+import os
 import threading
 from collections.abc import Iterator
 from pathlib import Path
@@ -23,6 +24,11 @@ from sqlalchemy.exc import ArgumentError, NoSuchModuleError
 from sqlalchemy.orm import Session, sessionmaker
 
 from ..errors import ServiceConfigError
+
+try:
+    import fcntl as _fcntl
+except ImportError:  # Windows
+    _fcntl = None  # type: ignore[assignment]
 
 MIGRATIONS = Path(__file__).resolve().parent.parent / "migrations"
 
@@ -70,10 +76,12 @@ class Database:
         self._read = sessionmaker(self.engine, expire_on_commit=False, autoflush=False)
         writer = self.engine.execution_options(afford_write=True)
         self._write = sessionmaker(writer, expire_on_commit=False, autoflush=False)
-        # SQLite has one writer at a time: this process's writers wait here, in FIFO-ish order,
-        # instead of in SQLite's sleeping busy handler (other processes still meet that one)
+        # SQLite has one writer at a time: the writers of every process on this file wait here
+        # (a thread lock, then a file lock), instead of in SQLite's sleeping busy handler
         self._writer: contextlib.AbstractContextManager[object] = (
-            threading.Lock() if backend == "sqlite" else contextlib.nullcontext()
+            WriterLock(Path(str(parsed.database) + ".lock"))
+            if backend == "sqlite"
+            else contextlib.nullcontext()
         )
 
     @contextlib.contextmanager
@@ -133,8 +141,60 @@ class Database:
                 command.upgrade(cfg, "head")
         return str(head)
 
+    def revision(self) -> str:
+        """The schema revision in force (a worker's check that its parent upgraded the schema)."""
+        from alembic.runtime.migration import MigrationContext
+
+        with self.engine.connect() as conn:
+            current = MigrationContext.configure(conn).get_current_revision()
+        if current is None:
+            raise ServiceConfigError("the database has no afford schema (start afford serve)")
+        return str(current)
+
     def dispose(self) -> None:
         self.engine.dispose()
+        if isinstance(self._writer, WriterLock):
+            self._writer.close()
+
+
+class WriterLock:
+    """The SQLite writers of all processes on one database file, one at a time.
+
+    The threads of a process queue on a `threading.Lock`; the holder then takes an exclusive
+    ``flock`` on ``FILE.lock`` next to the database, which the ``afford serve --workers N``
+    processes share (where ``fcntl`` is missing, Windows, only the thread lock). Callers hold it
+    off the event loop (in the thread pool or the job thread): it may wait for another process.
+    """
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+        self._thread = threading.Lock()
+        self._fd: int | None = None
+
+    def __enter__(self) -> WriterLock:
+        self._thread.acquire()
+        try:
+            if _fcntl is not None:
+                if self._fd is None:
+                    self._fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o600)
+                _fcntl.flock(self._fd, _fcntl.LOCK_EX)
+        except BaseException:
+            self._thread.release()
+            raise
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        try:
+            if _fcntl is not None and self._fd is not None:
+                _fcntl.flock(self._fd, _fcntl.LOCK_UN)
+        finally:
+            self._thread.release()
+
+    def close(self) -> None:
+        with self._thread:
+            if self._fd is not None:
+                os.close(self._fd)
+                self._fd = None
 
 
 def _sqlite_events(engine: Engine, synchronous: str) -> None:

@@ -180,8 +180,14 @@ class ClaimedJob:
 
 
 def claim_next_job(s: Session) -> ClaimedJob | None:
-    """Mark the oldest queued job running (in the caller's write transaction)."""
-    job = s.scalar(select(Job).where(Job.state == "queued").order_by(Job.id).limit(1))
+    """Mark the oldest queued job running (in the caller's write transaction).
+
+    Exactly one claimer gets each job, whatever the processes: on SQLite the write transactions
+    are serial (`afford.api.storage.db.WriterLock`, ``BEGIN IMMEDIATE``); on PostgreSQL the row is
+    locked and a concurrent claimer skips it (``FOR UPDATE SKIP LOCKED``) for the next one.
+    """
+    oldest = select(Job).where(Job.state == "queued").order_by(Job.id).limit(1)
+    job = s.scalar(oldest.with_for_update(skip_locked=True))
     if job is None:
         return None
     done = s.execute(

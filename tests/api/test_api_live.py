@@ -192,30 +192,36 @@ def children_of(pid: int) -> list[int]:
     return out
 
 
+@pytest.mark.parametrize("workers", [1, 2])
 def test_sigkill_mid_extraction_leaves_no_worker_and_the_job_runs_after_restart(
-    db_url: str, tmp_path: Path
+    db_url: str, tmp_path: Path, workers: int
 ) -> None:
+    """With ``--workers 2`` the server processes go with their killed parent too, and the job
+    the parent was running is queued again (once) and runs after the restart."""
     from afford.geometry.synthetic import make_scene, save_scene
     from api_helpers import zip_folder
 
     folder = tmp_path / "scene"
     save_scene(make_scene("obstacle", n_views=1, width=320, height=240), folder)
-    live = LiveServer(db_url, tmp_path / "data").start()
+    live = LiveServer(db_url, tmp_path / "data", extra=("--workers", str(workers))).start()
     try:
+        servers = set(children_of(live.proc.pid))  # --workers 2: uvicorn's processes
+        assert len(servers) >= (2 if workers == 2 else 0)
         with httpx2.Client(base_url=live.url, headers=AUTH, timeout=30) as c:
             files = {"file": ("obstacle.zip", zip_folder(folder, prefix="o/"), "application/zip")}
             created = c.post("/v1/scenes", files=files).json()
             deadline = time.monotonic() + 60
-            while not children_of(live.proc.pid) and time.monotonic() < deadline:
+            while not set(children_of(live.proc.pid)) - servers and time.monotonic() < deadline:
                 time.sleep(0.02)
-            workers = children_of(live.proc.pid)
-            assert workers, "the extraction process should have started"
+            assert set(children_of(live.proc.pid)) - servers, "no extraction process started"
+            children = children_of(live.proc.pid)
         live.kill()
-        # it notices within 0.5 s once its start-up (imports) is over: slow on a loaded machine
+        # each notices within 0.5 s once its start-up (imports) is over: slow on a loaded machine
         deadline = time.monotonic() + 60
-        while time.monotonic() < deadline and any(_alive(w) for w in workers):
+        while time.monotonic() < deadline and any(_alive(w) for w in children):
             time.sleep(0.1)
-        assert not any(_alive(w) for w in workers), "the worker outlived its killed server"
+        left = [w for w in children if _alive(w)]
+        assert not left, f"processes {left} outlived their killed server"
 
         live.start()  # same database and data: the interrupted job is queued again
         with httpx2.Client(base_url=live.url, headers=AUTH, timeout=30) as c:
