@@ -32,31 +32,37 @@ ENV = "AFFORD_SERVE_WORKER_SETTINGS"
 
 
 def settings_env(settings: Settings) -> str:
-    """``settings`` as the JSON text of `ENV`."""
+    """``settings`` as the JSON text of `ENV`, with the pid of the process that will start
+    the workers (a worker that starts after its parent died must not take init for it)."""
     out: dict[str, Any] = dataclasses.asdict(settings)
     out["data_dir"] = str(settings.data_dir)
     out["rules"] = None if settings.rules is None else str(settings.rules)
-    return json.dumps(out)
+    return json.dumps({"parent": os.getpid(), "settings": out})
 
 
-def settings_from_env() -> Settings:
-    return Settings(**json.loads(os.environ[ENV]))
+def settings_from_env() -> tuple[int, Settings]:
+    """(the parent's pid, the settings) from `ENV`."""
+    doc = json.loads(os.environ[ENV])
+    return int(doc["parent"]), Settings(**doc["settings"])
 
 
-def _watch_parent(parent: int) -> None:
-    """SIGTERM this process (uvicorn's graceful stop) once its parent is gone."""
+def _watch_parent(parent: int, grace: float = 10.0) -> None:
+    """SIGTERM this process (uvicorn's graceful stop) once its parent is gone; exit outright
+    if the graceful stop has not ended after ``grace`` seconds."""
     while os.getppid() == parent:
         time.sleep(0.5)
     os.kill(os.getpid(), signal.SIGTERM)
+    time.sleep(grace)
+    os._exit(1)
 
 
 def create_worker_app() -> Any:
     """uvicorn's factory in each worker process: the app on the secondary service."""
     from .app import create_app, open_service
 
-    settings = settings_from_env()
+    parent, settings = settings_from_env()
     threading.Thread(
-        target=_watch_parent, args=(os.getppid(),), name="afford-parent", daemon=True
+        target=_watch_parent, args=(parent,), name="afford-parent", daemon=True
     ).start()
     app = create_app(settings)
     app.state.preopened = open_service(settings, primary=False)
