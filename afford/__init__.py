@@ -16,11 +16,22 @@ One call from a scene to its result is ``afford.extract.run_extract``; the comma
 ``afford.cli``. Importing ``afford`` is cheap: no stage is imported until used.
 """
 
-from importlib.metadata import PackageNotFoundError, version
-
-try:
-    __version__ = version("afford")
-except PackageNotFoundError:  # running from a source tree without installing
-    __version__ = "0+unknown"
-
 __all__ = ["__version__"]
+
+_VERSION: list[str] = []
+
+
+def __getattr__(name: str) -> str:
+    """``afford.__version__``, read from the installed metadata on first use: importing
+    importlib.metadata takes 50-70 ms of every fresh process, which needs the version only
+    for ``--version`` and the service's health route."""
+    if name != "__version__":
+        raise AttributeError(f"module 'afford' has no attribute {name!r}")
+    if not _VERSION:
+        from importlib.metadata import PackageNotFoundError, version
+
+        try:
+            _VERSION.append(version("afford"))
+        except PackageNotFoundError:  # running from a source tree without installing
+            _VERSION.append("0+unknown")
+    return _VERSION[0]

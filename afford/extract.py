@@ -242,17 +242,17 @@ def _decomposition(scene: Scene, params: ExtractParams | None, segments) -> Call
     """The extraction ``params.path`` picks for ``scene``, importing only what it needs: the
     organised-frame path (:mod:`afford.geometry.organised`) leaves open3d and most of scipy
     unloaded. A given segmentation (``segmentation="lccp"``) always takes the points path."""
-    path = "points" if params is None else params.path
-    if segments is None and path != "points":
-        from afford.geometry.organised import chosen_path, extract_organised
+    from afford.geometry.organised import takes_grid  # light: the grid's shape, no pipeline
 
-        try:
-            chosen = chosen_path(scene, path)
-        except ValueError as exc:
-            where = scene.source.get("path") if scene.source else None
-            raise AffordError(f"{where}: {exc}" if where else str(exc)) from None
-        if chosen == "grid":  # segments is None here: the grid path takes none
-            return lambda scene, *, segments, **kw: extract_organised(scene, **kw)
+    try:
+        grid = takes_grid(scene, "points" if params is None else params.path, segments)
+    except ValueError as exc:
+        where = scene.source.get("path") if scene.source else None
+        raise AffordError(f"{where}: {exc}" if where else str(exc)) from None
+    if grid:  # segments is None here: the grid path takes none
+        from afford.geometry.organised import extract_organised
+
+        return lambda scene, *, segments, **kw: extract_organised(scene, **kw)
     from afford.geometry.decompose import extract_primitives
 
     return extract_primitives

@@ -7,7 +7,8 @@ in a fresh process and prints one JSON line: ``wall_s`` (what the user waits), `
 + system time of the child, steadier than the wall on a loaded machine), the ``timings_s``
 breakdown the command reports, ``unaccounted_s`` (the wall time outside ``timings_s["total"]``:
 process exit, the JSON text, the pipe) and the primitives found. ``afford --version`` is timed first
-as the floor (interpreter start-up and the CLI import).
+as the floor (interpreter start-up and the CLI import). One untimed run of each variant first
+writes the modules' bytecode (the children run without PYTHONDONTWRITEBYTECODE, `CHILD_ENV`).
 
 ``--afford A,B`` times several installations interleaved (each frame by each in turn), for a
 before/after comparison under the same load; ratios ``wall_s``/``cpu_s`` against the first are
@@ -36,11 +37,17 @@ FRAMES = (
 )  # fmt: skip
 
 
+#: The children's environment: bytecode written and read as on an installed machine. With
+#: PYTHONDONTWRITEBYTECODE set (some sandboxes set it) an editable install compiles every
+#: afford module from source in every process: 0.35-0.4 s CPU of a fresh frame (session 6).
+CHILD_ENV = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+
+
 def timed(cmd: list[str]) -> tuple[float, float, subprocess.CompletedProcess]:
-    """Wall and child CPU seconds of one run of ``cmd``."""
+    """Wall and child CPU seconds of one run of ``cmd`` (in `CHILD_ENV`)."""
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
-    proc = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT)
+    proc = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, env=CHILD_ENV)
     wall = time.perf_counter() - t0
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
@@ -90,6 +97,8 @@ def main() -> int:
         return 0
     load = os.getloadavg()[0]
     rows: dict[str, list[dict]] = {a: [] for a in affords}
+    for exe, path in variants:  # untimed: writes the bytecode of every module the run imports
+        run_frame(exe, frames[0], Path(args.rules), path)
     for a in dict.fromkeys(a for a, _ in variants):
         wall, cpu, _ = timed([a, "--version"])
         print(json.dumps({"floor": "afford --version", "afford": a, "wall_s": round(wall, 3),

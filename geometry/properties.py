@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from .fit import ransac
 from .primitives import Cylinder, Plane, Sphere
@@ -99,6 +98,16 @@ def floor_height(found, raw: np.ndarray, up: np.ndarray) -> float:
     return float(np.percentile(raw @ up, 1.0))
 
 
+def _nearest_camera(cams: np.ndarray, probe: np.ndarray) -> np.ndarray:
+    """(P, 3) the sensor of ``cams`` nearest each of ``probe``; scipy's KD-tree is imported only
+    for several sensors (one organised frame has one)."""
+    if len(cams) == 1:
+        return cams[[0] * len(probe)]
+    from scipy.spatial import cKDTree
+
+    return cams[cKDTree(cams).query(probe)[1]]
+
+
 def _camera_distance(cams: np.ndarray, point: np.ndarray, known: bool) -> float:
     """Distance to the nearest sensor, m; NaN when the sensor positions are unknown."""
     return float(np.min(np.linalg.norm(cams - point, axis=1))) if known else float("nan")
@@ -121,7 +130,7 @@ def build_primitive(
         centroid = points.mean(axis=0)
         # orient towards the free side: the side the sensors saw the points from
         probe = points[:: max(1, len(points) // 20000)]
-        near = cams[cKDTree(cams).query(probe)[1]] if len(cams) > 1 else cams[[0] * len(probe)]
+        near = _nearest_camera(cams, probe)
         if np.mean(np.sign((near - probe) @ normal)) < 0:
             normal = -normal
         offset = float(-normal @ centroid)

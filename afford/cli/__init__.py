@@ -17,7 +17,6 @@ import os
 import sys
 from collections.abc import Sequence
 
-from afford import __version__
 from afford.cli._common import PROG
 from afford.errors import AffordError
 
@@ -46,11 +45,22 @@ def build_parser() -> argparse.ArgumentParser:
         "(Kaiser et al., Humanoids 2015).",
         epilog="Run 'afford COMMAND --help' for a command's options.",
     )
-    parser.add_argument("--version", action="version", version=f"{PROG} {__version__}")
+    parser.add_argument("--version", action=_Version, nargs=0, help="show the version and exit")
     subparsers = parser.add_subparsers(title="commands", dest="command", metavar="COMMAND")
     for name in COMMANDS:
         importlib.import_module(f"afford.cli.{name}").register(subparsers)
     return parser
+
+
+class _Version(argparse.Action):
+    """``--version``: the version read when asked (``afford.__version__`` loads the package
+    metadata, 50-70 ms that no other command needs)."""
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        import afford
+
+        print(f"{PROG} {afford.__version__}")
+        parser.exit()
 
 
 def _one_line(exc: BaseException) -> str:

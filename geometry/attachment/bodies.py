@@ -4,10 +4,9 @@ contact, size, stable standing on supports, legs hidden under a seat)."""
 from __future__ import annotations
 
 import numpy as np
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
-from scipy.spatial import ConvexHull, QhullError
 
+from ..components import connected_components
+from ..hull2d import hull_equations
 from ..primitives import Cylinder
 from .contacts import _Contact
 from .params import _ATTACHED, _FREE, _UNDECIDED, Attachment
@@ -56,8 +55,7 @@ class _Decision:
                 break
             rows = [c.i for c in rigid if alive[c.i] and alive[c.j]]
             cols = [c.j for c in rigid if alive[c.i] and alive[c.j]]
-            graph = coo_matrix((np.ones(len(rows)), (rows, cols)), shape=(n, n))
-            comp = connected_components(graph, directed=False)[1]
+            comp = connected_components(n, rows, cols)
             groups = [np.flatnonzero(alive & (comp == g)) for g in np.unique(comp[alive])]
             groups = sorted(_join_legs(w, groups), key=lambda g: float(w.bottom[g].min()))
             if not self._pass(groups, force=False):
@@ -198,10 +196,7 @@ def _join_legs(w: _World, groups):
             if abs(lo[b] - lo[a]) > v or len(samp[b]) < 3:
                 continue
             if b not in hulls:
-                try:
-                    hulls[b] = ConvexHull(w.flat[samp[b]], qhull_options="QJ").equations
-                except QhullError:
-                    hulls[b] = None
+                hulls[b] = hull_equations(w.flat[samp[b]])
             eq = hulls[b]
             if (
                 eq is not None
@@ -255,10 +250,8 @@ def _tip_angle_deg(w: _World, g, touch) -> float:
     xy = w.flat[touch]
     inside = -float(np.linalg.norm(xy - com_xy, axis=1).min())
     if len(xy) >= 3:
-        try:
-            eq = ConvexHull(xy, qhull_options="QJ").equations
+        eq = hull_equations(xy)
+        if eq is not None:
             inside = float(-(eq[:, :2] @ com_xy + eq[:, 2]).max())
-        except QhullError:
-            pass
     lever = max(com_h - float(np.median(w.height[touch])), 1e-3)
     return float(np.degrees(np.arctan2(inside, lever)))

@@ -7,8 +7,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..neighbours import TREE_POINTS, nearest_distance
 from ..voxel import column_max, column_min
-from .samples import _tree, _World
+from .samples import _World
 
 
 @dataclass(eq=False)
@@ -33,13 +34,15 @@ def _contacts(w: _World) -> list[_Contact]:
     """Touching pairs: samples of each side within their tolerance of the other's samples.
 
     Only the samples of each side inside the other's box (grown by the largest tolerance) can
-    touch it, so each pair is decided on those alone: the two KD-trees are built on them. The
+    touch it, so each pair is decided on those alone (nearest distances, `afford.geometry.
+    neighbours`: KD-trees when the scene has many samples, else a hashed grid). The
     samples of a large primitive are sorted along x once; a box then takes a run of them."""
     s, own, tol = w.samples, w.own, w.tol
     present = [k for k in range(len(own)) if len(own[k])]
     if len(present) < 2:
         return []
     reach = float(tol.max())
+    big = len(s) > TREE_POINTS  # KD-trees for every pair (scipy imported once), else the grid
     part = [s[own[k][0] : own[k][-1] + 1] for k in present]  # own[k]: a run of samples
     lo = np.array([column_min(q) for q in part]) - reach
     hi = np.array([column_max(q) for q in part]) + reach
@@ -69,8 +72,8 @@ def _contacts(w: _World) -> list[_Contact]:
             continue
         # a sample of j within `reach` of one of `si` lies in i's grown box: among `sj`
         pi, pj = s[si], s[sj]
-        ci = si[_tree(pj).query(pi, distance_upper_bound=reach)[0] <= tol[si]]
-        cj = sj[_tree(pi).query(pj, distance_upper_bound=reach)[0] <= tol[sj]]
+        ci = si[nearest_distance(pi, pj, reach, tree=big) <= tol[si]]
+        cj = sj[nearest_distance(pj, pi, reach, tree=big) <= tol[sj]]
         if len(ci) and len(cj) and len(ci) + len(cj) >= w.params.min_contact_points:
             out.append(
                 _Contact(

@@ -4,15 +4,13 @@ other surfaces left out, model surfaces added; and what the later steps need abo
 
 from __future__ import annotations
 
-import functools
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
-from scipy.spatial import cKDTree
 
 from .._types import unit
+from ..components import connected_components
+from ..neighbours import TREE_POINTS, k_nearest, pairs_within
 from ..noise import NOISE_MODELS, nearest_sensor_distance
 from ..primitives import Cylinder, Plane, Sphere
 from .params import UNKNOWN_RANGE_M, AttachmentInputError, AttachmentParams
@@ -85,9 +83,8 @@ def _samples(prims, pts, pos, params: AttachmentParams):
         dense |= np.bincount(ko[dense], minlength=n)[ko] < 2 * params.min_part_samples
         first, key, ko = cells.first[dense], cells.key[dense], ko[dense]
         p = pts[first]
-        tree = functools.cache(lambda: _tree(p))  # shared by the two filters
-        on = np.flatnonzero(_on_own_surface(p, ko, prims, params, tree))
-        main = _main_parts(p, ko, key[on], on, cells.steps, params, tree)
+        on = np.flatnonzero(_on_own_surface(p, ko, prims, params))
+        main = _main_parts(p, ko, key[on], on, cells.steps, params)
         out_p.append(p[on[main]])
         out_o.append(ko[on[main]])
     for k, prim in enumerate(prims):
@@ -191,13 +188,13 @@ def _labelled_box(pts, labelled):
     return np.array(low), np.array(top)
 
 
-def _on_own_surface(p, o, prims, params: AttachmentParams, tree):
+def _on_own_surface(p, o, prims, params: AttachmentParams):
     """Mask leaving out plane samples that are another plane's points: a strip of wall points
     lies within the fit threshold of a horizontal plane through a pipe's top and would join the
     pipe to the wall. Dropped: a plane sample most of whose nearest samples belong to one other
     plane, lying on that plane (within 3 noise sigmas at 1.5 m, or the sample spacing), where
     the local surface (PCA of the neighbours) is that plane's and not its own. ``p`` is sorted
-    by owner ``o``; ``tree()`` is a KD-tree of ``p``."""
+    by owner ``o``; neighbours by :func:`afford.geometry.neighbours.k_nearest`."""
     keep = np.ones(len(p), bool)
     k = params.normal_neighbours
     is_plane = np.array([isinstance(q, Plane) for q in prims], bool)
@@ -231,7 +228,7 @@ def _on_own_surface(p, o, prims, params: AttachmentParams, tree):
     check = check[onto]
     if len(check) == 0:
         return keep
-    _, nb = tree().query(p[check], k=k, workers=-1)
+    nb = k_nearest(p[check], p, k, 2.0 * params.sample_spacing_m, tree=len(p) > TREE_POINTS)
     mine = o[check]
     other = np.where(o[nb] != mine[:, None], o[nb], -1)
     j = other[np.arange(len(check)), np.argmax(other >= 0, axis=1)]
@@ -252,7 +249,7 @@ def _on_own_surface(p, o, prims, params: AttachmentParams, tree):
     return keep
 
 
-def _main_parts(p, o, key, on, steps, params: AttachmentParams, tree):
+def _main_parts(p, o, key, on, steps, params: AttachmentParams):
     """Mask over the samples ``p[on]`` keeping those in the main connected parts of their
     primitive: a few points on the primitive's surface far from its body (flying pixels near a
     wall) make false contacts.
@@ -262,8 +259,8 @@ def _main_parts(p, o, key, on, steps, params: AttachmentParams, tree):
     listing every link: samples in face-neighbouring cells (codes ``key`` + ``steps``; ``key``
     increasing) are linked where they are close enough (always, for links longer than the
     cells' farthest corners), then only the samples outside the largest part so found look
-    for their other links (``tree()``, a KD-tree of ``p``). A link missed that way joins two
-    samples of one part already."""
+    for their other links (:func:`afford.geometry.neighbours.pairs_within`). A link missed
+    that way joins two samples of one part already."""
     n = len(on)
     keep = np.ones(n, bool)
     if n == 0:
@@ -299,8 +296,8 @@ def _main_parts(p, o, key, on, steps, params: AttachmentParams, tree):
     if len(rest):
         where = np.full(len(p), -1, np.int64)
         where[on] = np.arange(n)
-        hits = _tree(q[rest]).sparse_distance_matrix(tree(), link_m, output_type="ndarray")
-        a, found = rest[hits["i"]], hits["j"]  # all pairs within link_m, as query_pairs
+        i, found, _ = pairs_within(q[rest], p, link_m, tree=len(p) > TREE_POINTS)
+        a = rest[i]  # all pairs within link_m, as query_pairs
         b = where[found]
         ok = (b >= 0) & (o[found] == oq[a])
         comp = _components(len(comp_owner), [comp[a[ok]]], [comp[b[ok]]])[comp]
@@ -318,8 +315,7 @@ def _components(n, rows, cols):
     """Connected components (labels 0..) of the graph on ``n`` nodes with the given links."""
     r = np.concatenate(rows) if rows else np.zeros(0, np.intp)
     c = np.concatenate(cols) if cols else np.zeros(0, np.intp)
-    graph = coo_matrix((np.ones(len(r), np.int8), (r, c)), shape=(n, n))
-    return connected_components(graph, directed=False)[1]
+    return connected_components(n, r, c)
 
 
 def _model_samples(prim, params: AttachmentParams):
@@ -364,8 +360,3 @@ def _tolerance(samples, owner, prims, camera_origins, params: AttachmentParams):
         dist = np.where(np.isfinite(dist) & (dist > 0), dist, UNKNOWN_RANGE_M)
         z = dist[owner]
     return params.contact_gap_m + params.contact_sigmas * NOISE_MODELS[params.sensor].sigma(z)
-
-
-def _tree(p):
-    """KD-tree of ``p`` built for one use: a sliding-midpoint tree builds faster."""
-    return cKDTree(p, balanced_tree=False, compact_nodes=False)

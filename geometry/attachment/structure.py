@@ -6,9 +6,8 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
 
+from ..components import connected_components
 from ..primitives import Plane, Sphere
 from .params import AttachmentParams
 
@@ -52,8 +51,7 @@ def _largest_dimension(prims, params: AttachmentParams):
                 cols.append(b)
     if not rows:
         return out
-    graph = coo_matrix((np.ones(len(rows)), (rows, cols)), shape=(len(prims), len(prims)))
-    comp = connected_components(graph, directed=False)[1]
+    comp = connected_components(len(prims), rows, cols)
     by_pos = {line[0]: line for line in lines}
     for c in np.unique(comp[rows]):
         members = [k for k in by_pos if comp[k] == c]

@@ -10,6 +10,7 @@ import numpy as np
 
 from ..attachment import attachment
 from ..noise import NOISE_MODELS, noise_from_data
+from ..organised.grid import takes_grid
 from ..scene import Scene
 from ..voxel import voxel_downsample
 from ._fits import _ranges, _thresholds
@@ -144,11 +145,10 @@ def extract_primitives(
            Estimating Image Geometry", CVIU 78(1), 2000 (the MSAC score).
     """
     params = params or ExtractParams()
-    if segments is None and params.path != "points":
-        from ..organised import chosen_path, extract_organised
+    if takes_grid(scene, params.path, segments):  # one organised frame: its image grid
+        from ..organised import extract_organised
 
-        if chosen_path(scene, params.path) == "grid":  # one organised frame: its image grid
-            return extract_organised(scene, params=params, seed=seed, progress=progress)
+        return extract_organised(scene, params=params, seed=seed, progress=progress)
     clock = _Stages(progress)
     valid_idx = np.flatnonzero(scene.valid)
     raw = scene.points[valid_idx]

@@ -12,12 +12,27 @@ pixels around a pixel. This package uses them as CAPE (Proença & Gao, IROS 2018
 - `refine`: pixel-level boundary refinement;
 - `pipeline`: :func:`extract_organised`, which runs them and times each.
 
-It imports neither open3d nor scipy.ndimage/optimize (most of a fresh process's start-up on
-the points path).
+It imports neither open3d nor scipy (most of a fresh process's start-up on the points path;
+the attachment step's neighbours come from :mod:`afford.geometry.neighbours`, which calls on a
+KD-tree only for large sample sets). Importing the package is light: `extract_organised` (the
+pipeline and what it imports) loads on first use, so that the dispatch (`takes_grid`) costs
+nothing on the points path.
 """
 
-from .grid import chosen_path, grid_shape
-from .params import GridParams
-from .pipeline import extract_organised
+from typing import TYPE_CHECKING, Any
 
-__all__ = ["GridParams", "chosen_path", "extract_organised", "grid_shape"]
+from .grid import chosen_path, grid_shape, takes_grid
+from .params import GridParams
+
+if TYPE_CHECKING:
+    from .pipeline import extract_organised
+
+__all__ = ["GridParams", "chosen_path", "extract_organised", "grid_shape", "takes_grid"]
+
+
+def __getattr__(name: str) -> Any:
+    if name == "extract_organised":
+        from .pipeline import extract_organised
+
+        return extract_organised
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -47,3 +47,18 @@ def chosen_path(scene: Scene, path: str) -> str:
             "frame, width × height points, one sensor); use path points or auto"
         )
     return "grid" if organised else "points"
+
+
+def takes_grid(scene: Scene, path: str, segments=None) -> bool:
+    """Whether extraction with ``ExtractParams.path = path`` runs the organised-frame path on
+    ``scene``: the one predicate `afford.extract` (to import only that path) and
+    `extract_primitives` decide by. A given segmentation (``segments``) takes the points path.
+
+    Raises
+    ------
+    ValueError
+        As `chosen_path`: ``path="grid"`` for a scene that is not one organised frame.
+    """
+    if segments is not None or path == "points":
+        return False
+    return chosen_path(scene, path) == "grid"

@@ -352,7 +352,6 @@ def _clouds(seed, *, n_owners=4):
 def test_main_parts_are_those_of_euclidean_clusters(seed, spacing_m, link_m):
     from afford.geometry.attachment import samples as att
     from afford.geometry.cluster import euclidean_clusters
-    from scipy.spatial import cKDTree
 
     pts, pos = _clouds(seed)
     params = AttachmentParams(sample_spacing_m=spacing_m, part_link_m=link_m)
@@ -364,7 +363,7 @@ def test_main_parts_are_those_of_euclidean_clusters(seed, spacing_m, link_m):
     assert len(p) == len(pairs[0]) and sorted(cells.count) == sorted(pairs[1])
     assert (pos[cells.first] == o).all() and (np.diff(cells.key) > 0).all()
     on = np.flatnonzero(np.random.default_rng(seed).random(len(p)) < 0.9)  # a filter before
-    got = att._main_parts(p, o, cells.key[on], on, cells.steps, params, lambda: cKDTree(p))
+    got = att._main_parts(p, o, cells.key[on], on, cells.steps, params)
     want = np.ones(len(on), bool)
     for k in np.unique(o[on]):
         idx = np.flatnonzero(o[on] == k)
@@ -379,7 +378,6 @@ def test_main_parts_are_those_of_euclidean_clusters(seed, spacing_m, link_m):
 
 def test_parts_join_neither_across_primitives_nor_across_the_grid_edge():
     from afford.geometry.attachment import samples as att
-    from scipy.spatial import cKDTree
 
     g = np.arange(0.0, 1.0, 0.01)
     floor = np.stack(np.meshgrid(g, g), -1).reshape(-1, 2)
@@ -395,7 +393,7 @@ def test_parts_join_neither_across_primitives_nor_across_the_grid_edge():
     cells = att._first_per_cell(pts, pos, 0.02)
     p, o = pts[cells.first], cells.owner
     on = np.arange(len(p))
-    keep = att._main_parts(p, o, cells.key, on, cells.steps, AttachmentParams(), lambda: cKDTree(p))
+    keep = att._main_parts(p, o, cells.key, on, cells.steps, AttachmentParams())
     dropped = p[~keep]
     assert len(dropped) == 30  # both rows; neither joins through the floor or the grid's edge
     assert set(np.round(dropped[:, 2], 2)) == {1.0, 0.02}

@@ -177,3 +177,20 @@ def test_cli_path_grid_on_a_recorded_frame(tmp_path):
         capture_output=True, text=True,
     )  # fmt: skip
     assert bad.returncode == 2 and "--path" in bad.stderr
+
+
+def test_grid_path_on_a_small_recorded_frame_imports_no_scipy():
+    folder = SCENES / "mosd_test24"
+    if not folder.is_dir():
+        pytest.skip(f"recorded scene mosd_test24 not found in {SCENES}")
+    rules = Path(__file__).resolve().parents[3] / "rules" / "whole_body.aff"
+    code = (
+        "import json, sys; from afford.extract import run_extract;"
+        f"r = run_extract({str(folder)!r}, params={{'path': 'grid'}}, rules={str(rules)!r});"
+        "heavy = sorted({m.split('.')[0] for m in sys.modules} & {'scipy', 'open3d'});"
+        "print(json.dumps([len(r.extraction.primitives), len(r.hypotheses), heavy]))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    n_primitives, n_hypotheses, heavy = json.loads(out.stdout.strip().splitlines()[-1])
+    assert heavy == []  # the attachment step's neighbours, components and hulls: numpy
+    assert n_primitives > 0 and n_hypotheses > 0
