@@ -1,16 +1,19 @@
-"""Fixed-radius and k-nearest neighbours by a hashed cubic grid, in numpy.
+"""Fixed-radius, nearest and k-nearest neighbours by a hashed cubic grid, in numpy.
 
-The points are sorted by the code of their grid cell (side ``r``); every point within ``r`` of a
-query lies in one of the 27 cells round the query's, found by binary search on the sorted codes
+The points are sorted by the code of their grid cell (side ``r / 2``); every point within ``r``
+of a query lies in the 5×5×5 cells round the query's, found by binary search on the sorted codes
 (the cell lists of Bentley, Stanat & Williams, "The complexity of finding fixed-radius near
 neighbors", Information Processing Letters 6(6), 1977). Exact: every candidate's distance is
 computed. It serves the attachment step (contacts, parts of a primitive, local normals) on the
 organised-frame path without importing scipy.spatial (cKDTree; ~0.4 s of a fresh process) for
-a few thousand samples 2 cm apart; KD-trees stay where clouds are large
-(:mod:`afford.geometry.decompose`).
-"""
+a few thousand samples 2 cm apart. Departure: past `TREE_POINTS` points (or `TREE_PAIRS`
+query-point pairs) a KD-tree answers, as before (the grid's candidate cube holds ~4× the
+points of the ball, and numpy pays for each); below `BRUTE_PAIRS` pairs every distance is
+computed. All three give the same neighbours (distances equal to rounding, ~1e-16 relative)."""
 
 from __future__ import annotations
+
+import sys
 
 import numpy as np
 
@@ -27,10 +30,17 @@ TREE_POINTS = 20_000
 TREE_PAIRS = 2_000_000
 
 
+def tree_pays(n_points: int) -> bool:
+    """Whether KD-trees should answer the queries of a problem of ``n_points`` points: past
+    `TREE_POINTS`, or when scipy.spatial is imported already (the points path), its import
+    cost sunk."""
+    return n_points > TREE_POINTS or "scipy.spatial" in sys.modules
+
+
 def _use_tree(n_queries: int, n_points: int, tree: bool | None) -> bool:
     if tree is not None:
         return tree
-    return n_points > TREE_POINTS or n_queries * n_points > TREE_PAIRS
+    return tree_pays(n_points) or n_queries * n_points > TREE_PAIRS
 
 
 def _tree(points: np.ndarray):

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..neighbours import TREE_POINTS, nearest_distance
+from ..neighbours import nearest_distance, tree_pays
 from ..voxel import column_max, column_min
 from .samples import _World
 
@@ -42,7 +42,7 @@ def _contacts(w: _World) -> list[_Contact]:
     if len(present) < 2:
         return []
     reach = float(tol.max())
-    big = len(s) > TREE_POINTS  # KD-trees for every pair (scipy imported once), else the grid
+    big = tree_pays(len(s))  # KD-trees for every pair (scipy imported once), else the grid
     part = [s[own[k][0] : own[k][-1] + 1] for k in present]  # own[k]: a run of samples
     lo = np.array([column_min(q) for q in part]) - reach
     hi = np.array([column_max(q) for q in part]) + reach

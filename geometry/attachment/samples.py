@@ -10,7 +10,7 @@ import numpy as np
 
 from .._types import unit
 from ..components import connected_components
-from ..neighbours import TREE_POINTS, k_nearest, pairs_within
+from ..neighbours import k_nearest, pairs_within, tree_pays
 from ..noise import NOISE_MODELS, nearest_sensor_distance
 from ..primitives import Cylinder, Plane, Sphere
 from .params import UNKNOWN_RANGE_M, AttachmentInputError, AttachmentParams
@@ -228,7 +228,7 @@ def _on_own_surface(p, o, prims, params: AttachmentParams):
     check = check[onto]
     if len(check) == 0:
         return keep
-    nb = k_nearest(p[check], p, k, 2.0 * params.sample_spacing_m, tree=len(p) > TREE_POINTS)
+    nb = k_nearest(p[check], p, k, 2.0 * params.sample_spacing_m, tree=tree_pays(len(p)))
     mine = o[check]
     other = np.where(o[nb] != mine[:, None], o[nb], -1)
     j = other[np.arange(len(check)), np.argmax(other >= 0, axis=1)]
@@ -296,7 +296,7 @@ def _main_parts(p, o, key, on, steps, params: AttachmentParams):
     if len(rest):
         where = np.full(len(p), -1, np.int64)
         where[on] = np.arange(n)
-        i, found, _ = pairs_within(q[rest], p, link_m, tree=len(p) > TREE_POINTS)
+        i, found, _ = pairs_within(q[rest], p, link_m, tree=tree_pays(len(p)))
         a = rest[i]  # all pairs within link_m, as query_pairs
         b = where[found]
         ok = (b >= 0) & (o[found] == oq[a])

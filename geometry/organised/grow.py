@@ -21,13 +21,18 @@ References
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from ..noise import NoiseModel
 from .cells import Cells, plane_of_moments
 
 
+@functools.lru_cache(maxsize=4)
 def _neighbours(hc: int, wc: int) -> list[list[int]]:
+    """4-neighbours of each cell of the (hc, wc) grid, row-major (read only: cached for the
+    two growths of a frame)."""
     out: list[list[int]] = []
     for i in range(hc):
         for j in range(wc):

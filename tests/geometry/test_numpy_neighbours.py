@@ -15,15 +15,10 @@ from scipy.spatial import ConvexHull, cKDTree
 
 @pytest.mark.parametrize("mode", ["grid", "brute", "tree"])
 def test_neighbours_match_the_kd_tree(mode, monkeypatch):
-    if mode == "grid":
-        monkeypatch.setattr(neighbours, "BRUTE_PAIRS", 0)
-        monkeypatch.setattr(neighbours, "TREE_POINTS", 10**9)
-        monkeypatch.setattr(neighbours, "TREE_PAIRS", 10**18)
-    elif mode == "brute":
-        monkeypatch.setattr(neighbours, "BRUTE_PAIRS", 10**12)
-    else:
-        monkeypatch.setattr(neighbours, "BRUTE_PAIRS", 0)
-        monkeypatch.setattr(neighbours, "TREE_POINTS", 0)
+    # scipy.spatial is imported here, so `tree_pays` would always choose the tree
+    monkeypatch.setattr(neighbours, "tree_pays", lambda n_points: mode == "tree")
+    monkeypatch.setattr(neighbours, "TREE_PAIRS", 0 if mode == "tree" else 10**18)
+    monkeypatch.setattr(neighbours, "BRUTE_PAIRS", 10**12 if mode == "brute" else 0)
     rng = np.random.default_rng(3)
     for _ in range(25):
         p = rng.uniform(0, 1, (int(rng.integers(12, 2500)), 3))
