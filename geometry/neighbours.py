@@ -73,17 +73,17 @@ def pairs_within(queries: np.ndarray, points: np.ndarray, r: float, *, tree: boo
         dist = _distances(queries, points)
         qi, pj = np.nonzero(dist <= r)
         return qi, pj, dist[qi, pj]
-    if _use_tree(len(queries), len(points), tree):
-        hits = _tree(queries).sparse_distance_matrix(_tree(points), r, output_type="ndarray")
-        return hits["i"].astype(np.intp), hits["j"].astype(np.intp), hits["v"]
     m = _SPLIT
     cell = r / m
     low = np.minimum(queries.min(axis=0), points.min(axis=0))
+    span = (np.maximum(queries.max(axis=0), points.max(axis=0)) - low) / cell + 2 * m + 2
+    if _use_tree(len(queries), len(points), tree) or float(np.prod(span)) >= 2.0**62:
+        # (a grid too fine to number in 63 bits: the tree has no such limit)
+        hits = _tree(queries).sparse_distance_matrix(_tree(points), r, output_type="ndarray")
+        return hits["i"].astype(np.intp), hits["j"].astype(np.intp), hits["v"]
     cp = np.floor((points - low) / cell).astype(np.int64) + m  # m padding cells each side
     cq = np.floor((queries - low) / cell).astype(np.int64) + m
     dims = np.maximum(cp.max(axis=0), cq.max(axis=0)) + m + 1
-    if float(dims[0]) * float(dims[1]) * float(dims[2]) >= 2.0**62:
-        raise ValueError(f"radius {r} m is too small for points spanning {np.ptp(points, 0)} m")
     kp = (cp[:, 0] * dims[1] + cp[:, 1]) * dims[2] + cp[:, 2]
     order = np.argsort(kp, kind="stable")
     keys = kp[order]

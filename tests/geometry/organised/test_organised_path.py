@@ -13,7 +13,13 @@ import pytest
 from afford.errors import AffordError
 from afford.extract import TOP_LEVEL_KEYS, run_extract
 from afford.geometry.decompose import ExtractParams, extract_primitives
-from afford.geometry.organised import GridParams, chosen_path, extract_organised, grid_shape
+from afford.geometry.organised import (
+    GridParams,
+    chosen_path,
+    extract_organised,
+    grid_shape,
+    takes_grid,
+)
 from afford.geometry.primitives import Cylinder, Plane
 
 synthetic = pytest.importorskip("afford.geometry.synthetic")
@@ -105,6 +111,20 @@ def test_dispatch_auto_grid_points():
         ExtractParams(path="pixels")
     with pytest.raises(ValueError, match="cell_px"):
         GridParams(cell_px=1)
+
+
+def test_one_predicate_decides_the_dispatch():
+    organised = synthetic.make_scene("obstacle", n_views=1, width=160, height=120).scene
+    fused = synthetic.make_scene("obstacle", n_views=2, width=160, height=120).scene
+    assert takes_grid(organised, "auto") and takes_grid(organised, "grid")
+    assert not takes_grid(organised, "points") and not takes_grid(fused, "auto")
+    segments = np.zeros(organised.n_points, dtype=np.int32)  # a given segmentation: points path
+    assert not takes_grid(organised, "grid", segments)
+    with pytest.raises(ValueError, match="organised frame"):
+        takes_grid(fused, "grid")
+    ex = extract_primitives(organised, params=ExtractParams(path="auto", attachment=False),
+                            segments=segments)  # fmt: skip
+    assert ex.stats.get("path") != "grid"
 
 
 def test_grid_json_is_the_same_document():
