@@ -26,6 +26,11 @@ class GridParams:
     thin_pass : run the points path's thin pass (``ExtractParams.thin_pass`` too) on the pixels
         left over, for cylinders a few pixels across, and refit cylinders along the rays; off by
         default: it imports open3d (~0.9 s CPU) for its normals and scipy.optimize.
+    refine_cells : a primitive's candidate pixels in the refinement are those of its cells and
+        of the cells up to this many steps round them (clutter between planes: pixels of no
+        planar cell that lie on a plane nonetheless). 4, tuned on the three tuning frames
+        (pcl_office1 83.9 → 92.8 % of the valid points labelled, mOSD overlaps unchanged or
+        up; 1 until session 6).
     merge_gap_cells : plane regions separated by at most this many cells that no region took
         (an occlusion shadow) are merged when one plane fits both.
     min_arc_deg : a cylinder must be seen over at least this arc round its axis, deg.
@@ -42,9 +47,12 @@ class GridParams:
     pixel_eps_sigmas: float = 3.5
     min_arc_deg: float = 75.0
     merge_gap_cells: int = 4
+    refine_cells: int = 4
     thin_pass: bool = False
 
     def __post_init__(self) -> None:
+        if not (isinstance(self.refine_cells, int) and 0 <= self.refine_cells <= 16):
+            raise ValueError(f"refine_cells must be an integer in [0, 16], got {self.refine_cells}")
         if not (isinstance(self.cell_px, int) and 3 <= self.cell_px <= 64):
             raise ValueError(f"cell_px must be an integer in [3, 64], got {self.cell_px!r}")
         for name in ("planar_sigmas", "plane_angle_deg", "plane_eps_sigmas", "smooth_angle_deg",

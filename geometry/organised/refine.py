@@ -84,6 +84,7 @@ def assign_pixels(
     *,
     normals: np.ndarray | None = None,
     cos_min: np.ndarray | None = None,
+    reach_cells: int = 1,
 ) -> np.ndarray:
     """Primitive index per pixel (H·W,), -1 for none.
 
@@ -92,12 +93,16 @@ def assign_pixels(
     ``normals`` (H·W, 3, `pixel_normals`) and ``cos_min`` (H·W,), a pixel joins only a surface
     within its normal tolerance, as an inlier of Algorithm 1 must (a wall pixel just above a
     counter top is within the counter plane's distance threshold, not within its normal
-    tolerance); pixels without a normal are judged by distance alone.
+    tolerance); pixels without a normal are judged by distance alone. ``reach_cells``: how
+    many cells round a primitive's own its candidate pixels come from.
     """
     label = np.full(len(valid), -1, dtype=np.int64)
     best = np.full(len(valid), 1.0)  # fraction of eps of the best surface so far
     for k, (shape, params, cmask) in enumerate(surfaces):
-        pix = cell_pixels[dilate_cells(cmask, cell_shape)].ravel()
+        grown = cmask
+        for _ in range(reach_cells):
+            grown = dilate_cells(grown, cell_shape)
+        pix = cell_pixels[grown].ravel()
         pix = pix[valid[pix]]
         pts = np.take(points, pix, axis=0)  # np.take: 4x faster than points[pix] on rows
         d = np.abs(ransac.distance(shape, params, pts)) / eps_m[pix]

@@ -214,3 +214,15 @@ def test_grid_path_on_a_small_recorded_frame_imports_no_scipy():
     n_primitives, n_hypotheses, heavy = json.loads(out.stdout.strip().splitlines()[-1])
     assert heavy == []  # the attachment step's neighbours, components and hulls: numpy
     assert n_primitives > 0 and n_hypotheses > 0
+
+
+def test_recorded_office_clutter_between_planes_is_labelled():
+    # pixels of no planar cell that lie on a plane (clutter, rims) join it from up to
+    # refine_cells cells away: 83.9 % of the valid points labelled with one cell, 92.8 % with 4
+    scene = _recorded("pcl_office1")
+    near = extract_organised(scene, params=NO_ATT, grid=GridParams(refine_cells=1))
+    ex = extract_organised(scene, params=NO_ATT)
+    assert (ex.labels >= 0).sum() >= 0.9 * scene.n_valid
+    assert (ex.labels >= 0).sum() > (near.labels >= 0).sum()
+    with pytest.raises(ValueError, match="refine_cells"):
+        GridParams(refine_cells=-1)
