@@ -13,7 +13,13 @@ import pytest
 from afford.errors import AffordError
 from afford.extract import TOP_LEVEL_KEYS, run_extract
 from afford.geometry.decompose import ExtractParams, extract_primitives
-from afford.geometry.organised import GridParams, chosen_path, extract_organised, grid_shape
+from afford.geometry.organised import (
+    GridParams,
+    chosen_path,
+    extract_organised,
+    grid_shape,
+    takes_grid,
+)
 from afford.geometry.primitives import Cylinder, Plane
 
 synthetic = pytest.importorskip("afford.geometry.synthetic")
@@ -107,6 +113,20 @@ def test_dispatch_auto_grid_points():
         GridParams(cell_px=1)
 
 
+def test_one_predicate_decides_the_dispatch():
+    organised = synthetic.make_scene("obstacle", n_views=1, width=160, height=120).scene
+    fused = synthetic.make_scene("obstacle", n_views=2, width=160, height=120).scene
+    assert takes_grid(organised, "auto") and takes_grid(organised, "grid")
+    assert not takes_grid(organised, "points") and not takes_grid(fused, "auto")
+    segments = np.zeros(organised.n_points, dtype=np.int32)  # a given segmentation: points path
+    assert not takes_grid(organised, "grid", segments)
+    with pytest.raises(ValueError, match="organised frame"):
+        takes_grid(fused, "grid")
+    ex = extract_primitives(organised, params=ExtractParams(path="auto", attachment=False),
+                            segments=segments)  # fmt: skip
+    assert ex.stats.get("path") != "grid"
+
+
 def test_grid_json_is_the_same_document():
     scene = synthetic.make_scene("obstacle", n_views=1, width=320, height=240).scene
     doc = run_extract(scene, params={"path": "grid", "attachment": False}).to_json()
@@ -177,3 +197,32 @@ def test_cli_path_grid_on_a_recorded_frame(tmp_path):
         capture_output=True, text=True,
     )  # fmt: skip
     assert bad.returncode == 2 and "--path" in bad.stderr
+
+
+def test_grid_path_on_a_small_recorded_frame_imports_no_scipy():
+    folder = SCENES / "mosd_test24"
+    if not folder.is_dir():
+        pytest.skip(f"recorded scene mosd_test24 not found in {SCENES}")
+    rules = Path(__file__).resolve().parents[3] / "rules" / "whole_body.aff"
+    code = (
+        "import json, sys; from afford.extract import run_extract;"
+        f"r = run_extract({str(folder)!r}, params={{'path': 'grid'}}, rules={str(rules)!r});"
+        "heavy = sorted({m.split('.')[0] for m in sys.modules} & {'scipy', 'open3d'});"
+        "print(json.dumps([len(r.extraction.primitives), len(r.hypotheses), heavy]))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    n_primitives, n_hypotheses, heavy = json.loads(out.stdout.strip().splitlines()[-1])
+    assert heavy == []  # the attachment step's neighbours, components and hulls: numpy
+    assert n_primitives > 0 and n_hypotheses > 0
+
+
+def test_recorded_office_clutter_between_planes_is_labelled():
+    # pixels of no planar cell that lie on a plane (clutter, rims) join it from up to
+    # refine_cells cells away: 83.9 % of the valid points labelled with one cell, 92.8 % with 4
+    scene = _recorded("pcl_office1")
+    near = extract_organised(scene, params=NO_ATT, grid=GridParams(refine_cells=1))
+    ex = extract_organised(scene, params=NO_ATT)
+    assert (ex.labels >= 0).sum() >= 0.9 * scene.n_valid
+    assert (ex.labels >= 0).sum() > (near.labels >= 0).sum()
+    with pytest.raises(ValueError, match="refine_cells"):
+        GridParams(refine_cells=-1)
