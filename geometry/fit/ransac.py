@@ -13,8 +13,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._compiled import kernel
 from . import cylinder, plane, sphere
 from .model import ShapeModel
+
+_kernels = kernel("fit._ransac_kernels")
 
 #: The fit module of each shape name.
 SHAPES: dict[str, ShapeModel] = {"plane": plane, "cylinder": cylinder, "sphere": sphere}
@@ -74,42 +77,43 @@ def msac(dist: np.ndarray, cos: np.ndarray, eps: np.ndarray, cos_min: np.ndarray
     return inl, gain.sum(axis=-1)
 
 
-#: Points scored per block: a (K, block) temporary of 64 hypotheses stays in cache and the
-#: (K, 3) @ (3, block) products below OpenBLAS's threading threshold; 3-4× less CPU than one
-#: block of 20 000 points, and the same bits (only the final sums run over all points).
-BLOCK = 2048
+def _fused_scores(mod: ShapeModel, params: dict, points, normals, eps, cos_min, scores, inliers):
+    """The compiled loop of ``mod`` (`_ransac_kernels`) on contiguous float64 arrays."""
+    f8 = np.ascontiguousarray
+    if mod is plane:
+        args = (f8(params["normal"], dtype=np.float64), f8(params["offset"], dtype=np.float64))
+        run = _kernels.plane_scores
+    elif mod is cylinder:
+        args = tuple(f8(params[key], dtype=np.float64) for key in ("axis", "axis_point", "radius"))
+        run = _kernels.cylinder_scores
+    else:
+        args = (f8(params["center"], dtype=np.float64), f8(params["radius"], dtype=np.float64))
+        run = _kernels.sphere_scores
+    run(*args, f8(points, dtype=np.float64), f8(normals, dtype=np.float64), eps, cos_min,
+        scores, inliers)  # fmt: skip
 
 
-def scores_by_block(mod: ShapeModel, params: dict, points, normals, eps, cos_min, terms,
+def scores_by_block(mod: ShapeModel, params: dict, points, normals, eps, cos_min,
                     *, masks: bool = False):  # fmt: skip
-    """MSAC scores (K,) of a batch of hypotheses (and their (K, M) inlier masks if ``masks``),
-    as `msac` of the shape's `residuals` gives them, computed over blocks of `BLOCK` points."""
+    """MSAC scores (K,) of a batch of hypotheses (and their (K, M) inlier masks if ``masks``):
+    `msac` of the shape's `residuals`, computed by the compiled fused loop
+    (`afford.geometry.fit._ransac_kernels`: no (K, M) temporaries; the same inliers, scores
+    equal to rounding)."""
     k, m = len(next(iter(params.values()))), len(points)
-    eps, cos_min = np.broadcast_to(eps, (m,)), np.broadcast_to(cos_min, (m,))
-    gain = inliers = None
-    for start in range(0, m, BLOCK):
-        sl = slice(start, start + BLOCK)
-        block_terms = {key: value[sl] for key, value in terms.items()}
-        dist, cos = mod.residuals(params, points[sl], normals[sl], block_terms)
-        if gain is None:  # the layout `msac` would give (a plane's distances are (M, K)ᵀ),
-            order = "F" if dist.flags.f_contiguous and not dist.flags.c_contiguous else "C"
-            gain = np.empty((k, m), order=order)  # so that the sums run in the same order
-            inliers = np.empty((k, m), dtype=bool, order=order) if masks else None
-        inl, _ = _msac_gain(dist, cos, eps[sl], cos_min[sl], out=gain[:, sl])
-        if inliers is not None:
-            inliers[:, sl] = inl
-    if gain is None:  # no points
-        return (np.zeros((k, 0), dtype=bool) if masks else None), np.zeros(k)
-    return inliers, gain.sum(axis=-1)
+    eps = np.ascontiguousarray(np.broadcast_to(eps, (m,)), dtype=np.float64)
+    cos_min = np.ascontiguousarray(np.broadcast_to(cos_min, (m,)), dtype=np.float64)
+    scores = np.zeros(k)
+    inliers = np.zeros((k, m), dtype=bool) if masks else None
+    if m:
+        _fused_scores(mod, params, points, normals, eps, cos_min, scores,
+                      None if inliers is None else inliers.view(np.uint8))  # fmt: skip
+    return inliers, scores
 
 
-def score_single(shape: str, params: dict, points, normals, eps, cos_min, terms=None):
-    """Inlier mask (M,) and MSAC score of one hypothesis (``terms``: the shape's
-    ``point_terms`` of these points, computed when not given)."""
-    mod = SHAPES[shape]
-    terms = mod.point_terms(points, normals) if terms is None else terms
+def score_single(shape: str, params: dict, points, normals, eps, cos_min):
+    """Inlier mask (M,) and MSAC score of one hypothesis."""
     inl, score = scores_by_block(
-        mod, batch_of(params), points, normals, eps, cos_min, terms, masks=True
+        SHAPES[shape], batch_of(params), points, normals, eps, cos_min, masks=True
     )
     return inl[0], float(score[0])
 
@@ -157,7 +161,6 @@ def best_fit(
     mod = SHAPES[shape]
     sp, sn, se, sc = points[sub], normals[sub], eps[sub], cos_min[sub]
     cos_tol = float(np.median(sc))
-    terms = mod.point_terms(sp, sn)  # the same subset scores every batch
     best_scores = np.zeros(0)
     best_params: list[dict] = []
     tried = 0
@@ -166,7 +169,7 @@ def best_fit(
         tried += batch
         if ok.any():
             hyp = {key: value[ok] for key, value in hyp.items()}
-            scores = scores_by_block(mod, hyp, sp, sn, se, sc, terms)[1]
+            scores = scores_by_block(mod, hyp, sp, sn, se, sc)[1]
             top = np.argsort(-scores)[:3]
             best_scores = np.r_[best_scores, scores[top]]
             best_params += [one(hyp, int(t)) for t in top]
@@ -178,11 +181,10 @@ def best_fit(
     if not best_params:
         return None
     order = np.argsort(-best_scores)[:3]
-    terms = mod.point_terms(points, normals)  # for the 3 to 5 scorings on all points
     fits = []
     for k in order:
         params = best_params[int(k)]
-        mask, score = score_single(shape, params, points, normals, eps, cos_min, terms)
+        mask, score = score_single(shape, params, points, normals, eps, cos_min)
         fits.append((score, params, mask))
     score, params, mask = max(fits, key=lambda f: f[0])
     for _ in range(refine_rounds):
@@ -191,7 +193,7 @@ def best_fit(
         new = mod.refine(points[mask], normals[mask], params)
         if shape != "plane" and not radius_range[0] <= new["radius"] <= radius_range[1]:
             break
-        new_mask, new_score = score_single(shape, new, points, normals, eps, cos_min, terms)
+        new_mask, new_score = score_single(shape, new, points, normals, eps, cos_min)
         if new_score < score:
             break
         params, mask, score = new, new_mask, new_score

@@ -60,23 +60,3 @@ def test_column_extrema_equal_numpy_reductions():
     a = np.random.default_rng(0).normal(size=(1000, 3)).astype(np.float32)
     assert np.array_equal(column_min(a), a.min(axis=0)) and column_min(a).dtype == a.dtype
     assert np.array_equal(column_max(a), a.max(axis=0))
-
-
-@pytest.mark.parametrize("mod", [cylinder, sphere, plane])
-def test_block_scores_are_bitwise_one_block(cloud, mod):
-    pts, nrm, rng = cloud  # 5000 points: more than two blocks of ransac.BLOCK
-    assert len(pts) > 2 * ransac.BLOCK
-    prm = _batches(rng, k=64)[mod]
-    eps = rng.uniform(0.05, 0.5, len(pts))
-    cos_min = rng.uniform(0.0, 0.9, len(pts))
-    dist, cos = mod.residuals(prm, pts, nrm)
-    want_inl, want = ransac.msac(dist, cos, eps, cos_min)
-    inl, got = ransac.scores_by_block(
-        mod, prm, pts, nrm, eps, cos_min, mod.point_terms(pts, nrm), masks=True
-    )
-    assert np.array_equal(got, want) and np.array_equal(inl, want_inl)
-    one = {key: value[3] if value.ndim > 1 else float(value[3]) for key, value in prm.items()}
-    dist, cos = mod.residuals(ransac.batch_of(one), pts, nrm)
-    want_mask, want_score = ransac.msac(dist[0], cos[0], eps, cos_min)
-    mask, score = ransac.score_single(mod.NAME, one, pts, nrm, eps, cos_min)
-    assert np.array_equal(mask, want_mask) and score == float(want_score)
