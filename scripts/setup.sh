@@ -8,8 +8,11 @@
 #    venv module (python3-venv): installed with apt-get when run as root, otherwise named in a
 #    message (exit 1).
 # 2. .venv created if missing (or broken).
-# 3. pip install -e '.[test]', skipped when pyproject.toml is unchanged since the last run
-#    (a stamp file .venv/.afford-setup holds its hash). AFFORD_SETUP_FORCE=1 reinstalls.
+#    A C compiler (gcc) and the Python headers (python3-dev) too: pip builds afford's compiled
+#    kernels (geometry/**/_*_kernels.pyx, Cython) at install time.
+# 3. pip install -e '.[test]', skipped when pyproject.toml and the kernels' .pyx sources are
+#    unchanged since the last run and every kernel is built (a stamp file .venv/.afford-setup
+#    holds their hash). AFFORD_SETUP_FORCE=1 reinstalls.
 # 4. build/typing: the package laid out as links for mypy and editors (scripts/typing_tree.py).
 # 5. afford's own modules byte-compiled (compileall), as pip does for a regular install: an
 #    editable install leaves it to the first import, and with PYTHONDONTWRITEBYTECODE=1 set
@@ -76,8 +79,17 @@ if [ "${#missing[@]}" -gt 0 ]; then
     need_system "shared libraries open3d needs" "${missing[@]}"
 fi
 
+# the compiled kernels: a C compiler and Python.h for this interpreter
+pyver="$("$PYTHON" -c 'import sys; print(f"{sys.version_info[0]}.{sys.version_info[1]}")')"
+missing=()
+command -v "${CC:-cc}" >/dev/null 2>&1 || command -v gcc >/dev/null 2>&1 || missing+=(gcc)
+"$PYTHON" -c 'import os, sys, sysconfig; sys.exit(not os.path.exists(os.path.join(sysconfig.get_paths()["include"], "Python.h")))' \
+    || missing+=(python3-dev)
+if [ "${#missing[@]}" -gt 0 ]; then
+    need_system "a C compiler and the Python headers, to build afford's compiled kernels" "${missing[@]}"
+fi
+
 if ! "$PYTHON" -c 'import ensurepip, venv' >/dev/null 2>&1; then
-    pyver="$("$PYTHON" -c 'import sys; print(f"{sys.version_info[0]}.{sys.version_info[1]}")')"
     if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
         install_system python3-venv || install_system "python${pyver}-venv"
         "$PYTHON" -c 'import ensurepip, venv' >/dev/null 2>&1 \
@@ -96,15 +108,24 @@ if [ ! -x "$VENV/bin/python" ] || ! "$VENV/bin/python" -c 'import sys' >/dev/nul
     rm -f "$STAMP"
 fi
 
-hash_of() { "$VENV/bin/python" -c 'import hashlib, sys; print(hashlib.sha256(open(sys.argv[1], "rb").read()).hexdigest())' "$1"; }
-want="$(hash_of pyproject.toml) $("$VENV/bin/python" -V 2>&1)"
+# the kernels' sources, and whether each has its extension module built beside it
+mapfile -t KERNELS < <(find geometry -name '*.pyx' | LC_ALL=C sort)
+hash_of() { "$VENV/bin/python" -c 'import hashlib, sys; h = hashlib.sha256(); [h.update(open(f, "rb").read()) for f in sys.argv[1:]]; print(h.hexdigest())' "$@"; }
+kernels_built() {
+    local pyx
+    for pyx in "${KERNELS[@]}"; do
+        compgen -G "${pyx%.pyx}.*.so" >/dev/null || return 1
+    done
+}
+want="$(hash_of pyproject.toml) $(hash_of "${KERNELS[@]}") $("$VENV/bin/python" -V 2>&1)"
 have="$(cat "$STAMP" 2>/dev/null || true)"
-if [ "${AFFORD_SETUP_FORCE:-0}" != 1 ] && [ "$want" = "$have" ] && [ -x "$VENV/bin/afford" ]; then
-    say "$VENV is up to date (pyproject.toml unchanged)"
+if [ "${AFFORD_SETUP_FORCE:-0}" != 1 ] && [ "$want" = "$have" ] && [ -x "$VENV/bin/afford" ] && kernels_built; then
+    say "$VENV is up to date (pyproject.toml and the kernels' sources unchanged)"
 else
     say "installing afford and its test dependencies into $VENV (pip install -e '.[test]')"
-    "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check -e '.[test]' >&2
-    "$VENV/bin/python" -c 'import open3d, afford' \
+    "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check -e '.[test]' >&2 \
+        || die "pip install -e '.[test]' failed (see above); the compiled kernels need gcc and python3-dev (python${pyver}-dev)"
+    "$VENV/bin/python" -c 'import open3d, afford, afford.geometry.cluster, afford.geometry.fit.ransac' \
         || die "the installed packages do not import (see the message above)"
     printf '%s\n' "$want" > "$STAMP"
     say "done: $VENV/bin/afford"
