@@ -19,7 +19,7 @@ _kernels = kernel("_cluster_kernels")
 
 
 def edge_components(n: int, rows: npt.ArrayLike, cols: npt.ArrayLike) -> npt.NDArray[np.intp]:
-    """(n,) component of each node of the undirected graph with edges rows[e]–cols[e],
+    """(n,) component of each node of the undirected graph with edges (rows[e], cols[e]),
     numbered in order of each component's smallest node: the labels of
     ``scipy.sparse.csgraph.connected_components(..., directed=False)``, computed by the
     compiled union-find of `afford.geometry._cluster_kernels`."""

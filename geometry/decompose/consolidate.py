@@ -205,8 +205,10 @@ def _absorb(
         if len(own) == 0:
             continue
         probe = _at_most(own, 2000, rng)
-        for j in np.argsort(-sizes, kind="stable"):
-            if sizes[j] < len(own) or j == i or _same_layer_group(found[i], found[j]):
+        for j in np.argsort(-sizes, kind="stable").tolist():
+            if sizes[j] < len(own):  # by decreasing size: no bigger fit follows
+                break
+            if j == i or _same_layer_group(found[i], found[j]):
                 continue
             near = _distance_to(found[j], raw[probe]) <= eps_raw[probe]
             if near.mean() < explained:

@@ -83,7 +83,11 @@ def _merge_similar(
                 if a.shape != b.shape or _same_layer_group(a, b):
                     continue
                 ia, ib = getattr(a, on), getattr(b, on)
-                tol = float(np.median(eps[np.r_[ia[:200], ib[:200]]]))
+                # planes compare normals alone: their tolerance is never read (the median of
+                # 400 thresholds per pair of planes was a third of the merge's CPU)
+                tol = (
+                    0.0 if a.shape == "plane" else float(np.median(eps[np.r_[ia[:200], ib[:200]]]))
+                )
                 if not _similar(a, b, 2.0 * tol, max_angle_deg):
                     continue
                 sa, sb = sample(ia), sample(ib)
