@@ -29,6 +29,7 @@ from ..fit import cylinder as cylinder_fit
 from ..fit import plane as plane_fit
 from ..voxel import group_keys
 from ._fits import _at_most, _distance_to, _Found, _labels_of, _same_layer_group, _set_raw
+from .fence import split_fence
 from .merge import _merge_similar
 from .params import ExtractParams
 from .terraces import merge_terraces
@@ -51,6 +52,13 @@ def _consolidate(found: list[_Found], raw, raw_label, eps_raw, cams, params: Ext
     found = [layer for f in found for layer in _layers(f, raw, params)]
     raw_label = _absorb(found, raw, _labels_of(found, len(raw)), eps_raw, params)
     _set_raw(found, raw_label)
+    if cams is None:  # the rail and posts of a fence may have come back as one plane
+
+        def stick(piece: _Found) -> bool:
+            _stick_not_strip(piece, raw, eps_raw, params)
+            return piece.shape == "cylinder"
+
+        found = [s for f in found for s in split_fence(f, raw, params, stick)]
     for f in found:
         if f.shape == "plane":
             _stick_not_strip(f, raw, eps_raw, params)

@@ -12,8 +12,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..fit import cylinder as cylinder_fit
+from ..fit import full_wall, ransac
 from ..fit import plane as plane_fit
-from ..fit import ransac
 from ..noise import NOISE_MODELS
 from ..primitives import Cylinder, Plane, Sphere
 from ..properties import build_primitive, floor_height
@@ -68,12 +68,35 @@ def _final_refit(
             # from it is the noise speaking (a 2 cm post at 3 m), not a correction
             if abs(along["radius"] - refit["radius"]) <= 0.5 * refit["radius"]:
                 refit = along
+    if f.shape == "cylinder" and refit["radius"] > THIN_REFIT_RADIUS_M:
+        wall = _full_wall(f, raw, free, refit)
+        if wall is not None:
+            refit = wall
     lo, hi = _radii(f.shape, params.radius_range_m, params)
     # The range bounds hypotheses; a refit may measure a hypothesis at the bound a little
     # beyond it (a 1 cm handle at 0.98 cm, where RANSAC could only return >= 1 cm): only a
     # refit far outside, a collapse or a runaway, keeps the hypothesis.
     if 0.8 * lo <= refit["radius"] <= 1.25 * hi:
         f.params = refit
+
+
+def _full_wall(f: _Found, raw, free, start: dict) -> dict | None:
+    """`full_wall.refit_full_wall` of a cylinder on its raw points and the unlabelled ones
+    (``free``) in their bounding box grown by `full_wall.FULL_WALL_WINDOW` radii, or None
+    (no fuller wall; or a radius beyond 0.8-1.25 times the start's: a different surface)."""
+    own = raw[f.raw]
+    cand = np.zeros((0, 3))
+    if free is not None and len(free):
+        grow = full_wall.FULL_WALL_WINDOW * float(start["radius"])
+        lo, hi = own.min(axis=0) - grow, own.max(axis=0) + grow
+        q = raw[free, 0]  # x first: most free points are far off, and one column is cheap
+        near = free[(q >= lo[0]) & (q <= hi[0])]
+        cand = raw[near]
+        cand = cand[np.all((cand >= lo) & (cand <= hi), axis=1)]
+    wall = full_wall.refit_full_wall(own, cand, start, seed=f.seed)
+    if wall is None or not 0.8 <= wall["radius"] / float(start["radius"]) <= 1.25:
+        return None
+    return wall
 
 
 def _plane_support(f: _Found, raw, free, eps_raw) -> np.ndarray:

@@ -169,17 +169,13 @@ def test_sewer_pipe_340mm_radius_matches_the_recording_authors_fit(scene_path):
 
 def test_sewer_pipe_180mm_radius_within_the_nominal(scene_path):
     # The recorded cross-section is oval (semi-axes 89.9 and 83.4 mm, a full-wall circle fit
-    # 0.0854 m, the authors' fit 0.0831 m); with the sensor position known the range-scaled
-    # inlier thresholds (about 3 mm at 0.25 m) keep only the far-wall arc, of radius 0.0935 m.
+    # 0.0854 m, the authors' fit 0.0831 m); the range-scaled inlier thresholds (about 3 mm at
+    # 0.25 m) keep only the far-wall arc (0.0935 m), which the full-wall refit
+    # (afford.geometry.fit.full_wall) widens to the whole wall.
     r = _pipe_radius(scene_path, "sewer_pipe_180mm")
     assert abs(r - 0.09) / 0.09 < 0.06
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="oval section: the extraction keeps the far-wall arc (r 0.0935 m, +9.5 % over the "
-    "full-wall fit 0.0854 m); docs/performance.md, 2026-12-17 session 5",
-)
 def test_sewer_pipe_180mm_radius_matches_the_full_wall(scene_path):
     assert abs(_pipe_radius(scene_path, "sewer_pipe_180mm") - 0.0854) / 0.0854 < 0.03
 

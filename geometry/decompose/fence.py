@@ -1,0 +1,126 @@
+"""A plane fit made of sticks split back into the sticks.
+
+A handrail on its posts is a fence: thin cylinders (r = 2 cm) whose axes lie in one plane. When
+the inlier threshold is as large as their radius, which it is in a fused cloud without sensor
+positions (the range is only estimated from the noise, and a 2 cm rail's own curvature reads
+as noise), the coarse pass explains the rail and a post, or the rail and all its posts, by one
+plane through their axes, and that plane then absorbs the thin cylinders the fine pass found
+(on the generated tunnel, bare: a plane of 6 800 to 9 700 points, the rail and one to four
+posts; seen with sensor rays the same posts come back one strip each). A single stick is caught
+by the strip-to-stick test (`consolidate._stick_not_strip`); an L or a comb is not elongated.
+
+Its footprint in the plane gives it away: it is covered by a few bands no wider than a thin
+cylinder, each band's points a compact cross-section (a stick, not a strip of a surface).
+Sequential RANSAC of lines in the plane's own 2-D coordinates (band half-width
+``thin_max_radius_m``) cuts the points into bands, the longest first; the fit is a fence when
+each band passes the stick test and together they hold `FENCE_COVERAGE` of its points. Then the
+bands replace the plane (one fit each, to become cylinders); a real plane fails at its first
+band, whose points are a thin strip. Departure from Algorithm 1, used only without sensor
+positions (with them, the thresholds are tight enough that RANSAC returns the sticks).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import replace
+
+import numpy as np
+
+from ._fits import _Found
+from .params import ExtractParams
+
+#: The bands of a fence hold at least this fraction of the plane fit's points.
+FENCE_COVERAGE = 0.9
+#: At most this many sticks per fence (a rail and its posts; a comb of more is a surface).
+MAX_STICKS = 8
+#: A stick fills at most this fraction of its band's width (5-95 % spread across the line);
+#: a band cut from an area fills about 0.9 of it.
+STICK_FILL = 0.7
+#: Line hypotheses per band.
+LINE_HYPOTHESES = 200
+#: Plane fits with more points than this are surfaces, not fences (a rail at 1 cm voxels holds
+#: a few thousand raw points per metre).
+MAX_FENCE_POINTS = 60000
+
+
+def line_bands(
+    uv: np.ndarray, half_width_m: float, *, seed: int = 0, sample: int = 4000
+) -> list[np.ndarray]:
+    """Sequential RANSAC of lines on the (N, 2) in-plane points ``uv``: the indices of each
+    band (points within ``half_width_m`` of its line, not in an earlier band), longest-held
+    first, until `FENCE_COVERAGE` of the points are taken or `MAX_STICKS` bands are found;
+    no bands at all when one band is filled across (more than `STICK_FILL` of its width: an
+    area, not a stick).
+
+    Each line joins two remaining points at least four half-widths apart; the line holding
+    the most remaining points of a random ``sample`` within the band wins, and takes every
+    remaining point within the band.
+    """
+    rng = np.random.default_rng(seed)
+    left = np.arange(len(uv))
+    bands: list[np.ndarray] = []
+    while len(left) > (1.0 - FENCE_COVERAGE) * len(uv) and len(bands) < MAX_STICKS:
+        p = uv[left if len(left) <= sample else rng.choice(left, sample, replace=False)]
+        a = p[rng.integers(len(p), size=LINE_HYPOTHESES)]
+        d = p[rng.integers(len(p), size=LINE_HYPOTHESES)] - a
+        length = np.linalg.norm(d, axis=1)
+        ok = length >= 4.0 * half_width_m
+        if not ok.any():
+            break
+        a, d = a[ok], d[ok] / length[ok, None]
+        held = (_line_distance(p, a, d) <= half_width_m).sum(axis=1)
+        best = int(np.argmax(held))
+        off = _line_offset(uv[left], a[best], d[best])
+        inside = np.abs(off) <= half_width_m
+        if inside.sum() < 2:
+            break
+        # a stick is a narrow ridge within its band; a band cut from an area fills it
+        lo, hi = np.percentile(off[inside], [5.0, 95.0])
+        if hi - lo > STICK_FILL * 2.0 * half_width_m:
+            return []
+        bands.append(left[inside])
+        left = left[~inside]
+    return bands
+
+
+def _line_offset(p: np.ndarray, a: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """Signed offsets (N,) of the (N, 2) points ``p`` from the line through ``a`` along unit
+    ``d``."""
+    return d[0] * (p[:, 1] - a[1]) - d[1] * (p[:, 0] - a[0])
+
+
+def _line_distance(p: np.ndarray, a: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """(L, N) distances of the (N, 2) points ``p`` to the L lines through ``a`` along unit
+    ``d``: the 2-D cross product."""
+    return np.abs(d[:, 0:1] * (p[None, :, 1] - a[:, 1:2]) - d[:, 1:2] * (p[None, :, 0] - a[:, 0:1]))
+
+
+def split_fence(
+    f: _Found,
+    raw: np.ndarray,
+    params: ExtractParams,
+    is_stick: Callable[[_Found], bool],
+) -> list[_Found]:
+    """``[f]``, or the sticks of ``f`` when it is a plane fit made of them (see the module).
+
+    ``is_stick`` decides one band (a `_Found` holding its points) and may turn it into a
+    cylinder in place (`consolidate._stick_not_strip`); the bands come back as those fits.
+    """
+    if f.shape != "plane" or not 100 <= len(f.raw) <= MAX_FENCE_POINTS:
+        return [f]
+    q = raw[f.raw]
+    centre = q.mean(axis=0)
+    normal = np.asarray(f.params["normal"], dtype=np.float64)
+    u = np.cross(normal, [1.0, 0.0, 0.0] if abs(normal[0]) < 0.9 else [0.0, 1.0, 0.0])
+    u /= np.linalg.norm(u)
+    uv = (q - centre) @ np.stack([u, np.cross(normal, u)], axis=1)
+    bands = line_bands(uv, params.thin_max_radius_m, seed=f.seed)
+    if len(bands) < 2 or sum(len(b) for b in bands) < FENCE_COVERAGE * len(q):
+        return [f]  # one band is a strip, `_stick_not_strip`'s case
+    sticks = []
+    for band in bands:
+        piece = replace(f, raw=f.raw[np.sort(band)], voxels=None)
+        if len(band) < 50 or not is_stick(piece):
+            return [f]
+        sticks.append(piece)
+    return sticks

@@ -1,0 +1,58 @@
+"""A plane fit made of sticks (a rail on its posts) is split back into the sticks."""
+
+import numpy as np
+from afford.geometry.decompose import ExtractParams
+from afford.geometry.decompose._fits import _Found
+from afford.geometry.decompose.fence import line_bands, split_fence
+
+
+def _stick(rng, a, b, n, r=0.02, sigma=0.006):
+    """Front half of a tube of radius ``r`` from ``a`` to ``b`` (in the plane x = 0), seen from
+    -x, with range noise ``sigma`` along x."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    t = rng.uniform(0, 1, n)
+    phi = rng.uniform(-np.pi / 2, np.pi / 2, n)
+    axis = (b - a) / np.linalg.norm(b - a)
+    side = np.cross([1.0, 0.0, 0.0], axis)
+    pts = a + np.outer(t, b - a) + np.outer(r * np.sin(phi), side)
+    pts[:, 0] += -r * np.cos(phi) + rng.normal(0, sigma, n)
+    return pts
+
+
+def _as_plane(pts):
+    return _Found("plane", {"normal": np.array([-1.0, 0.0, 0.0]), "offset": 0.0},
+                  np.arange(len(pts)), None, 0, 0)  # fmt: skip
+
+
+def _stick_test(piece):
+    piece.shape = "cylinder"  # stands in for the strip-to-stick conversion
+    return True
+
+
+def test_a_rail_on_two_posts_comes_back_as_three_bands():
+    rng = np.random.default_rng(0)
+    rail = _stick(rng, [0, 0, 1.0], [0, 3.0, 1.0], 3000)
+    posts = [_stick(rng, [0, y, 0.0], [0, y, 0.98], 1000) for y in (0.5, 2.0)]
+    pts = np.vstack([rail, *posts])
+    sticks = split_fence(_as_plane(pts), pts, ExtractParams(), _stick_test)
+    assert len(sticks) == 3
+    assert all(s.shape == "cylinder" for s in sticks)
+    sizes = sorted(len(s.raw) for s in sticks)
+    assert sizes[-1] > 2500 and sizes[0] > 800  # the rail, then each post
+
+
+def test_a_filled_plane_is_no_fence():
+    rng = np.random.default_rng(1)
+    pts = np.column_stack([rng.normal(0, 0.01, 8000), rng.uniform(0, 0.6, (8000, 2))])
+    assert line_bands(pts[:, 1:], 0.06) == []
+    f = _as_plane(pts)
+    assert split_fence(f, pts, ExtractParams(), _stick_test) == [f]
+
+
+def test_a_fence_whose_bands_are_not_sticks_stays_a_plane():
+    rng = np.random.default_rng(2)
+    rail = _stick(rng, [0, 0, 1.0], [0, 3.0, 1.0], 3000)
+    post = _stick(rng, [0, 1.0, 0.0], [0, 1.0, 0.98], 1000)
+    pts = np.vstack([rail, post])
+    f = _as_plane(pts)
+    assert split_fence(f, pts, ExtractParams(), lambda piece: False) == [f]
