@@ -17,8 +17,10 @@ the plane normal to the axis, circles through three of them are scored by the po
 band (RANSAC in 2-D, the sanity check of the scenes' manifests), and the best circle is
 refined by the geometric least-squares cylinder fit (`cylinder.refine`, soft L1) regathered
 in the band. The refit stands for the wall when it holds `FULL_WALL_GAIN` times the points
-the arc's circle holds in the same band. Departure from Algorithm 1, which reports the
-RANSAC model.
+the arc's circle holds in the same band and goes further round the axis
+(`FULL_WALL_MORE_SECTORS`: clutter beside an arc shifts its circle without widening it; the
+180 mm pipe's wall widens from about 20 to 24 of 36 sectors). Departure from Algorithm 1,
+which reports the RANSAC model.
 """
 
 from __future__ import annotations
@@ -36,6 +38,8 @@ FULL_WALL_MAX_BAND_M = 0.02
 FULL_WALL_WINDOW = 0.35
 #: The full-wall fit must hold this many times the points the arc's circle holds in its band.
 FULL_WALL_GAIN = 1.05
+#: ... and cover at least this many more of `SECTORS` sectors round the axis (10° each).
+FULL_WALL_MORE_SECTORS, SECTORS = 2, 36
 #: Circle hypotheses, points scored per hypothesis, and regathering rounds.
 HYPOTHESES, SCORED, ROUNDS = 400, 4000, 4
 
@@ -117,6 +121,20 @@ def refit_full_wall(
         if inl.sum() < 50:
             return None
         fit = cylinder_fit.refine(pts[inl], np.zeros((int(inl.sum()), 3)), fit, max_points=20000)
-    if held(fit).sum() < FULL_WALL_GAIN * before:
+    inl = held(fit)
+    if inl.sum() < FULL_WALL_GAIN * before:
+        return None
+    # a fuller wall goes further round: clutter beside an arc only shifts its circle
+    if _sectors(fit, pts[inl]) < _sectors(params, pts[held(params)]) + FULL_WALL_MORE_SECTORS:
         return None
     return fit
+
+
+def _sectors(params: dict, points: np.ndarray) -> int:
+    """How many of `SECTORS` equal sectors round the axis of ``params`` hold a fair share of
+    ``points`` (a fifth of an even spread, at least 3)."""
+    u, v = cylinder_fit.orthonormal(np.asarray(params["axis"], dtype=np.float64))
+    d = points - params["axis_point"]
+    angle = np.arctan2(d @ v, d @ u)
+    count = np.histogram(angle, bins=SECTORS, range=(-np.pi, np.pi))[0]
+    return int((count >= max(3.0, 0.2 * len(points) / SECTORS)).sum())
