@@ -4,7 +4,9 @@ Algorithm 1's models are fitted on voxels with thresholds that grow with range; 
 primitives handed to the rules are refitted on the raw points each one labels: planes by robust
 total least squares on a support that includes the unlabelled points around them, cylinders
 along the sensor rays (the maximum-likelihood fit under range noise), thin ones on a support
-gathered by ray geometry. Departure from the paper, which reports the RANSAC models.
+gathered by ray geometry, and any thicker than 3 cm whose inliers hold only an arc of a fuller
+wall on that wall (`afford.geometry.fit.full_wall`: an oval pipe). Departure from the paper,
+which reports the RANSAC models.
 """
 
 from __future__ import annotations
@@ -41,7 +43,8 @@ def _final_refit(
     geometric refit; then, for cylinders whose
     points record their sensor (``origins``), the maximum-likelihood refit along the sensor
     rays, on a support gathered by ray geometry from ``f.raw`` and the unlabelled raw points
-    ``free`` when the cylinder is thin (`_thin_refit`).
+    ``free`` when the cylinder is thin (`_thin_refit`); for thicker ones, the full-wall refit
+    on ``f.raw`` and the nearby ``free`` points (`_full_wall`).
     """
     if len(f.raw) < 50:
         return
