@@ -52,10 +52,7 @@ def merge_planes(
 
     reach = []
     for f in fits:
-        grown = f.cells
-        for _ in range(gap_cells):
-            grown = dilate_cells(grown, cell_shape)
-        reach.append(grown)
+        reach.append(dilate_cells(f.cells, cell_shape, gap_cells) if gap_cells else f.cells)
     alive = [f.shape == "plane" and len(m) > 0 for f, m in zip(fits, members, strict=True)]
     changed = True
     while changed:

@@ -253,7 +253,7 @@ def extract_organised(
     )
     step_px = np.full(len(valid), 2.0)  # span 4 depth steps: q(z) = quant · z², as the cells
     step_px[valid] = 2.0 * noise.quant_per_m * rng**2 / (cells.pixel_rad * rng)
-    tol = {"normals": pixel_normals(points, shape, step_px), "cos_min": cos_px,
+    tol = {"normals": pixel_normals(points, shape, step_px, valid=valid), "cos_min": cos_px,
            "reach_cells": grid.refine_cells}  # fmt: skip
     label = np.full(len(valid), -1, dtype=np.int64)
     for _ in range(2):  # assign, refit on the pixels, assign again

@@ -24,31 +24,40 @@ import numpy as np
 from ..fit import ransac
 
 
-def dilate_cells(mask: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
-    """``mask`` (C,) grown by one cell in the 8-neighbourhood of the (Hc, Wc) grid."""
+def dilate_cells(mask: np.ndarray, shape: tuple[int, int], cells: int = 1) -> np.ndarray:
+    """``mask`` (C,) grown by ``cells`` cells in the 8-neighbourhood of the (Hc, Wc) grid (a
+    (2·cells+1)² square: the 3×3 dilation ``cells`` times), along the rows, then the columns."""
     g = mask.reshape(shape)
-    p = np.pad(g, 1)
-    h, w = shape
-    out = np.zeros_like(g)
-    for i in range(3):
-        for j in range(3):
-            out |= p[i : i + h, j : j + w]
+    rows = g.copy()
+    for d in range(1, cells + 1):
+        rows[d:] |= g[:-d]
+        rows[:-d] |= g[d:]
+    out = rows.copy()
+    for d in range(1, cells + 1):
+        out[:, d:] |= rows[:, :-d]
+        out[:, :-d] |= rows[:, d:]
     return out.ravel()
 
 
 def pixel_normals(
-    points: np.ndarray, shape: tuple[int, int], step_px: np.ndarray, steps=(2, 4, 8, 16)
+    points: np.ndarray,
+    shape: tuple[int, int],
+    step_px: np.ndarray,
+    steps=(2, 4, 8, 16),
+    valid: np.ndarray | None = None,
 ) -> np.ndarray:
     """Unit normal per pixel (H·W, 3) from its image neighbours ``s`` pixels away (the cross
     product of the central differences along the row and the column), ``s`` the smallest of
     ``steps`` at least ``step_px`` (H·W,) of the pixel (wide enough to span the depth
     quantisation steps, as the points path's normal radius grows with range); NaN where a
-    neighbour is invalid or beyond the border. The sign is arbitrary."""
+    neighbour is invalid or beyond the border, and with ``valid`` (H·W,) bool at the pixels
+    outside it (computed only at those in it). The sign is arbitrary."""
     h, w = shape
     out = np.full((h * w, 3), np.nan)
-    pick = np.searchsorted(np.asarray(steps), np.minimum(step_px, steps[-1]))
+    at = np.arange(h * w) if valid is None else np.flatnonzero(valid)
+    pick = np.searchsorted(np.asarray(steps), np.minimum(step_px[at], steps[-1]))
     for k, s in enumerate(steps):
-        rows = np.flatnonzero(pick == k)
+        rows = at[pick == k]
         i, j = np.divmod(rows, w)
         inside = (i >= s) & (i < h - s) & (j >= s) & (j < w - s)
         rows = rows[inside]
@@ -99,13 +108,12 @@ def assign_pixels(
     label = np.full(len(valid), -1, dtype=np.int64)
     best = np.full(len(valid), 1.0)  # fraction of eps of the best surface so far
     for k, (shape, params, cmask) in enumerate(surfaces):
-        grown = cmask
-        for _ in range(reach_cells):
-            grown = dilate_cells(grown, cell_shape)
+        grown = dilate_cells(cmask, cell_shape, reach_cells) if reach_cells else cmask
         pix = cell_pixels[grown].ravel()
         pix = pix[valid[pix]]
         pts = np.take(points, pix, axis=0)  # np.take: 4x faster than points[pix] on rows
-        d = np.abs(ransac.distance(shape, params, pts)) / eps_m[pix]
+        d = ransac.distance(shape, params, pts)  # >= 0, a new array
+        d /= eps_m[pix]
         b = best[pix]
         if normals is not None and cos_min is not None:
             near = d <= b
