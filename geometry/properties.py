@@ -12,59 +12,6 @@ from .voxel import column_max, column_min
 AREA_CELL_M = 0.02
 
 
-def _order_stats(x: np.ndarray, ranks: np.ndarray) -> np.ndarray:
-    """(len(ranks), R) the values of 0-based ``ranks`` in each row of ``x`` (R, n) sorted, NaN-free:
-    those of a full partition (up to the sign of a zero), a tail rank read from the few values
-    beyond a threshold taken from every 8th value (its k-th smallest has at least k values of
-    the row at or below it), so that it sorts a few hundred values, not the row."""
-    n = x.shape[1]
-    out = np.empty((len(ranks), len(x)))
-    low = ranks < n // 2
-    for sign, sel in ((1.0, low), (-1.0, ~low)):
-        if not sel.any():
-            continue
-        r = ranks[sel] if sign > 0 else n - 1 - ranks[sel]  # rank from its own end
-        y = x if sign > 0 else -x
-        sample = y[:, ::8]
-        k = int(r.max())
-        if k >= sample.shape[1] // 2:  # not a tail: a full partition
-            out[sel] = sign * np.partition(y, np.unique(r), axis=1)[:, r].T
-            continue
-        mask = y <= np.partition(sample, k, axis=1)[:, k : k + 1]
-        counts = mask.sum(axis=1)
-        start = np.cumsum(counts) - counts
-        buf = np.full((len(x), int(counts.max())), np.inf)
-        at = np.arange(int(counts.sum())) - np.repeat(start, counts)
-        buf[np.repeat(np.arange(len(x)), counts), at] = y[mask]
-        out[sel] = sign * np.sort(buf, axis=1)[:, r].T
-    return out
-
-
-def percentiles(x: np.ndarray, q) -> np.ndarray:
-    """``np.percentile(x, q, axis=-1)`` (linear method) with the same bits, several times
-    faster on the tails (0.5 and 99.5 %): the order statistics the interpolation reads come
-    from `_order_stats`, the interpolation is numpy's ``_lerp``. Falls back to
-    ``np.percentile`` when ``x`` holds NaN or has fewer than 64 values along the axis."""
-    x = np.asarray(x, dtype=np.float64)
-    n = x.shape[-1]
-    if n < 64 or np.isnan(x).any():
-        return np.percentile(x, q, axis=-1)
-    v = (n - 1) * np.true_divide(np.asarray(q, dtype=np.float64), 100)
-    prev = np.floor(v)
-    nxt = prev + 1
-    prev[v >= n - 1] = nxt[v >= n - 1] = n - 1  # numpy: index -1, the maximum
-    prev[v < 0] = nxt[v < 0] = 0
-    i, j = prev.astype(np.intp), nxt.astype(np.intp)
-    stats = _order_stats(x.reshape(-1, n), np.concatenate([i, j]))
-    a = stats[: len(i)].reshape((len(i), *x.shape[:-1]))
-    b = stats[len(i) :].reshape((len(i), *x.shape[:-1]))
-    t = (v - prev).reshape((-1, *(1,) * (x.ndim - 1)))
-    diff = b - a
-    out = np.add(a, diff * t)
-    np.subtract(b, diff * (1 - t), out=out, where=t >= 0.5)
-    return out
-
-
 def _vec(v) -> tuple[float, float, float]:
     return (float(v[0]), float(v[1]), float(v[2]))
 
@@ -82,7 +29,7 @@ def plane_region(points: np.ndarray, normal: np.ndarray) -> tuple[float, tuple, 
     a1 = _rectangle_axis(q[:: max(1, len(q) // 4000)], vt[0], np.cross(normal, vt[0]))
     a2 = np.cross(normal, a1)
     uv = np.stack([q @ a1, q @ a2], axis=1)
-    lo, hi = percentiles(uv[:: max(1, len(uv) // 50000)].T, [0.5, 99.5])
+    lo, hi = np.percentile(uv[:: max(1, len(uv) // 50000)], [0.5, 99.5], axis=0)
     extent = (float(hi[0] - lo[0]), float(hi[1] - lo[1]))
     cells = np.floor((uv - column_min(uv)) / AREA_CELL_M).astype(np.int64)
     shape = column_max(cells) + 3
@@ -122,8 +69,8 @@ def _rectangle_axis(q: np.ndarray, e1: np.ndarray, e2: np.ndarray) -> np.ndarray
         c, s = np.cos(angles)[:, None], np.sin(angles)[:, None]
         a = c * u + s * v
         b = -s * u + c * v
-        span_a = np.diff(percentiles(a, [0.5, 99.5]), axis=0)[0]
-        span_b = np.diff(percentiles(b, [0.5, 99.5]), axis=0)[0]
+        span_a = np.diff(np.percentile(a, [0.5, 99.5], axis=1), axis=0)[0]
+        span_b = np.diff(np.percentile(b, [0.5, 99.5], axis=1), axis=0)[0]
         return float(angles[np.argmin(span_a * span_b)])
 
     theta = best(np.deg2rad(np.arange(0.0, 90.0, 2.0)))
@@ -140,7 +87,7 @@ def floor_height(found, raw: np.ndarray, up: np.ndarray) -> float:
         n = f.params["normal"]
         if abs(n @ up) < np.cos(np.deg2rad(10)):
             continue
-        pts = np.take(raw, f.raw, axis=0)
+        pts = np.take(raw, f.raw, axis=0)  # gathered once (np.take: faster on rows)
         h = float(np.median(pts @ up, overwrite_input=True))
         if best is None or h < best:
             # a floor must be large: more than 0.7 m across (one horizontal direction)
@@ -148,7 +95,7 @@ def floor_height(found, raw: np.ndarray, up: np.ndarray) -> float:
                 best = h
     if best is not None:
         return best
-    return float(percentiles(raw @ up, [1.0])[0])
+    return float(np.percentile(raw @ up, 1.0))
 
 
 def _nearest_camera(cams: np.ndarray, probe: np.ndarray) -> np.ndarray:
@@ -188,7 +135,7 @@ def build_primitive(
             normal = -normal
         offset = float(-normal @ centroid)
         area, extent, axes = plane_region(points, normal)
-        low, high = percentiles(points[:: max(1, len(points) // 50000)] @ up - floor, [0.5, 99.5])
+        low, high = np.percentile(points[:: max(1, len(points) // 50000)] @ up - floor, [0.5, 99.5])
         return Plane(
             **common,
             normal=_vec(normal),
@@ -207,7 +154,7 @@ def build_primitive(
         if axis @ up < 0 or (abs(axis @ up) < 1e-9 and axis[np.argmax(np.abs(axis))] < 0):
             axis = -axis
         along = (points - params["axis_point"]) @ axis
-        lo, hi = percentiles(along, [0.5, 99.5])
+        lo, hi = np.percentile(along, [0.5, 99.5])
         center = params["axis_point"] + 0.5 * (lo + hi) * axis
         return Cylinder(
             **common,
