@@ -87,10 +87,10 @@ def floor_height(found, raw: np.ndarray, up: np.ndarray) -> float:
         n = f.params["normal"]
         if abs(n @ up) < np.cos(np.deg2rad(10)):
             continue
-        h = float(np.median(raw[f.raw] @ up))
+        pts = np.take(raw, f.raw, axis=0)  # gathered once (np.take: faster on rows)
+        h = float(np.median(pts @ up, overwrite_input=True))
         if best is None or h < best:
             # a floor must be large: more than 0.7 m across (one horizontal direction)
-            pts = raw[f.raw]
             if np.ptp(pts @ np.cross(up, [1.0, 0, 0] if abs(up[0]) < 0.9 else [0, 1.0, 0])) > 0.7:
                 best = h
     if best is not None:
