@@ -1,3 +1,3 @@
-from afford.cli import main
+from afford.cli import run
 
-raise SystemExit(main())
+run()

@@ -391,3 +391,37 @@ def test_no_attachment_skips_the_contact_analysis(cloud_path, tmp_path):
         p["params"]["free_standing"] and not p["params"]["attachment"] for p in b["primitives"]
     )
     assert b["input"]["extract_params"]["attachment"] is False
+
+
+def _run_console_script(extra_env: dict[str, str]) -> list[str]:
+    """What `afford.cli.run` leaves in OPENBLAS_NUM_THREADS, and whether numpy was imported
+    before it ran, in a fresh interpreter."""
+    code = (
+        "import os, sys\n"
+        "import afford.cli as cli\n"
+        "before = 'numpy' in sys.modules\n"
+        "sys.argv = ['afford', '--version']\n"
+        "try:\n"
+        "    cli.run()\n"
+        "except SystemExit:\n"
+        "    pass\n"
+        "print(before, os.environ.get('OPENBLAS_NUM_THREADS'))\n"
+    )
+    env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_NUM_THREADS"}
+    out = subprocess.run(
+        [sys.executable, "-c", code],
+        env={**env, **extra_env},
+        capture_output=True,
+        text=True,
+        check=True,
+        cwd=os.path.dirname(__file__),
+    )
+    return out.stdout.split()[-2:]
+
+
+def test_console_script_runs_blas_on_one_thread_before_numpy_loads():
+    assert _run_console_script({}) == ["False", "1"]
+
+
+def test_console_script_keeps_the_users_blas_threads():
+    assert _run_console_script({"OPENBLAS_NUM_THREADS": "3"}) == ["False", "3"]

@@ -34,7 +34,7 @@ COMMANDS = (
 )
 """Modules of :mod:`afford.cli` that each add one command (or a group of them)."""
 
-__all__ = ["COMMANDS", "build_parser", "main"]
+__all__ = ["COMMANDS", "build_parser", "main", "run"]
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -71,6 +71,21 @@ def _one_line(exc: BaseException) -> str:
         text = str(exc) or type(exc).__name__
     lines = [line.strip() for line in text.splitlines() if line.strip()]
     return lines[0] if lines else type(exc).__name__
+
+
+#: numpy's BLAS (OpenBLAS in numpy's wheels) runs on one thread in the ``afford`` command unless
+#: the user sets this variable: afford's products are small (3x3 scatter matrices, K x 3 by
+#: 3 x block scoring), below what a second BLAS thread speeds up, and that thread spins while
+#: it waits. One recorded frame, ``--path grid``: 0.72-0.90 s CPU against 1.25-1.33 s, the same
+#: wall time (docs/performance.md, 2026-12-17 session 6). ``OPENBLAS_NUM_THREADS=2`` restores it.
+BLAS_THREADS_VARIABLE = "OPENBLAS_NUM_THREADS"
+
+
+def run() -> None:
+    """The ``afford`` console script (and ``python -m afford``): `main` with numpy's BLAS on one
+    thread unless `BLAS_THREADS_VARIABLE` is set; it must be set before numpy is imported."""
+    os.environ.setdefault(BLAS_THREADS_VARIABLE, "1")
+    raise SystemExit(main())
 
 
 def main(argv: Sequence[str] | None = None) -> int:
