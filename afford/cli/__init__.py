@@ -77,7 +77,8 @@ def _one_line(exc: BaseException) -> str:
 #: the user sets this variable: afford's products are small (3x3 scatter matrices, K x 3 by
 #: 3 x block scoring), below what a second BLAS thread speeds up, and that thread spins while
 #: it waits. One recorded frame, ``--path grid``: 0.91-1.04 s CPU against 1.39-1.53 s, and
-#: 5-15 % less wall time (docs/performance.md, 2026-12-17 session 6). ``OPENBLAS_NUM_THREADS=2`` restores it.
+#: 5-15 % less wall time (docs/performance.md, 2026-12-17 session 6).
+#: ``OPENBLAS_NUM_THREADS=2`` restores numpy's default here.
 BLAS_THREADS_VARIABLE = "OPENBLAS_NUM_THREADS"
 
 
