@@ -11,9 +11,9 @@ other spelling, an unknown scene, an empty page) falls through to the FastAPI ro
 the documented contract (OpenAPI, RFC 9457 problems naming the field): the fast path only takes
 requests the route would answer 200, and answers them as the route does.
 
-On SQLite a page of up to `INLINE_MAX_ROWS` rows is read on the event loop (a read of 100 rows
-in WAL mode does not wait on writers and costs less than the hop to a worker thread); longer
-pages, and every page on PostgreSQL, whose reads wait on the network, in the thread pool.
+On SQLite the page is read on the event loop (a read of 100 rows in WAL mode does not wait on
+writers and costs less than the hop to a worker thread); on PostgreSQL, whose reads wait on the
+network, in the thread pool.
 """
 
 from __future__ import annotations
@@ -35,9 +35,6 @@ _SHAPES = frozenset({"plane", "cylinder", "sphere"})
 _MAX_ID = 2**31 - 1
 _HEADERS = [(b"content-type", b"application/json")]
 INLINE = frozenset({"sqlite"})  # the databases read on the event loop (the others: thread pool)
-# Pages up to this many rows are read on the event loop; a longer one (2-3 ms for 800 rows)
-# would hold every other request behind it, so it takes the thread-pool hop (~0.2 ms).
-INLINE_MAX_ROWS = 200
 
 
 def _query(raw: bytes) -> dict[str, Any] | None:
@@ -132,6 +129,6 @@ class FastRead:
         args = _query(scope["query_string"])
         if args is None:
             return None
-        if service.db.dialect in INLINE and args["limit"] <= INLINE_MAX_ROWS:
+        if service.db.dialect in INLINE:
             return _page(service, scene_id, args)
         return await to_thread.run_sync(_page, service, scene_id, args)
