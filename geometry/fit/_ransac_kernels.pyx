@@ -7,7 +7,7 @@ and the MSAC gain 1 − (d/ε_m)² of an inlier (Torr & Zisserman 2000), summed 
 
 It replaces, in `afford.geometry.fit.ransac.scores_by_block`, the numpy path that formed
 (K, block) arrays of distances and cosines with the shapes' `residuals` (matrix products of
-expanded terms such as |p − c|² = |p|² − 2 p·c + |c|²) and then `_msac_gain` on them: about ten
+expanded terms such as |p − c|² = |p|² − 2 p·c + |c|²) and then `ransac.msac` on them: about ten
 passes over K × M temporaries. Here every (k, m) pair is computed once, in registers, from the
 direct formulas (v = p − c, its component along the axis removed for a cylinder), which are
 at least as accurate. Distances and cosines agree with the numpy ones to rounding (≤ 1e-12 m
@@ -19,7 +19,7 @@ from libc.math cimport fabs, sqrt
 
 
 cdef inline bint _gain(double d, double c, double e, double cmin, double *g) noexcept nogil:
-    """Inlier test and MSAC gain, the arithmetic of ransac._msac_gain: (d/ε)², then 1 − it."""
+    """Inlier test and MSAC gain, the arithmetic of ransac.msac: (d/ε)², then 1 − it."""
     cdef double r
     if d <= e and c >= cmin:
         r = d / e

@@ -56,17 +56,8 @@ def from_samples(
     return {"axis": axis, "axis_point": point, "radius": radius}, ok
 
 
-def point_terms(points: np.ndarray, normals: np.ndarray) -> dict:
-    """The terms of `residuals` that no hypothesis changes, |p|² and p·n (M,): scoring many
-    batches on the same points computes them once."""
-    return {"pp": _row_dot(points, points), "pn": _row_dot(normals, points)}
-
-
-def _along_rho(
-    params: dict, points: np.ndarray, pp: np.ndarray | None = None
-) -> tuple[np.ndarray, np.ndarray]:
-    """(K, M) offsets along the axes, v·a with v = p − c, and distances from the axes
-    (``pp``: the points' |p|², computed when not given)."""
+def _along_rho(params: dict, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(K, M) offsets along the axes, v·a with v = p − c, and distances from the axes."""
     axis, point = params["axis"], params["axis_point"]
     # In-place on the (K, M) temporaries, and per-point dot products by columns (a reduction
     # along a length-3 axis is several times slower): same operations, same order, same bits.
@@ -74,7 +65,7 @@ def _along_rho(
     along -= np.einsum("kj,kj->k", point, axis)[:, None]  # v·a = p·a − c·a
     sq = point @ points.T
     sq *= -2.0
-    sq += (_row_dot(points, points) if pp is None else pp)[None, :]
+    sq += _row_dot(points, points)[None, :]
     sq += (point * point).sum(axis=1)[:, None]  # |v|²
     sq -= along * along
     return along, np.sqrt(np.maximum(sq, 0.0, out=sq), out=sq)
@@ -87,19 +78,19 @@ def distance(params: dict, points: np.ndarray) -> np.ndarray:
 
 
 def residuals(
-    params: dict, points: np.ndarray, normals: np.ndarray, terms: dict | None = None
+    params: dict, points: np.ndarray, normals: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
     """Distances (K, M) to the cylinder surfaces and |cos| of normal vs radial direction.
 
     Expanded into matrix products (|v|² − (v·a)² with v = p − c, and the radial·normal term
     likewise), so K hypotheses over M points cost a few BLAS calls and no (K, M, 3) array.
-    ``terms``: `point_terms` of these points, computed when not given.
+    The numpy definition of what `afford.geometry.fit._ransac_kernels` scores (its tests
+    compare the two).
     """
-    terms = point_terms(points, normals) if terms is None else terms
     axis, point = params["axis"], params["axis_point"]
-    along, rho = _along_rho(params, points, terms["pp"])
+    along, rho = _along_rho(params, points)
     dist = np.abs(rho - params["radius"][:, None])
-    vn = np.subtract(terms["pn"][None, :], point @ normals.T)  # v·n
+    vn = np.subtract(_row_dot(normals, points)[None, :], point @ normals.T)  # v·n
     an = axis @ normals.T  # a·n
     an *= along
     vn -= an

@@ -61,16 +61,12 @@ class ShapeModel(Protocol):
         of the plausible ones (normals within ``cos_tol`` of the model; radius in range)."""
         ...
 
-    def point_terms(self, points: np.ndarray, normals: np.ndarray) -> dict:
-        """Per-point terms that `residuals` can reuse across batches."""
-        ...
-
     def distance(self, params: dict, points: np.ndarray) -> np.ndarray:
         """(K, M) point-to-surface distances of a batch of hypotheses, m."""
         ...
 
     def residuals(
-        self, params: dict, points: np.ndarray, normals: np.ndarray, terms: dict | None = None
+        self, params: dict, points: np.ndarray, normals: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
         """(K, M) distances and |cos| of the angle between each normal and the model's."""
         ...

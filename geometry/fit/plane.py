@@ -36,16 +36,10 @@ def distance(params: dict, points: np.ndarray) -> np.ndarray:
     return np.abs(dist, out=dist).T  # in place: no (M, K) temporaries
 
 
-def point_terms(points: np.ndarray, normals: np.ndarray) -> dict:
-    """No per-point term of `residuals` is worth keeping for a plane (see cylinder's)."""
-    return {}
-
-
 def residuals(
-    params: dict, points: np.ndarray, normals: np.ndarray, terms: dict | None = None
+    params: dict, points: np.ndarray, normals: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Distances (K, M) and |cos| between point normals and the model normal (K, M);
-    ``terms`` is unused (the same signature as the curved shapes')."""
+    """Distances (K, M) and |cos| between point normals and the model normal (K, M)."""
     cos = normals @ params["normal"].T
     return distance(params, points), np.abs(cos, out=cos).T
 

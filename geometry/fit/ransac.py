@@ -55,25 +55,20 @@ def inlier_mask(shape: str, params: dict, points, normals, eps, cos_min) -> np.n
     return score_single(shape, params, points, normals, eps, cos_min)[0]
 
 
-def _msac_gain(dist, cos, eps, cos_min, out=None):
-    """Inlier mask and per-point MSAC gain 1 − (d/ε)² (0 outside), written to ``out``."""
-    inl = dist <= eps
-    inl &= cos >= cos_min
-    gain = np.divide(dist, eps, out=out)  # then 1 − gain² in place, 0 outside
-    gain *= gain
-    np.subtract(1.0, gain, out=gain)
-    np.copyto(gain, 0.0, where=~inl)
-    return inl, gain
-
-
 def msac(dist: np.ndarray, cos: np.ndarray, eps: np.ndarray, cos_min: np.ndarray):
     """Inlier masks and MSAC scores: each inlier adds 1 − (d/ε)², so tighter fits score higher.
 
     Counting inliers alone cannot tell a plane through the top of a pipe from the pipe once the
     thresholds are as loose as far-range depth noise needs; the truncated quadratic cost
-    (Torr & Zisserman, "MLESAC", CVIU 2000) can.
+    (Torr & Zisserman, "MLESAC", CVIU 2000) can. The numpy definition of what the compiled
+    `scores_by_block` computes (its tests compare the two).
     """
-    inl, gain = _msac_gain(dist, cos, eps, cos_min)
+    inl = dist <= eps
+    inl &= cos >= cos_min
+    gain = np.divide(dist, eps)  # then 1 − gain² in place, 0 outside
+    gain *= gain
+    np.subtract(1.0, gain, out=gain)
+    np.copyto(gain, 0.0, where=~inl)
     return inl, gain.sum(axis=-1)
 
 

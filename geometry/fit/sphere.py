@@ -42,18 +42,12 @@ def from_samples(
     return {"center": centre, "radius": radius}, ok
 
 
-def point_terms(points: np.ndarray, normals: np.ndarray) -> dict:
-    """The terms of `residuals` that no hypothesis changes, |p|² and p·n (M,): scoring many
-    batches on the same points computes them once."""
-    return {"pp": _row_dot(points, points), "pn": _row_dot(normals, points)}
-
-
-def _rho(centre: np.ndarray, points: np.ndarray, pp: np.ndarray | None = None) -> np.ndarray:
-    """(K, M) distances of the points from the centres (``pp``: the points' |p|²)."""
+def _rho(centre: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """(K, M) distances of the points from the centres."""
     # in place on the (K, M) temporaries, per-point dot products by columns: same bits
     sq = centre @ points.T
     sq *= -2.0
-    sq += (_row_dot(points, points) if pp is None else pp)[None, :]
+    sq += _row_dot(points, points)[None, :]
     sq += (centre * centre).sum(axis=1)[:, None]
     return np.sqrt(np.maximum(sq, 0.0, out=sq), out=sq)
 
@@ -65,16 +59,15 @@ def distance(params: dict, points: np.ndarray) -> np.ndarray:
 
 
 def residuals(
-    params: dict, points: np.ndarray, normals: np.ndarray, terms: dict | None = None
+    params: dict, points: np.ndarray, normals: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
     """Distances (K, M) to the spheres and |cos| of normal vs radial direction (as matrix
-    products: |p − c|² = |p|² − 2 p·c + |c|², (p − c)·n = p·n − c·n). ``terms``:
-    `point_terms` of these points, computed when not given."""
-    terms = point_terms(points, normals) if terms is None else terms
+    products: |p − c|² = |p|² − 2 p·c + |c|², (p − c)·n = p·n − c·n). The numpy definition of
+    what `afford.geometry.fit._ransac_kernels` scores (its tests compare the two)."""
     centre = params["center"]
-    rho = _rho(centre, points, terms["pp"])
+    rho = _rho(centre, points)
     dist = np.abs(rho - params["radius"][:, None])
-    vn = np.subtract(terms["pn"][None, :], centre @ normals.T)
+    vn = np.subtract(_row_dot(normals, points)[None, :], centre @ normals.T)
     cos = np.abs(vn, out=vn)
     cos /= np.maximum(rho, 1e-12, out=rho)
     return dist, cos

@@ -39,13 +39,11 @@ def test_cylinder_residuals_match_the_direct_formula(cloud):
 
 
 @pytest.mark.parametrize("mod", [cylinder, sphere, plane])
-def test_distance_and_cached_terms_are_bitwise_the_residuals(cloud, mod):
+def test_distance_is_bitwise_the_residuals(cloud, mod):
     pts, nrm, rng = cloud
     prm = _batches(rng)[mod]
-    dist, cos = mod.residuals(prm, pts, nrm)
+    dist, _ = mod.residuals(prm, pts, nrm)
     assert np.array_equal(mod.distance(prm, pts), dist)
-    cached = mod.residuals(prm, pts, nrm, mod.point_terms(pts, nrm))
-    assert np.array_equal(cached[0], dist) and np.array_equal(cached[1], cos)
 
 
 def test_msac_scores_each_inlier_one_minus_squared_ratio():
