@@ -7,21 +7,22 @@ in constant time (`hmac.compare_digest`).
 from __future__ import annotations
 
 import hmac
-from typing import Annotated
+from typing import Annotated, Any
 
 from fastapi import Depends, Request
 
 from .problems import Problem
 
 
-def _check(request: Request, *, write: bool) -> None:
-    settings = request.app.state.settings
+def refusal(settings: Any, header: str, *, write: bool) -> Problem | None:
+    """The 401/403 problem for a request with this ``Authorization`` header ("" when absent),
+    or None when it may go on: the one decision of `require_read`, `require_write` and
+    `afford.api.fast_read`."""
     if not write and settings.public_read:
-        return
-    header = request.headers.get("authorization", "")
+        return None
     scheme, _, value = header.partition(" ")
     if not header or scheme.lower() != "bearer" or not value.strip():
-        raise Problem(
+        return Problem(
             401,
             "Unauthorized",
             "this request needs 'Authorization: Bearer <token>'"
@@ -30,14 +31,23 @@ def _check(request: Request, *, write: bool) -> None:
         )
     token = settings.token
     if token is None:
-        raise Problem(
+        return Problem(
             403,
             "Forbidden",
             "this server has no token configured (start it with --token-file or AFFORD_TOKEN), "
             "so it accepts no writes",
         )
     if not hmac.compare_digest(value.strip().encode(), token.encode()):
-        raise Problem(403, "Forbidden", "the bearer token is not this server's token")
+        return Problem(403, "Forbidden", "the bearer token is not this server's token")
+    return None
+
+
+def _check(request: Request, *, write: bool) -> None:
+    problem = refusal(
+        request.app.state.settings, request.headers.get("authorization", ""), write=write
+    )
+    if problem is not None:
+        raise problem
 
 
 async def require_read(request: Request) -> None:

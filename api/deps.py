@@ -37,6 +37,10 @@ async def get_service(request: Request) -> Service:
 ServiceDep = Annotated[Service, Depends(get_service)]
 
 
+#: Items per page by default and at most (``?limit=``), and the longest ``?cursor=`` accepted.
+PAGE_LIMIT_DEFAULT, PAGE_LIMIT_MAX, CURSOR_MAX_CHARS = 100, 1000, 200
+
+
 @dataclass(frozen=True)
 class Page:
     after: int | None
@@ -45,9 +49,12 @@ class Page:
 
 async def page(
     cursor: Annotated[
-        str | None, Query(max_length=200, description="the 'next' of the previous page")
+        str | None,
+        Query(max_length=CURSOR_MAX_CHARS, description="the 'next' of the previous page"),
     ] = None,
-    limit: Annotated[int, Query(ge=1, le=1000, description="items per page")] = 100,
+    limit: Annotated[
+        int, Query(ge=1, le=PAGE_LIMIT_MAX, description="items per page")
+    ] = PAGE_LIMIT_DEFAULT,
 ) -> Page:
     try:
         after = repo.decode_cursor(cursor)

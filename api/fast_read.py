@@ -18,28 +18,30 @@ network, in the thread pool.
 
 from __future__ import annotations
 
-import hmac
 import re
-from typing import Any
+from typing import Any, get_args
 from urllib.parse import parse_qsl
 
 from anyio import to_thread
 
+from .auth import refusal
+from .deps import CURSOR_MAX_CHARS, MAX_ID, PAGE_LIMIT_DEFAULT, PAGE_LIMIT_MAX
+from .routers.hypotheses import NAME_MAX_CHARS
+from .schemas import HypothesisState, Shape
 from .storage import repo
 
 _PATH = re.compile(r"/v1/scenes/([1-9][0-9]{0,9})/hypotheses")
 _LIMIT = re.compile(r"[1-9][0-9]{0,3}")
 _CONFIDENCE = re.compile(r"[01](?:\.[0-9]{1,17})?")
-_STATES = frozenset({"hypothesis", "validated", "refuted"})
-_SHAPES = frozenset({"plane", "cylinder", "sphere"})
-_MAX_ID = 2**31 - 1
+_STATES = frozenset(get_args(HypothesisState))
+_SHAPES = frozenset(get_args(Shape))
 _HEADERS = [(b"content-type", b"application/json")]
 INLINE = frozenset({"sqlite"})  # the databases read on the event loop (the others: thread pool)
 
 
 def _query(raw: bytes) -> dict[str, Any] | None:
     """The page's arguments from the query string, or None for anything not plainly valid."""
-    out: dict[str, Any] = {"after": None, "limit": 100}
+    out: dict[str, Any] = {"after": None, "limit": PAGE_LIMIT_DEFAULT}
     if not raw:
         return out
     try:
@@ -52,18 +54,18 @@ def _query(raw: bytes) -> dict[str, Any] | None:
             return None
         seen.add(name)
         if name == "limit":
-            if not _LIMIT.fullmatch(value) or int(value) > 1000:
+            if not _LIMIT.fullmatch(value) or int(value) > PAGE_LIMIT_MAX:
                 return None
             out["limit"] = int(value)
         elif name == "cursor":
-            if len(value) > 200:
+            if len(value) > CURSOR_MAX_CHARS:
                 return None
             try:
                 out["after"] = repo.decode_cursor(value)
             except ValueError:
                 return None
         elif name == "affordance":
-            if len(value) > 64:
+            if len(value) > NAME_MAX_CHARS:
                 return None
             out["affordance"] = value
         elif name == "min_confidence":
@@ -79,18 +81,11 @@ def _query(raw: bytes) -> dict[str, Any] | None:
     return out
 
 
-def _authorised(scope: dict[str, Any], settings: Any) -> bool:
-    if settings.public_read:
-        return True
-    if settings.token is None:
-        return False
-    for name, value in scope["headers"]:
-        if name == b"authorization":
-            scheme, _, token = value.decode("latin-1").partition(" ")
-            return scheme.lower() == "bearer" and hmac.compare_digest(
-                token.strip().encode(), settings.token.encode()
-            )
-    return False
+def _authorised(scope: dict[str, Any]) -> bool:
+    """Whether `afford.api.auth` lets this read through (its first Authorization header, as
+    Starlette's ``request.headers.get`` reads it); a refusal is the route's to answer."""
+    header = next((v for k, v in scope["headers"] if k == b"authorization"), b"")
+    return refusal(scope["app"].state.settings, header.decode("latin-1"), write=False) is None
 
 
 def _page(service: Any, scene_id: int, args: dict[str, Any]) -> bytes | None:
@@ -100,8 +95,7 @@ def _page(service: Any, scene_id: int, args: dict[str, Any]) -> bytes | None:
         items, nxt = repo.list_hypotheses(c, scene_id, filt, after=after, limit=limit)
     if not items:  # an unknown scene (404) or an empty page: the route decides
         return None
-    tail = "null" if nxt is None else f'"{nxt}"'
-    return f'{{"items":[{",".join(items)}],"next":{tail}}}'.encode()
+    return repo.page_body(items, nxt)
 
 
 class FastRead:
@@ -113,7 +107,7 @@ class FastRead:
     async def __call__(self, scope: dict[str, Any], receive: Any, send: Any) -> None:
         if scope["type"] == "http" and scope["method"] == "GET":
             m = _PATH.fullmatch(scope["path"])
-            if m is not None and int(m[1]) <= _MAX_ID:
+            if m is not None and int(m[1]) <= MAX_ID:
                 body = await self._answer(scope, int(m[1]))
                 if body is not None:
                     headers = [(b"content-length", str(len(body)).encode()), *_HEADERS]
@@ -124,7 +118,7 @@ class FastRead:
 
     async def _answer(self, scope: dict[str, Any], scene_id: int) -> bytes | None:
         service = getattr(scope["app"].state, "service", None)
-        if service is None or not _authorised(scope, service.settings):
+        if service is None or not _authorised(scope):
             return None
         args = _query(scope["query_string"])
         if args is None:

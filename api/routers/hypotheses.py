@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import math
 from typing import Annotated
 
@@ -15,6 +14,8 @@ from ..schemas import HypothesisDetail, HypothesisPage, HypothesisState, Shape
 from ..storage import repo
 
 router = APIRouter(tags=["hypotheses"], responses=PROBLEM_RESPONSES)
+#: The longest ``?affordance=`` and ``?class=`` accepted.
+NAME_MAX_CHARS = 64
 
 
 def _bad(field: str, message: str) -> Problem:
@@ -37,11 +38,15 @@ def list_hypotheses(
     page: PageDep,
     service: ServiceDep,
     _: Reader,
-    affordance: Annotated[str | None, Query(max_length=64, description="e.g. Push")] = None,
+    affordance: Annotated[
+        str | None, Query(max_length=NAME_MAX_CHARS, description="e.g. Push")
+    ] = None,
     class_: Annotated[
         str | None,
         Query(
-            alias="class", max_length=64, description="a class of the ontology and its subclasses"
+            alias="class",
+            max_length=NAME_MAX_CHARS,
+            description="a class of the ontology and its subclasses",
         ),
     ] = None,
     min_confidence: Annotated[float | None, Query(ge=0.0, le=1.0, allow_inf_nan=False)] = None,
@@ -87,8 +92,7 @@ def list_hypotheses(
         # a hypothesis belongs to a scene that exists: look the scene up only for an empty page
         if not items and class_ is None and not repo.scene_ruleset(c, scene_id)[0]:
             raise not_found("scene", scene_id)
-    body = f'{{"items":[{",".join(items)}],"next":{json.dumps(nxt)}}}'
-    return Response(body.encode(), media_type="application/json")  # type: ignore[return-value]
+    return Response(repo.page_body(items, nxt), media_type="application/json")  # type: ignore[return-value]
 
 
 @router.get("/hypotheses/{hypothesis_id}", response_model=HypothesisDetail)

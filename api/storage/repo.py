@@ -363,6 +363,11 @@ class HypothesisFilter:
     radius: float | None = None
 
 
+def page_body(items: Sequence[str], next_cursor: str | None) -> bytes:
+    """The JSON of a page, ``{"items": [...], "next": cursor or null}``, from its items' JSON."""
+    return f'{{"items":[{",".join(items)}],"next":{json.dumps(next_cursor)}}}'.encode()
+
+
 def list_hypotheses(
     c: Connection, scene_id: int, f: HypothesisFilter, *, after: int | None, limit: int
 ) -> tuple[list[str], str | None]:
