@@ -11,26 +11,9 @@ import numpy as np
 import numpy.typing as npt
 from scipy.spatial import cKDTree
 
-from ._compiled import kernel
 from ._types import Points
+from .components import connected_components
 from .voxel import group_keys, voxel_keys
-
-_kernels = kernel("_cluster_kernels")
-
-
-def edge_components(n: int, rows: npt.ArrayLike, cols: npt.ArrayLike) -> npt.NDArray[np.intp]:
-    """(n,) component of each node of the undirected graph with edges (rows[e], cols[e]),
-    numbered in order of each component's smallest node: the labels of
-    ``scipy.sparse.csgraph.connected_components(..., directed=False)``, computed by the
-    compiled union-find of `afford.geometry._cluster_kernels`."""
-    labels = np.empty(n, dtype=np.intp)
-    _kernels.edge_components(
-        np.ascontiguousarray(rows, dtype=np.intp),
-        np.ascontiguousarray(cols, dtype=np.intp),
-        np.empty(n, dtype=np.intp),
-        labels,
-    )
-    return labels
 
 
 def euclidean_clusters(
@@ -59,7 +42,8 @@ def euclidean_clusters(
     if n == 0:
         return np.zeros(0, dtype=np.int32)
     pairs = cKDTree(points).query_pairs(tolerance_m, output_type="ndarray")
-    return relabel_by_size(edge_components(n, pairs[:, 0], pairs[:, 1]), min_points=min_points)
+    comp = connected_components(n, pairs[:, 0], pairs[:, 1])
+    return relabel_by_size(comp, min_points=min_points)
 
 
 def relabel_by_size(labels: npt.ArrayLike, *, min_points: int = 1) -> npt.NDArray[np.int32]:
@@ -113,5 +97,5 @@ def grid_components(points: Points, *, cell_m: float, min_points: int = 1) -> np
                 hit = (pos < len(cells)) & (cells[np.minimum(pos, len(cells) - 1)] == nb)
                 rows.append(np.flatnonzero(hit))
                 cols.append(pos[hit])
-    comp = edge_components(len(cells), np.concatenate(rows), np.concatenate(cols))
+    comp = connected_components(len(cells), np.concatenate(rows), np.concatenate(cols))
     return relabel_by_size(comp[inverse.reshape(-1)], min_points=min_points)

@@ -1,11 +1,12 @@
 """The compiled union-find (`afford.geometry._cluster_kernels`, behind
-`cluster.edge_components`) gives exactly scipy's connected_components labels, and
+`components.connected_components`) gives exactly scipy's connected_components labels, and
 `euclidean_clusters` is unchanged by it (the reference is the session 5 code, kept here)."""
 
 import numpy as np
 import pytest
 from afford.geometry import _compiled
-from afford.geometry.cluster import edge_components, euclidean_clusters, relabel_by_size
+from afford.geometry.cluster import euclidean_clusters, relabel_by_size
+from afford.geometry.components import connected_components as edge_components
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree

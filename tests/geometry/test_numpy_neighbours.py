@@ -1,5 +1,6 @@
-"""The numpy neighbour search, connected components and planar hull against scipy's (which the
-organised-frame path no longer imports): the same pairs, distances, labels and half-planes."""
+"""The numpy neighbour search, the (compiled) connected components and the numpy planar hull
+against scipy's (which the organised-frame path no longer imports): the same pairs, distances,
+labels and half-planes."""
 
 from __future__ import annotations
 
