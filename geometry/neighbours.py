@@ -17,6 +17,8 @@ import sys
 
 import numpy as np
 
+from .voxel import voxel_keys
+
 #: Cells per search radius: the candidates fill a cube 2.5 radii across (3 with one cell).
 _SPLIT = 2
 
@@ -74,20 +76,18 @@ def pairs_within(queries: np.ndarray, points: np.ndarray, r: float, *, tree: boo
         qi, pj = np.nonzero(dist <= r)
         return qi, pj, dist[qi, pj]
     m = _SPLIT
-    cell = r / m
-    low = np.minimum(queries.min(axis=0), points.min(axis=0))
-    span = (np.maximum(queries.max(axis=0), points.max(axis=0)) - low) / cell + 2 * m + 2
-    if _use_tree(len(queries), len(points), tree) or float(np.prod(span)) >= 2.0**62:
-        # (a grid too fine to number in 63 bits: the tree has no such limit)
+    codes = None
+    if not _use_tree(len(queries), len(points), tree):
+        try:  # one grid over both sets, m padding cells each side
+            codes, dims = voxel_keys(np.vstack([points, queries]), r / m, pad=m)
+        except ValueError:  # a grid too fine to number in 63 bits: the tree has no such limit
+            pass
+    if codes is None:
         hits = _tree(queries).sparse_distance_matrix(_tree(points), r, output_type="ndarray")
         return hits["i"].astype(np.intp), hits["j"].astype(np.intp), hits["v"]
-    cp = np.floor((points - low) / cell).astype(np.int64) + m  # m padding cells each side
-    cq = np.floor((queries - low) / cell).astype(np.int64) + m
-    dims = np.maximum(cp.max(axis=0), cq.max(axis=0)) + m + 1
-    kp = (cp[:, 0] * dims[1] + cp[:, 1]) * dims[2] + cp[:, 2]
+    kp, kq = codes[: len(points)], codes[len(points) :]
     order = np.argsort(kp, kind="stable")
     keys = kp[order]
-    kq = (cq[:, 0] * dims[1] + cq[:, 1]) * dims[2] + cq[:, 2]
     d = np.arange(-m, m + 1)
     shift = ((d[:, None] * dims[1] + d[None, :]) * dims[2]).ravel()  # (x, y) offsets
     centre = kq[:, None] + shift[None]  # (Q, (2m+1)^2)
