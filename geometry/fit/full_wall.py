@@ -92,7 +92,8 @@ def refit_full_wall(
     def held(p: dict) -> np.ndarray:
         return np.abs(radial_offsets(p, pts)[0] - p["radius"]) <= band_m
 
-    before = int(held(params).sum())
+    arc = held(params)  # the arc's circle's points in the band, kept for the final checks
+    before = int(arc.sum())
     u, v = cylinder_fit.orthonormal(np.asarray(params["axis"], dtype=np.float64))
     d = pts - params["axis_point"]
     xy = np.c_[d @ u, d @ v]
@@ -125,7 +126,7 @@ def refit_full_wall(
     if inl.sum() < FULL_WALL_GAIN * before:
         return None
     # a fuller wall goes further round: clutter beside an arc only shifts its circle
-    if _sectors(fit, pts[inl]) < _sectors(params, pts[held(params)]) + FULL_WALL_MORE_SECTORS:
+    if _sectors(fit, pts[inl]) < _sectors(params, pts[arc]) + FULL_WALL_MORE_SECTORS:
         return None
     return fit
 
