@@ -26,6 +26,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from ..fit import cylinder as cylinder_fit
 from ._fits import _Found
 from .params import ExtractParams
 
@@ -111,9 +112,7 @@ def split_fence(
     q = raw[f.raw]
     centre = q.mean(axis=0)
     normal = np.asarray(f.params["normal"], dtype=np.float64)
-    u = np.cross(normal, [1.0, 0.0, 0.0] if abs(normal[0]) < 0.9 else [0.0, 1.0, 0.0])
-    u /= np.linalg.norm(u)
-    uv = (q - centre) @ np.stack([u, np.cross(normal, u)], axis=1)
+    uv = (q - centre) @ np.stack(cylinder_fit.orthonormal(normal), axis=1)
     bands = line_bands(uv, params.thin_max_radius_m, seed=f.seed)
     if len(bands) < 2 or sum(len(b) for b in bands) < FENCE_COVERAGE * len(q):
         return [f]  # one band is a strip, `_stick_not_strip`'s case
