@@ -1,15 +1,17 @@
-"""Fixed-radius, nearest and k-nearest neighbours by a hashed cubic grid, in numpy.
+"""Fixed-radius, nearest and k-nearest neighbours by a sorted cubic cell grid (compiled).
 
-The points are sorted by the code of their grid cell (side ``r / 2``); every point within ``r``
-of a query lies in the 5×5×5 cells round the query's, found by binary search on the sorted codes
+The points are sorted by the code of their grid cell (side ``r``); every point within ``r``
+of a query lies in the 3×3×3 cells round the query's, nine runs of codes found by binary search
 (the cell lists of Bentley, Stanat & Williams, "The complexity of finding fixed-radius near
 neighbors", Information Processing Letters 6(6), 1977). Exact: every candidate's distance is
-computed. It serves the attachment step (contacts, parts of a primitive, local normals) on the
-organised-frame path without importing scipy.spatial (cKDTree; ~0.4 s of a fresh process) for
-a few thousand samples 2 cm apart. Departure: past `TREE_POINTS` points (or `TREE_PAIRS`
-query-point pairs) a KD-tree answers, as before (the grid's candidate cube holds ~4× the
-points of the ball, and numpy pays for each); below `BRUTE_PAIRS` pairs every distance is
-computed. All three give the same neighbours (distances equal to rounding, ~1e-16 relative)."""
+computed, in the compiled loops of :mod:`afford.geometry._neighbour_kernels`, which store no
+candidate. It serves the attachment step (contacts, parts of a primitive, local normals) on the
+organised-frame path without importing scipy.spatial (cKDTree; ~0.4 s of a fresh process), at
+any size: on pcl_office1's 48 000 samples 2 cm apart its queries are faster than the tree's
+(session 7; the numpy grid before it lost 5-8× there and handed such sizes to the tree).
+Departure: once scipy.spatial is imported (the points path) a KD-tree answers, as it always did
+there; below `BRUTE_PAIRS` pairs every distance is computed. All three give the same neighbours
+(distances equal to rounding, ~1e-16 relative)."""
 
 from __future__ import annotations
 
@@ -17,26 +19,24 @@ import sys
 
 import numpy as np
 
+from ._compiled import kernel
 from .voxel import voxel_keys
-
-#: Cells per search radius: the candidates fill a cube 2.5 radii across (3 with one cell).
-_SPLIT = 2
 
 #: Query-point pairs up to which every distance is computed (one (Q, P) matrix, no grid).
 BRUTE_PAIRS = 20_000
 
-#: Points, or query-point pairs, from which a KD-tree answers instead (scipy.spatial imported
-#: then: ~0.4 s once, but on 48 000 samples 2 cm apart, or two 4 000-sample halves of a tunnel,
-#: its queries are 5-8 times faster than the hashed grid's).
-TREE_POINTS = 20_000
-TREE_PAIRS = 2_000_000
+#: Query-point pairs from which a KD-tree answers even with scipy.spatial not yet imported:
+#: none (the compiled grid beats the tree and its import on every size the attachment step
+#: meets; tests set it to 0 to check the tree's answers).
+TREE_PAIRS = float("inf")
 
 
 def tree_pays(n_points: int) -> bool:
-    """Whether KD-trees should answer the queries of a problem of ``n_points`` points: past
-    `TREE_POINTS`, or when scipy.spatial is imported already (the points path), its import
-    cost sunk."""
-    return n_points > TREE_POINTS or "scipy.spatial" in sys.modules
+    """Whether KD-trees should answer the queries of a problem of ``n_points`` points: when
+    scipy.spatial is imported already (the points path, whose outputs stay those of the tree),
+    its import cost sunk. ``n_points`` is kept for the callers (any size takes the grid)."""
+    del n_points
+    return "scipy.spatial" in sys.modules
 
 
 def _use_tree(n_queries: int, n_points: int, tree: bool | None) -> bool:
@@ -62,8 +62,8 @@ def pairs_within(queries: np.ndarray, points: np.ndarray, r: float, *, tree: boo
     """All pairs closer than or at ``r``: (i, j, d), ``|queries[i] - points[j]| = d <= r``,
     in no particular order (``cKDTree.sparse_distance_matrix`` lists the same pairs).
 
-    Cells of side ``r / 2``; the cells round a query's that share its x and y offsets are one
-    run of codes (z varies fastest), so 25 binary searches a query find its candidates.
+    Cells of side ``r``; the cells round a query's that share its x and y offsets are one run
+    of codes (z varies fastest), so 9 binary searches a query find its candidates (compiled).
     ``tree``: answer by KD-trees (True), by the grid (False) or as the sizes say (None, as in
     every function here); few pairs are always computed outright."""
     queries = np.asarray(queries, dtype=np.float64).reshape(-1, 3)
@@ -75,31 +75,47 @@ def pairs_within(queries: np.ndarray, points: np.ndarray, r: float, *, tree: boo
         dist = _distances(queries, points)
         qi, pj = np.nonzero(dist <= r)
         return qi, pj, dist[qi, pj]
-    m = _SPLIT
-    codes = None
-    if not _use_tree(len(queries), len(points), tree):
-        try:  # one grid over both sets, m padding cells each side
-            codes, dims = voxel_keys(np.vstack([points, queries]), r / m, pad=m)
-        except ValueError:  # a grid too fine to number in 63 bits: the tree has no such limit
-            pass
-    if codes is None:
+    grid = None if _use_tree(len(queries), len(points), tree) else _cell_grid(queries, points, r)
+    if grid is None:
         hits = _tree(queries).sparse_distance_matrix(_tree(points), r, output_type="ndarray")
         return hits["i"].astype(np.intp), hits["j"].astype(np.intp), hits["v"]
-    kp, kq = codes[: len(points)], codes[len(points) :]
-    order = np.argsort(kp, kind="stable")
-    keys = kp[order]
-    d = np.arange(-m, m + 1)
-    shift = ((d[:, None] * dims[1] + d[None, :]) * dims[2]).ravel()  # (x, y) offsets
-    centre = kq[:, None] + shift[None]  # (Q, (2m+1)^2)
-    start = np.searchsorted(keys, centre - m, side="left").ravel()
-    count = np.searchsorted(keys, centre + m, side="right").ravel() - start
-    qi = np.repeat(np.repeat(np.arange(len(queries)), len(shift)), count)
-    first = np.repeat(start - np.cumsum(count) + count, count)  # start of each run
-    pj = order[first + np.arange(len(qi))]
-    diff = queries[qi] - points[pj]
-    dist = np.sqrt(np.einsum("ij,ij->i", diff, diff))
-    close = dist <= r
-    return qi[close], pj[close], dist[close]
+    return kernel("_neighbour_kernels").cell_pairs(queries, points, r, *grid)
+
+
+def _cell_grid(queries: np.ndarray, points: np.ndarray, side: float):
+    """The compiled kernels' grid of cells of ``side`` over both sets (one padding cell): the
+    queries' codes, the points' codes sorted, the point of each, and the code steps along x
+    and y; None for a grid too fine to number in 63 bits even with its empty gaps closed (the
+    tree has no such limit)."""
+    both = np.vstack([points, queries])
+    try:
+        codes, dims = voxel_keys(both, side, pad=1)
+    except ValueError:
+        found = _gapless_keys(both, side)
+        if found is None:
+            return None
+        codes, dims = found
+    kp = codes[: len(points)]
+    order = np.argsort(kp, kind="stable").astype(np.intp)
+    step_y = int(dims[2])
+    return codes[len(points) :], kp[order], order, int(dims[1]) * step_y, step_y
+
+
+def _gapless_keys(points: np.ndarray, side: float, pad: int = 1):
+    """Cell codes of ``points`` on a grid of ``side`` whose runs of more than ``pad`` empty
+    cells along each axis shrink to ``pad`` (the cells up to ``pad`` away and their order
+    kept), ``pad`` padding cells, and the grid dimensions; None when even that grid is too
+    large to number in 63 bits."""
+    ijk = np.floor((points - points.min(axis=0)) / side).astype(np.int64)
+    dims = []
+    for axis in range(3):
+        occupied, inverse = np.unique(ijk[:, axis], return_inverse=True)
+        step = np.minimum(np.diff(occupied, prepend=occupied[0]), pad + 1)
+        ijk[:, axis] = pad + np.cumsum(step)[inverse]
+        dims.append(int(ijk[:, axis].max()) + 1 + pad)
+    if float(dims[0]) * dims[1] * dims[2] > 2.0**62:
+        return None
+    return (ijk[:, 0] * dims[1] + ijk[:, 1]) * dims[2] + ijk[:, 2], np.array(dims)
 
 
 def nearest_distance(
@@ -108,8 +124,8 @@ def nearest_distance(
     """(Q,) distance from each query to its nearest point, ``inf`` at or beyond ``upper``
     (``cKDTree(points).query(queries, distance_upper_bound=upper)[0]``).
 
-    Searched within ``upper / 8``, then doubling for the queries with nothing so close: a
-    query by a surface finds its nearest point among few candidates."""
+    One pass over the cells of side ``upper`` round each query (compiled), no candidate
+    stored."""
     queries = np.asarray(queries, dtype=np.float64).reshape(-1, 3)
     points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
     if len(points) == 0:
@@ -118,19 +134,13 @@ def nearest_distance(
         out = _distances(queries, points).min(axis=1)
         out[out >= upper] = np.inf
         return out
-    if _use_tree(len(queries), len(points), tree):
+    grid = (
+        None if _use_tree(len(queries), len(points), tree) else _cell_grid(queries, points, upper)
+    )
+    if grid is None:
         return _tree(points).query(queries, distance_upper_bound=upper)[0]
-    out = np.full(len(queries), np.inf)
-    todo = np.arange(len(queries))
-    for r in (upper / 8, upper / 4, upper / 2, upper):
-        if len(todo) == 0:
-            break
-        i, _, d = pairs_within(queries[todo], points, r, tree=False)
-        best = np.full(len(todo), np.inf)
-        np.minimum.at(best, i, d)
-        out[todo] = best
-        todo = todo[~np.isfinite(best)]
-    out[out >= upper] = np.inf  # the tree's bound is strict
+    out = np.empty(len(queries))
+    kernel("_neighbour_kernels").cell_nearest(queries, points, upper, *grid, out)
     return out
 
 
@@ -150,14 +160,56 @@ def k_nearest(
     todo = np.arange(len(queries))
     r = float(r0)
     while len(todo):
-        i, j, d = pairs_within(queries[todo], points, r, tree=False)
-        by = np.lexsort((j, d, i))  # per query, nearest first
-        i, j = i[by], j[by]
-        n = np.bincount(i, minlength=len(todo))
-        done = np.flatnonzero(n >= k)
-        first = np.cumsum(n) - n
-        rows = first[done][:, None] + np.arange(k)[None]
-        out[todo[done]] = j[rows]
-        todo = todo[n < k]
+        grid = _cell_grid(queries[todo], points, r)
+        if grid is None:
+            out[todo] = _tree(points).query(queries[todo], k=k)[1].reshape(len(todo), k)
+            break
+        got = np.zeros((len(todo), k), dtype=np.intp)
+        done = np.zeros(len(todo), dtype=np.uint8)
+        kernel("_neighbour_kernels").cell_knn(queries[todo], points, r, k, *grid, got, done)
+        ok = done.view(bool)
+        out[todo[ok]] = got[ok]
+        todo = todo[~ok]
         r *= 2.0
     return out
+
+
+#: Cells per search radius of `touching_others` (the cells searched round a point's span at
+#: most 2 + 1 / span radii, those beyond the point's own tolerance skipped): on pcl_office1's
+#: 48 000 samples 1 takes 0.04 s CPU, 2 0.10 s and 3 0.22 s (more binary searches).
+_TOUCH_SPAN = 1
+
+
+def touching_others(points: np.ndarray, owner: np.ndarray, tol: np.ndarray, upper: float):
+    """(i, o): every point ``i`` and other owner ``o`` with a point of ``o`` at a distance
+    ``d <= tol[i]`` and ``d < upper`` (``owner`` (N,) labels 0..; ``tol`` (N,) at most
+    ``upper``): what the nearest distance from each owner's points to each other owner's
+    (a KD-tree query per pair, bounded by ``upper``) decides, in one pass over the compiled
+    grid (cells of side ``upper / _TOUCH_SPAN``; a point's search stops per owner at its first
+    point close enough). Raises ValueError for a grid too fine to number in 63 bits."""
+    points = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 3)
+    owner = np.ascontiguousarray(owner, dtype=np.intp)
+    tol = np.ascontiguousarray(tol, dtype=np.float64)
+    empty = np.zeros(0, np.intp)
+    if len(points) == 0 or not upper > 0:
+        return empty, empty
+    n_owner = int(owner.max()) + 1
+    side = upper / _TOUCH_SPAN
+    scaled = (points - points.min(axis=0)) / side
+    frac = scaled - np.floor(scaled)  # where in its cell each point lies
+    try:
+        codes, dims = voxel_keys(points, side, pad=_TOUCH_SPAN)
+    except ValueError:
+        codes, dims = None, None
+    if codes is None or float(np.prod(dims.astype(float))) * n_owner > 2.0**62:
+        found = _gapless_keys(points, side, pad=_TOUCH_SPAN)
+        if found is None or float(np.prod(found[1].astype(float))) * n_owner > 2.0**62:
+            raise ValueError(f"touching_others: cells of {upper} m too small to number")
+        codes, dims = found
+    keyed = codes * n_owner + owner
+    order = np.argsort(keyed, kind="stable").astype(np.intp)
+    step_y = int(dims[2])
+    return kernel("_neighbour_kernels").cell_touching(
+        points, owner, n_owner, tol, float(upper), codes, keyed[order], order,
+        int(dims[1]) * step_y, step_y, np.ascontiguousarray(frac), side, _TOUCH_SPAN,
+    )  # fmt: skip

@@ -61,7 +61,9 @@ def _rectangle_axis(q: np.ndarray, e1: np.ndarray, e2: np.ndarray) -> np.ndarray
 
     The principal axis of a square door or table top is arbitrary (the spread is the same in
     every direction), and extents measured along a diagonal overstate its size by up to 41 %;
-    the tightest rectangle finds its sides. Searched in 2° steps, then 0.25° round the best.
+    the tightest rectangle finds its sides. Searched in 2° steps, then 0.25° round the best;
+    the spreads by `_spreads` (the same values as ``np.percentile``, on the points near the
+    rim only).
     """
     u, v = q @ e1, q @ e2
 
@@ -69,13 +71,64 @@ def _rectangle_axis(q: np.ndarray, e1: np.ndarray, e2: np.ndarray) -> np.ndarray
         c, s = np.cos(angles)[:, None], np.sin(angles)[:, None]
         a = c * u + s * v
         b = -s * u + c * v
-        span_a = np.diff(np.percentile(a, [0.5, 99.5], axis=1), axis=0)[0]
-        span_b = np.diff(np.percentile(b, [0.5, 99.5], axis=1), axis=0)[0]
+        span_a = _spreads(a, SPREAD_PERCENT)
+        span_b = _spreads(b, SPREAD_PERCENT)
         return float(angles[np.argmin(span_a * span_b)])
 
     theta = best(np.deg2rad(np.arange(0.0, 90.0, 2.0)))
     theta = best(theta + np.deg2rad(np.arange(-2.0, 2.01, 0.25)))
     return np.cos(theta) * e1 + np.sin(theta) * e2
+
+
+#: The percentiles whose difference is a plane's spread along a direction (`_rectangle_axis`).
+SPREAD_PERCENT = (0.5, 99.5)
+
+#: Rows shorter than this take ``np.percentile`` outright (the candidate search would not pay).
+_SPREAD_DIRECT = 400
+
+
+def _spreads(a: np.ndarray, percent: tuple[float, float]) -> np.ndarray:
+    """(R,) ``np.diff(np.percentile(a, percent, axis=1), axis=0)[0]`` of an (R, n) array, to
+    the last bit, partitioning only the values that can be one of the order statistics the two
+    percentiles interpolate: per row those at or below the (k+1)-th smallest of its every 8th
+    value (the full row holds at least k+1 values at or below it, so its k+1 smallest are
+    among them), and likewise at the top (the lowest of ``-a``, negation being exact). The
+    values found are interpolated as numpy's linear method does (`_lerp`)."""
+    n = a.shape[1]
+    qs = np.true_divide(np.asarray(percent, dtype=np.float64), 100)
+    virtual = (n - 1) * qs  # numpy's linear method: its index, neighbours and weight
+    prev = np.floor(virtual)
+    gamma = virtual - prev
+    lo, hi = int(prev[0]), int(prev[1])
+    sub = a[:, ::8]
+    m = sub.shape[1]
+    top = n - 1 - hi  # rank in -a of the row's rank hi
+    if n < _SPREAD_DIRECT or top < 1 or lo + 2 > m or top + 1 > m:
+        return np.diff(np.percentile(a, percent, axis=1), axis=0)[0]
+    cut = np.partition(sub, [lo + 1, m - 1 - top], axis=1)
+    low = _lowest(a, cut[:, lo + 1 : lo + 2], lo + 1)  # ranks lo, lo + 1
+    high = _lowest(-a, -cut[:, m - 1 - top : m - top], top)  # ranks hi + 1, hi (negated)
+    return _lerp(-high[:, 1], -high[:, 0], gamma[1]) - _lerp(low[:, 0], low[:, 1], gamma[0])
+
+
+def _lowest(a: np.ndarray, bound: np.ndarray, k: int) -> np.ndarray:
+    """(R, 2) the values of rank k-1 and k (increasing) of each row of ``a``, all of whose
+    k+1 smallest values are at most ``bound`` (R, 1): only those are partitioned."""
+    mask = a <= bound
+    vals = a[mask]
+    count = mask.sum(axis=1)
+    rows = np.repeat(np.arange(len(a)), count)
+    packed = np.full((len(a), int(count.max())), np.inf)
+    packed[rows, np.arange(len(vals)) - (np.cumsum(count) - count)[rows]] = vals
+    packed.partition([k - 1, k], axis=1)
+    return packed[:, k - 1 : k + 1]
+
+
+def _lerp(a: np.ndarray, b: np.ndarray, t: float) -> np.ndarray:
+    """numpy's linear interpolation of percentiles (``numpy.lib._function_base_impl._lerp``):
+    ``a + (b - a) t``, from ``b`` for ``t >= 0.5``."""
+    diff = b - a
+    return b - diff * (1 - t) if t >= 0.5 else a + diff * t
 
 
 def floor_height(found, raw: np.ndarray, up: np.ndarray) -> float:

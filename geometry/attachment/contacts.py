@@ -7,8 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..neighbours import nearest_distance, tree_pays
-from ..voxel import column_max, column_min
+from ..neighbours import touching_others
 from .samples import _World
 
 
@@ -33,51 +32,36 @@ class _Contact:
 def _contacts(w: _World) -> list[_Contact]:
     """Touching pairs: samples of each side within their tolerance of the other's samples.
 
-    Only the samples of each side inside the other's box (grown by the largest tolerance) can
-    touch it, so each pair is decided on those alone (nearest distances, `afford.geometry.
-    neighbours`: KD-trees when the scene has many samples, else a hashed grid). The
-    samples of a large primitive are sorted along x once; a box then takes a run of them."""
+    Every sample and each other primitive with a sample within the first's tolerance, in one
+    pass over a grid of the largest tolerance (:func:`afford.geometry.neighbours.
+    touching_others`, compiled); a pair touches where samples of both sides lie within their
+    own tolerance of the other. The same contacts as the nearest distances of each pair's
+    samples inside the other's grown box, queried pair by pair (KD-trees or a numpy grid)
+    before session 7, which cost 0.15-0.4 s on a cluttered frame."""
     s, own, tol = w.samples, w.own, w.tol
-    present = [k for k in range(len(own)) if len(own[k])]
-    if len(present) < 2:
+    n = len(own)
+    if sum(1 for k in range(n) if len(own[k])) < 2:
         return []
     reach = float(tol.max())
-    big = tree_pays(len(s))  # KD-trees for every pair (scipy imported once), else the grid
-    part = [s[own[k][0] : own[k][-1] + 1] for k in present]  # own[k]: a run of samples
-    lo = np.array([column_min(q) for q in part]) - reach
-    hi = np.array([column_max(q) for q in part]) + reach
-    near = np.all((lo[:, None] <= hi[None]) & (lo[None] <= hi[:, None]), axis=2)
-    by_x = {}
-
-    def inside(k: int, b: int) -> np.ndarray:
-        """Samples of primitive ``k`` (increasing) inside the box of ``present[b]``."""
-        idx = own[k]
-        if len(idx) > 4096:  # a run sorted along x picks the box's slab without a full pass
-            if k not in by_x:
-                order = np.argsort(s[idx, 0], kind="stable")
-                by_x[k] = (idx[order], s[idx[order], 0])
-            idx, x = by_x[k]
-            idx = idx[np.searchsorted(x, lo[b, 0]) : np.searchsorted(x, hi[b, 0], side="right")]
-        q = s[idx]
-        box = (q[:, 0] >= lo[b, 0]) & (q[:, 0] <= hi[b, 0])
-        for c in (1, 2):
-            box &= (q[:, c] >= lo[b, c]) & (q[:, c] <= hi[b, c])
-        return np.sort(idx[box])
-
+    owner = np.repeat(np.arange(n), [len(o) for o in own])  # samples are sorted by owner
+    i, other = touching_others(s, owner, tol, reach)
+    key = owner[i] * n + other  # (member, other) pair of each sample within tolerance
+    order = np.lexsort((i, key))
+    i, key = i[order], key[order]
+    pair, starts = np.unique(key, return_index=True)
+    ends = [*starts[1:].tolist(), len(key)]
+    bounds = dict(zip(pair.tolist(), zip(starts.tolist(), ends, strict=True), strict=True))
     out = []
-    for a, b in zip(*np.nonzero(np.triu(near, 1)), strict=True):
-        i, j = present[a], present[b]
-        si, sj = inside(i, b), inside(j, a)
-        if len(si) == 0 or len(sj) == 0:
+    for p in pair.tolist():  # increasing: (member, other) pairs in order, member < other here
+        a, b = divmod(p, n)
+        back = bounds.get(b * n + a)
+        if a > b or back is None:
             continue
-        # a sample of j within `reach` of one of `si` lies in i's grown box: among `sj`
-        pi, pj = s[si], s[sj]
-        ci = si[nearest_distance(pi, pj, reach, tree=big) <= tol[si]]
-        cj = sj[nearest_distance(pj, pi, reach, tree=big) <= tol[sj]]
-        if len(ci) and len(cj) and len(ci) + len(cj) >= w.params.min_contact_points:
+        ci, cj = i[slice(*bounds[p])], i[slice(*back)]
+        if len(ci) + len(cj) >= w.params.min_contact_points:
             out.append(
                 _Contact(
-                    i, j, ci, cj, _rests(w, ci, cj, w.bottom[i]), _rests(w, cj, ci, w.bottom[j])
+                    a, b, ci, cj, _rests(w, ci, cj, w.bottom[a]), _rests(w, cj, ci, w.bottom[b])
                 )
             )
     return out
