@@ -29,7 +29,7 @@ def plane_region(points: np.ndarray, normal: np.ndarray) -> tuple[float, tuple, 
     a1 = _rectangle_axis(q[:: max(1, len(q) // 4000)], vt[0], np.cross(normal, vt[0]))
     a2 = np.cross(normal, a1)
     uv = np.stack([q @ a1, q @ a2], axis=1)
-    lo, hi = np.percentile(uv[:: max(1, len(uv) // 50000)], [0.5, 99.5], axis=0)
+    lo, hi = _percentiles(uv[:: max(1, len(uv) // 50000)].T, SPREAD_PERCENT)
     extent = (float(hi[0] - lo[0]), float(hi[1] - lo[1]))
     cells = np.floor((uv - column_min(uv)) / AREA_CELL_M).astype(np.int64)
     shape = column_max(cells) + 3
@@ -89,11 +89,18 @@ _SPREAD_DIRECT = 400
 
 def _spreads(a: np.ndarray, percent: tuple[float, float]) -> np.ndarray:
     """(R,) ``np.diff(np.percentile(a, percent, axis=1), axis=0)[0]`` of an (R, n) array, to
-    the last bit, partitioning only the values that can be one of the order statistics the two
-    percentiles interpolate: per row those at or below the (k+1)-th smallest of its every 8th
-    value (the full row holds at least k+1 values at or below it, so its k+1 smallest are
-    among them), and likewise at the top (the lowest of ``-a``, negation being exact). The
-    values found are interpolated as numpy's linear method does (`_lerp`)."""
+    the last bit (`_percentiles`)."""
+    low, high = _percentiles(a, percent)
+    return high - low
+
+
+def _percentiles(a: np.ndarray, percent: tuple[float, float]) -> tuple[np.ndarray, np.ndarray]:
+    """(R,) each, ``np.percentile(a, percent, axis=1)`` of an (R, n) array (a low and a high
+    percentile), to the last bit, partitioning only the values that can be one of the order
+    statistics the two percentiles interpolate: per row those at or below the (k+1)-th
+    smallest of its every 8th value (the full row holds at least k+1 values at or below it, so
+    its k+1 smallest are among them), and likewise at the top (the lowest of ``-a``, negation
+    being exact). The values found are interpolated as numpy's linear method does (`_lerp`)."""
     n = a.shape[1]
     qs = np.true_divide(np.asarray(percent, dtype=np.float64), 100)
     virtual = (n - 1) * qs  # numpy's linear method: its index, neighbours and weight
@@ -104,11 +111,12 @@ def _spreads(a: np.ndarray, percent: tuple[float, float]) -> np.ndarray:
     m = sub.shape[1]
     top = n - 1 - hi  # rank in -a of the row's rank hi
     if n < _SPREAD_DIRECT or top < 1 or lo + 2 > m or top + 1 > m:
-        return np.diff(np.percentile(a, percent, axis=1), axis=0)[0]
+        low_v, high_v = np.percentile(a, percent, axis=1)
+        return low_v, high_v
     cut = np.partition(sub, [lo + 1, m - 1 - top], axis=1)
     low = _lowest(a, cut[:, lo + 1 : lo + 2], lo + 1)  # ranks lo, lo + 1
     high = _lowest(-a, -cut[:, m - 1 - top : m - top], top)  # ranks hi + 1, hi (negated)
-    return _lerp(-high[:, 1], -high[:, 0], gamma[1]) - _lerp(low[:, 0], low[:, 1], gamma[0])
+    return _lerp(low[:, 0], low[:, 1], gamma[0]), _lerp(-high[:, 1], -high[:, 0], gamma[1])
 
 
 def _lowest(a: np.ndarray, bound: np.ndarray, k: int) -> np.ndarray:
@@ -188,7 +196,8 @@ def build_primitive(
             normal = -normal
         offset = float(-normal @ centroid)
         area, extent, axes = plane_region(points, normal)
-        low, high = np.percentile(points[:: max(1, len(points) // 50000)] @ up - floor, [0.5, 99.5])
+        rise = points[:: max(1, len(points) // 50000)] @ up - floor
+        low, high = (float(v[0]) for v in _percentiles(rise[None], SPREAD_PERCENT))
         return Plane(
             **common,
             normal=_vec(normal),
@@ -207,7 +216,7 @@ def build_primitive(
         if axis @ up < 0 or (abs(axis @ up) < 1e-9 and axis[np.argmax(np.abs(axis))] < 0):
             axis = -axis
         along = (points - params["axis_point"]) @ axis
-        lo, hi = np.percentile(along, [0.5, 99.5])
+        lo, hi = (float(v[0]) for v in _percentiles(along[None], SPREAD_PERCENT))
         center = params["axis_point"] + 0.5 * (lo + hi) * axis
         return Cylinder(
             **common,

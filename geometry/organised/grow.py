@@ -146,7 +146,8 @@ def merge_regions(
     A pair merges when the normals of its regions are within ``plane_angle_deg`` and the plane
     of their summed moments has an RMS residual of at most ``planar_sigmas`` σ at the pair's
     mean range; the pair with the smallest merged residual goes first, and the test is repeated
-    on the merged region's neighbours.
+    on the merged region's neighbours (the pairs of regions unchanged since keep their test: it
+    depends only on the two regions' moments).
     """
     label = label.copy()
     n_regions = int(label.max()) + 1 if len(label) and label.max() >= 0 else 0
@@ -167,20 +168,34 @@ def merge_regions(
         return a
 
     cos_t = np.cos(np.deg2rad(plane_angle_deg))
+    tested: dict[tuple[int, int], tuple[bool, float]] = {}  # pair -> (mergeable, merged rms)
+    changed: set[int] = set()  # regions whose moments grew since their pairs were tested
     while True:
         roots = np.asarray([find(r) for r in range(n_regions)])
         pairs = np.asarray(sorted(_region_adjacency(roots[label] * ok - (~ok), cells.shape,
                                                     gap_cells)), dtype=np.int64)  # fmt: skip
         if not len(pairs):
             break
+        for pair in list(tested):  # a pair's test depends only on its two regions' moments
+            if pair[0] in changed or pair[1] in changed:
+                del tested[pair]
+        changed.clear()
+        todo = [k for k, pair in enumerate(map(tuple, pairs.tolist())) if pair not in tested]
+        if todo:
+            a, b = pairs[todo, 0], pairs[todo, 1]
+            _, na, _ = plane_of_moments(cnt[a], tot[a], out[a])
+            _, nb, _ = plane_of_moments(cnt[b], tot[b], out[b])
+            mu, _, rms_new = plane_of_moments(cnt[a] + cnt[b], tot[a] + tot[b], out[a] + out[b])
+            z = np.linalg.norm(mu, axis=1)  # moments are about the sensor
+            good_new = (np.abs(np.einsum("ij,ij->i", na, nb)) >= cos_t) & (
+                rms_new <= planar_sigmas * noise.sigma(z)
+            )
+            for k, g, r in zip(todo, good_new.tolist(), rms_new.tolist(), strict=True):
+                tested[(int(pairs[k, 0]), int(pairs[k, 1]))] = (g, r)
         a, b = pairs[:, 0], pairs[:, 1]
-        _, na, _ = plane_of_moments(cnt[a], tot[a], out[a])
-        _, nb, _ = plane_of_moments(cnt[b], tot[b], out[b])
-        mu, _, rms = plane_of_moments(cnt[a] + cnt[b], tot[a] + tot[b], out[a] + out[b])
-        z = np.linalg.norm(mu, axis=1)  # moments are about the sensor
-        good = (np.abs(np.einsum("ij,ij->i", na, nb)) >= cos_t) & (
-            rms <= planar_sigmas * noise.sigma(z)
-        )
+        found = [tested[pair] for pair in map(tuple, pairs.tolist())]
+        good = np.array([g for g, _ in found], dtype=bool)
+        rms = np.array([r for _, r in found], dtype=np.float64)
         if not good.any():
             break
         merged_any = False
@@ -194,6 +209,7 @@ def merge_regions(
             cnt[ra] += cnt[rb]
             tot[ra] += tot[rb]
             out[ra] += out[rb]
+            changed.add(ra)
             merged_any = True
         if not merged_any:
             break

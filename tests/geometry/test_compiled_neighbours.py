@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 from afford.geometry.neighbours import touching_others
-from afford.geometry.properties import _spreads
+from afford.geometry.properties import _percentiles, _spreads
 from scipy.spatial import cKDTree
 
 
@@ -33,7 +33,7 @@ def test_touching_others_is_the_pairwise_nearest_distance_test():
         assert len(got) == len(i) and got == want
 
 
-def test_spreads_equal_numpys_percentiles_to_the_bit():
+def test_spreads_and_percentiles_equal_numpys_to_the_bit():
     rng = np.random.default_rng(2)
     for trial in range(300):
         n = int(rng.integers(2, 9000))
@@ -46,5 +46,7 @@ def test_spreads_equal_numpys_percentiles_to_the_bit():
             a = np.cumsum(rng.normal(size=(3, n)), axis=1)
         else:
             a = rng.integers(0, 5, (4, n)).astype(float)
-        want = np.diff(np.percentile(a, [0.5, 99.5], axis=1), axis=0)[0]
-        assert np.array_equal(_spreads(a, (0.5, 99.5)), want)
+        low, high = np.percentile(a, [0.5, 99.5], axis=1)
+        assert np.array_equal(_spreads(a, (0.5, 99.5)), high - low)
+        got_low, got_high = _percentiles(a.T.copy().T, (0.5, 99.5))  # a column-major view too
+        assert np.array_equal(got_low, low) and np.array_equal(got_high, high)
