@@ -21,9 +21,20 @@ from .params import ExtractParams
 
 
 def _thin_pass(
-    raw, raw_label, z_raw, cams, range_cams, params: ExtractParams, seed: int, found: list[_Found]
+    raw,
+    raw_label,
+    z_raw,
+    cams,
+    range_cams,
+    params: ExtractParams,
+    seed: int,
+    found: list[_Found],
+    normals_of=estimate_normals,
 ):
-    """Fine pass for thin cylinders and small spheres on the raw points left unassigned."""
+    """Fine pass for thin cylinders and small spheres on the raw points left unassigned.
+
+    ``normals_of(points, radius_m=, camera_origins=)`` estimates the fine voxels' normals
+    (`estimate_normals`; the grid path passes its moment normals, which import no open3d)."""
     left = np.flatnonzero(raw_label < 0)
     if len(left) < params.thin_tau_min:
         return
@@ -35,9 +46,7 @@ def _thin_pass(
         return
     idx = np.flatnonzero(keep)
     pts = fine[idx]
-    nrm_fine = estimate_normals(
-        pts, radius_m=max(3 * params.thin_voxel_m, 0.012), camera_origins=cams
-    )
+    nrm_fine = normals_of(pts, radius_m=max(3 * params.thin_voxel_m, 0.012), camera_origins=cams)
     nrm = dict.fromkeys(SHAPES, nrm_fine)
     thin_params = replace(params, eps_max_m=0.012, normal_tol_far_deg=params.normal_tol_deg)
     eps, cos_min = _thresholds(z[idx], thin_params, floor_m=0.003)

@@ -33,6 +33,9 @@ class GridParams:
         up; 1 until session 6).
     merge_gap_cells : plane regions separated by at most this many cells that no region took
         (an occlusion shadow) are merged when one plane fits both.
+    residual_pass : run the points path's Algorithm 1 on the valid pixels no grid primitive
+        took (`residual`): the clutter's small planes, cylinders and spheres.
+    residual_min_px : smallest primitive the residual pass keeps, labelled pixels.
     min_arc_deg : a cylinder must be seen over at least this arc round its axis, deg.
     """
 
@@ -48,7 +51,10 @@ class GridParams:
     min_arc_deg: float = 75.0
     merge_gap_cells: int = 4
     refine_cells: int = 4
-    thin_pass: bool = False
+    thin_pass: bool = True
+    residual_pass: bool = True
+    residual_min_px: int = 300
+    join_rims: bool = True
 
     def __post_init__(self) -> None:
         if not (isinstance(self.refine_cells, int) and 0 <= self.refine_cells <= 16):

@@ -19,6 +19,7 @@ from .grow import grow_planes, grow_smooth, merge_regions
 from .merge import merge_planes
 from .params import GridParams
 from .refine import assign_pixels, members_of, pixel_normals
+from .residual import block_normals, residual_pass
 
 
 @dataclass(eq=False)
@@ -30,6 +31,7 @@ class _Fit:
     cells: np.ndarray  # (C,) bool
     segment: int
     raw: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))  # valid idx
+    seed: int = 0  # the seed of the Algorithm 1 iteration that found it (residual, thin)
 
 
 def _dominant_plane_cells(normal: np.ndarray, mask: np.ndarray, angle_deg: float) -> np.ndarray:
@@ -48,7 +50,8 @@ def _thin_cylinders(fits, raw, raw_label, origin, params, seed):
     """The points path's thin pass (:mod:`afford.geometry.decompose.thin`) on the pixels no
     grid primitive took: rails, legs and handles a few pixels across, which no cell resolves;
     its cylinders, and the grid's, refitted along the sensor rays as there
-    (`refit._final_refit`)."""
+    (`refit._final_refit`). Its normals are the residual pass's moment normals
+    (`residual.block_normals`), not open3d's."""
     from ..decompose.refit import _final_refit
     from ..decompose.thin import _thin_pass
 
@@ -56,7 +59,7 @@ def _thin_cylinders(fits, raw, raw_label, origin, params, seed):
     z_raw = np.linalg.norm(raw - origin, axis=1)
     found: list = [None] * len(fits)  # the thin pass reads only the fits it adds
     raw_label = raw_label.copy()
-    _thin_pass(raw, raw_label, z_raw, cams, cams, params, seed, found)
+    _thin_pass(raw, raw_label, z_raw, cams, cams, params, seed, found, normals_of=block_normals)
     origins = np.broadcast_to(origin, raw.shape)
     free = np.flatnonzero(raw_label < 0)
     out = list(fits)
@@ -72,8 +75,26 @@ def _thin_cylinders(fits, raw, raw_label, origin, params, seed):
             continue
         _final_refit(f, raw, origins, params, free=free)
         raw_label[f.raw] = len(out)
-        out.append(_Fit(f.shape, f.params, np.zeros(0, dtype=bool), f.segment, f.raw))
+        out.append(_Fit(f.shape, f.params, np.zeros(0, dtype=bool), f.segment, f.raw, f.seed))
     return out, raw_label
+
+
+def _join_rims(fits, label, points, valid, eps_px, cells, reach_cells):
+    """The valid pixels no primitive took join the surface nearest them within their distance
+    threshold, ``reach_cells`` cells round its own, by distance alone (in place on ``label``):
+    the normal test of the refinement leaves the rims of planes and objects whose pixel
+    normals straddle an edge, which the points path's assignment (`decompose.assign`), by
+    distance too, labels. Only fits with cells take part (the residual and thin fits have
+    none; their pixels were all taken by distance already)."""
+    ids = [k for k, f in enumerate(fits) if len(f.cells) and f.cells.any()]
+    if not ids:
+        return
+    surfaces = [(fits[k].shape, fits[k].params, fits[k].cells) for k in ids]
+    free = valid & (label < 0)
+    got = assign_pixels(points, free, eps_px, cells.pixels, cells.shape, surfaces,
+                        reach_cells=reach_cells)  # fmt: skip
+    hit = got >= 0
+    label[hit] = np.asarray(ids)[got[hit]]
 
 
 def _refit(fit: _Fit, pts: np.ndarray) -> None:
@@ -282,10 +303,24 @@ def extract_organised(
     valid_idx = np.flatnonzero(valid)
     raw = np.take(points, valid_idx, axis=0)
     raw_label = label[valid_idx].astype(np.int32)
+    if grid.residual_pass:  # Algorithm 1 on the clutter no grid primitive took
+        left = residual_pass(
+            raw, raw_label, origin, params, seed=seed, min_px=grid.residual_min_px,
+        )  # fmt: skip
+        for r in left:
+            raw_label[r.raw] = len(fits)
+            no_cells = np.zeros(len(cells.count), dtype=bool)
+            fits.append(_Fit(r.shape, r.params, no_cells, len(fits), r.raw, r.seed))
+        label[valid_idx] = raw_label
+        stage("residual")
     if grid.thin_pass and params.thin_pass:
         fits, raw_label = _thin_cylinders(fits, raw, raw_label, origin, params, seed)
         label[valid_idx] = raw_label
         stage("thin")
+    if grid.join_rims:
+        _join_rims(fits, label, points, valid, eps_px, cells, grid.refine_cells)
+        raw_label = label[valid_idx].astype(np.int32)
+        stage("rims")
     for f, idx in zip(fits, members_of(raw_label, len(fits)), strict=True):
         f.raw = idx
     up = np.asarray(scene.up, dtype=np.float64)
@@ -320,6 +355,8 @@ def extract_organised(
     timings["extract_total"] = time.perf_counter() - started
     segments = np.full(len(valid), -1, dtype=np.int32)
     for f in fits:
+        if not len(f.cells):  # found on the pixels (thin pass): no cells
+            continue
         pix = cells.pixels[f.cells].ravel()
         segments[pix] = f.segment
     notify("done", 1.0)

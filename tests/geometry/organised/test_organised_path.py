@@ -1,5 +1,6 @@
 """The organised-frame (grid) path: accuracy on a generated depth frame and on recorded frames,
-dispatch, and an import chain without open3d / scipy.ndimage / scipy.optimize."""
+dispatch, and an import chain without open3d / scipy.ndimage / scipy.optimize (a run imports
+scipy's KD-tree for the residual pass, never open3d)."""
 
 from __future__ import annotations
 
@@ -132,7 +133,11 @@ def test_grid_json_is_the_same_document():
     doc = run_extract(scene, params={"path": "grid", "attachment": False}).to_json()
     assert tuple(doc) == TOP_LEVEL_KEYS
     assert doc["input"]["extract_params"]["path"] == "grid"
-    assert doc["primitives"] and all(p["type"] in ("plane", "cylinder") for p in doc["primitives"])
+    assert doc["primitives"] and {p["type"] for p in doc["primitives"]} <= {
+        "plane",
+        "cylinder",
+        "sphere",
+    }
 
 
 def test_import_chain_leaves_open3d_and_heavy_scipy_out():
@@ -199,7 +204,7 @@ def test_cli_path_grid_on_a_recorded_frame(tmp_path):
     assert bad.returncode == 2 and "--path" in bad.stderr
 
 
-def test_grid_path_on_a_small_recorded_frame_imports_no_scipy():
+def test_grid_path_on_a_small_recorded_frame_imports_no_open3d():
     folder = SCENES / "mosd_test24"
     if not folder.is_dir():
         pytest.skip(f"recorded scene mosd_test24 not found in {SCENES}")
@@ -212,7 +217,9 @@ def test_grid_path_on_a_small_recorded_frame_imports_no_scipy():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     n_primitives, n_hypotheses, heavy = json.loads(out.stdout.strip().splitlines()[-1])
-    assert heavy == []  # the attachment step's neighbours, components and hulls: numpy
+    # the residual pass runs Algorithm 1 (scipy's KD-tree); the thin pass's normals are the
+    # moment normals, so open3d stays out (~1.2 s CPU to import)
+    assert heavy == ["scipy"]
     assert n_primitives > 0 and n_hypotheses > 0
 
 
