@@ -10,11 +10,14 @@ pixels around a pixel. This package uses them as CAPE (Proença & Gao, IROS 2018
 - `grow`: plane regions grown on the cell graph and merged; smooth segments for cylinders;
 - `cylinders`: the cylinder of a smooth segment;
 - `refine`: pixel-level boundary refinement;
+- `residual`: the paper's Algorithm 1 (the points path's own loop) on the pixels the grid left,
+  on normals from summed cell moments;
 - `pipeline`: :func:`extract_organised`, which runs them and times each.
 
-It imports neither open3d nor scipy (most of a fresh process's start-up on the points path;
-the attachment step's neighbours come from :mod:`afford.geometry.neighbours`, which calls on a
-KD-tree only for large sample sets). Importing the package is light: `extract_organised` (the
+It never imports open3d (most of a fresh process's start-up on the points path); scipy's
+KD-tree loads when the residual pass runs Algorithm 1 (the attachment step's neighbours come
+from :mod:`afford.geometry.neighbours`, which calls on a KD-tree only for large sample sets).
+Importing the package is light: `extract_organised` (the
 pipeline and what it imports) loads on first use, so that the dispatch (`takes_grid`) costs
 nothing on the points path.
 """

@@ -24,8 +24,9 @@ class GridParams:
     pixel_eps_sigmas : pixel-level boundary refinement: a pixel joins a primitive within this
         many σ of its surface.
     thin_pass : run the points path's thin pass (``ExtractParams.thin_pass`` too) on the pixels
-        left over, for cylinders a few pixels across, and refit cylinders along the rays; off by
-        default: it imports open3d (~0.9 s CPU) for its normals and scipy.optimize.
+        left over, for cylinders a few pixels across, and refit cylinders along the rays; its
+        normals are the residual pass's moment normals (`residual.block_normals`), so it
+        imports no open3d (it did until session 7, and was off by default for that).
     refine_cells : a primitive's candidate pixels in the refinement are those of its cells and
         of the cells up to this many steps round them (clutter between planes: pixels of no
         planar cell that lie on a plane nonetheless). 4, tuned on the three tuning frames
@@ -36,6 +37,10 @@ class GridParams:
     residual_pass : run the points path's Algorithm 1 on the valid pixels no grid primitive
         took (`residual`): the clutter's small planes, cylinders and spheres.
     residual_min_px : smallest primitive the residual pass keeps, labelled pixels.
+    join_rims : last, the valid pixels still free join the nearest grid surface within their
+        distance threshold by distance alone (the points path's assignment has no normal
+        test): rims whose pixel normals straddle an edge (mOSD learn33 GT objects overlap
+        0.567 with it before the residual stages, 0.507 without).
     min_arc_deg : a cylinder must be seen over at least this arc round its axis, deg.
     """
 

@@ -127,7 +127,7 @@ def extract_organised(
     seed: int = 0,
     progress=None,
 ):
-    """Planes and cylinders of one organised frame, found on its image grid; every point labelled.
+    """Planes, cylinders and spheres of one organised frame, found on its image grid first.
 
     Parameters
     ----------
@@ -140,7 +140,7 @@ def extract_organised(
     grid : GridParams, optional
         The image-grid tuning; defaults tuned on mosd_learn0/learn33 and pcl_office1.
     seed : int
-        Recorded in each primitive (the path draws no random numbers).
+        Seeds the residual and thin passes' RANSAC (the grid stages draw no random numbers).
     progress : callable(stage, fraction), optional
 
     Returns
@@ -148,8 +148,8 @@ def extract_organised(
     Extraction
         As :func:`afford.geometry.decompose.extract_primitives` returns it: primitives,
         labels per input point, segments (the cell region of each pixel), ``timings_s`` per
-        stage (``cells``, ``grow``, ``cylinders``, ``pixels``, ``properties``, ``attachment``,
-        ``extract_total``) and stats.
+        stage (``cells``, ``grow``, ``cylinders``, ``pixels``, ``residual``, ``thin``, ``rims``,
+        ``properties``, ``attachment``, ``extract_total``) and stats.
 
     Notes
     -----
@@ -158,13 +158,18 @@ def extract_organised(
     3. ``cylinders`` (`cylinders`): smooth segments of the cells left, tested as cylinders.
     4. ``pixels`` (`refine`): every valid pixel near a primitive's cells joins the nearest
        surface within its threshold; primitives refitted on their pixels, assigned once more.
-    5. ``properties``, ``attachment``: as on the points path (`afford.geometry.properties`,
+    5. ``residual`` (`residual`): the paper's Algorithm 1, as the points path runs it, on the
+       valid pixels no grid primitive took (clutter: small planes, cylinders, spheres).
+    6. ``thin``: the points path's thin pass on the pixels still left (rails, legs, handles a
+       few pixels across), on moment normals; cylinders refitted along the sensor rays.
+    7. ``rims``: the pixels still free join the nearest grid surface by distance alone.
+    8. ``properties``, ``attachment``: as on the points path (`afford.geometry.properties`,
        `afford.geometry.attachment`).
 
-    Departures from the points path: no voxel grid, no KD-tree neighbourhoods, no RANSAC (the
-    image grid gives neighbours and the cells' moments the fits); spheres and thin cylinders
-    (rails, legs a few pixels across) are not found, which the comparison bench
-    (``bench/organised.py``) measures.
+    Departures from the points path: the large surfaces come from the image grid (no voxel
+    grid, no KD-tree neighbourhoods, no RANSAC: the grid gives neighbours and the cells'
+    moments the fits); RANSAC runs only on what they leave (steps 5-6), which the comparison
+    bench (``bench/organised.py``) measures against the points path.
     """
     from ..decompose.params import Extraction, ExtractParams
 
