@@ -20,12 +20,13 @@ import os
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import numpy as np
 from afford.errors import AffordError
-from afford.extract import ExtractResult, jsonable, run_extract
 from afford.resources import default_rules_path
+
+if TYPE_CHECKING:  # numpy and the extraction are imported by run_demo: `afford COMMAND` builds
+    from afford.extract import ExtractResult  # its parser from this module's defaults
 
 DEFAULT_SCENE = "obstacle"
 DEFAULT_OUT = Path("demo-out")
@@ -101,6 +102,8 @@ def run_demo(
         Write and extract the scene as a bare fused cloud (``cloud.ply``, x y z only, no sensor
         positions: ``make_scene(..., bare=True)``), as a SLAM system hands it over.
     """
+    import numpy as np
+    from afford.extract import jsonable, run_extract
     from afford.geometry import synthetic
     from afford.geometry.recovery import primitive_recovery
 

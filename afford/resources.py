@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from importlib import resources
 from pathlib import Path
 
 #: the rule file ``afford extract`` and ``afford demo`` use without ``--rules``: Table I
@@ -16,6 +15,8 @@ def builtin_rules(name: str = DEFAULT_RULES) -> Path:
     Works from the source tree (editable install) and from an installed wheel alike.
     Raises FileNotFoundError naming the file when it is not shipped.
     """
+    from importlib import resources  # 10-20 ms of imports that `afford extract --rules` skips
+
     path = Path(str(resources.files("afford.rules").joinpath(name)))
     if not path.is_file():
         raise FileNotFoundError(f"no built-in rule file {name!r} (looked in {path.parent})")

@@ -34,6 +34,8 @@ _NOSPAN = Span("<none>", 0, 0, 0, 0)
 
 @dataclass(frozen=True, slots=True)
 class Number:
+    """A number literal with its source text and optional unit (``0.5 m``)."""
+
     value: float
     text: str
     unit: str | None
@@ -42,18 +44,24 @@ class Number:
 
 @dataclass(frozen=True, slots=True)
 class Bool:
+    """``true`` / ``false``."""
+
     value: bool
     span: Span = field(default=_NOSPAN, compare=False, repr=False)
 
 
 @dataclass(frozen=True, slots=True)
 class Name:
+    """A bare name: a property, constant or robot quantity."""
+
     name: str
     span: Span = field(default=_NOSPAN, compare=False, repr=False)
 
 
 @dataclass(frozen=True, slots=True)
 class Attr:
+    """``obj.name``: a property of another shape, an up vector, ..."""
+
     obj: str
     name: str
     span: Span = field(default=_NOSPAN, compare=False, repr=False)
@@ -61,6 +69,8 @@ class Attr:
 
 @dataclass(frozen=True, slots=True)
 class Call:
+    """A function call ``func(args...)``."""
+
     func: str
     args: tuple[Expr, ...]
     span: Span = field(default=_NOSPAN, compare=False, repr=False)
@@ -68,12 +78,16 @@ class Call:
 
 @dataclass(frozen=True, slots=True)
 class Neg:
+    """Unary minus."""
+
     operand: Expr
     span: Span = field(default=_NOSPAN, compare=False, repr=False)
 
 
 @dataclass(frozen=True, slots=True)
 class BinOp:
+    """An arithmetic ``left op right``."""
+
     op: str  # + - * /
     left: Expr
     right: Expr
@@ -82,6 +96,8 @@ class BinOp:
 
 @dataclass(frozen=True, slots=True)
 class Compare:
+    """A comparison ``left op right``."""
+
     op: str  # >= <= > <
     left: Expr
     right: Expr
@@ -90,6 +106,8 @@ class Compare:
 
 @dataclass(frozen=True, slots=True)
 class InRange:
+    """``value in [lo, hi]``."""
+
     value: Expr
     lo: Expr
     hi: Expr
@@ -98,6 +116,8 @@ class InRange:
 
 @dataclass(frozen=True, slots=True)
 class Direction:
+    """``vector aligned|perpendicular direction within tol``."""
+
     rel: str  # aligned | perpendicular
     vector: Expr
     direction: Expr
@@ -107,12 +127,16 @@ class Direction:
 
 @dataclass(frozen=True, slots=True)
 class Not:
+    """``not operand``."""
+
     operand: Expr
     span: Span = field(default=_NOSPAN, compare=False, repr=False)
 
 
 @dataclass(frozen=True, slots=True)
 class Logic:
+    """``left and|or right``."""
+
     op: str  # and | or
     left: Expr
     right: Expr
@@ -128,12 +152,16 @@ Expr = (
 
 @dataclass(frozen=True, slots=True)
 class Include:
+    """``include "path"``."""
+
     path: str
     span: Span = field(default=_NOSPAN, compare=False, repr=False)
 
 
 @dataclass(frozen=True, slots=True)
 class Const:
+    """``const NAME = expr``."""
+
     name: str
     expr: Expr
     span: Span = field(default=_NOSPAN, compare=False, repr=False)
@@ -142,6 +170,8 @@ class Const:
 
 @dataclass(frozen=True, slots=True)
 class Override:
+    """``override NAME = expr``: a new value for an included constant."""
+
     name: str
     expr: Expr
     span: Span = field(default=_NOSPAN, compare=False, repr=False)
@@ -150,6 +180,8 @@ class Override:
 
 @dataclass(frozen=True, slots=True)
 class RobotItem:
+    """One ``name: value`` line of a robot block."""
+
     name: str
     kind: str  # string | list | expr
     value: str | Expr | tuple[tuple[str, str], ...]
@@ -158,6 +190,8 @@ class RobotItem:
 
 @dataclass(frozen=True, slots=True)
 class Robot:
+    """A ``robot NAME { ... }`` block."""
+
     name: str
     items: tuple[RobotItem, ...]
     span: Span = field(default=_NOSPAN, compare=False, repr=False)
@@ -165,6 +199,8 @@ class Robot:
 
 @dataclass(frozen=True, slots=True)
 class ClassAttr:
+    """One ``name: value`` attribute of a class declaration."""
+
     name: str
     value: str | float  # strings keep their text without quotes
     text: str  # source text of the value (quotes included for strings)
@@ -173,6 +209,8 @@ class ClassAttr:
 
 @dataclass(frozen=True, slots=True)
 class ClassDecl:
+    """``class NAME [: PARENT] [{ attrs }]``: an ontology class."""
+
     name: str
     parent: str | None
     attrs: tuple[ClassAttr, ...] | None  # None: no body
@@ -183,6 +221,8 @@ class ClassDecl:
 
 @dataclass(frozen=True, slots=True)
 class Clause:
+    """``SHAPE: condition``: one shape clause of an affordance."""
+
     shape: str
     cond: Expr
     span: Span = field(default=_NOSPAN, compare=False, repr=False)
@@ -190,6 +230,8 @@ class Clause:
 
 @dataclass(frozen=True, slots=True)
 class Validate:
+    """A ``validate`` clause: the action that confirms or refutes a hypothesis."""
+
     strategy: str
     shapes: tuple[str, ...] | None  # None: every shape of the affordance
     action: tuple[str, ...]
@@ -205,6 +247,8 @@ class Validate:
 
 @dataclass(frozen=True, slots=True)
 class ConfItem:
+    """One ``key: value`` of a confidence block."""
+
     key: str
     value: float
     text: str
@@ -213,12 +257,16 @@ class ConfItem:
 
 @dataclass(frozen=True, slots=True)
 class Confidence:
+    """A ``confidence { ... }`` block (prior, validated, refuted)."""
+
     items: tuple[ConfItem, ...]
     span: Span = field(default=_NOSPAN, compare=False, repr=False)
 
 
 @dataclass(frozen=True, slots=True)
 class Affordance:
+    """``affordance NAME : PARENT { clauses }``."""
+
     name: str
     parent: str
     items: tuple[Clause | Validate | Confidence, ...]
@@ -243,6 +291,8 @@ Stmt = Include | Const | Override | Robot | ClassDecl | Affordance | DropAfforda
 
 @dataclass(frozen=True, slots=True)
 class RuleFile:
+    """One parsed file: its path and statements in order."""
+
     path: str
     statements: tuple[Stmt, ...]
 

@@ -22,6 +22,8 @@ from ._parser import parse_rules
 
 @dataclass
 class SourceFile:
+    """One rule file read for a check: text, tree and includes."""
+
     display: str
     key: Path
     text: str

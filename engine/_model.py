@@ -60,6 +60,8 @@ class Leaf:
 
 @dataclass(frozen=True, slots=True)
 class CompiledValidation:
+    """A ``validate`` clause compiled for one shape."""
+
     strategy: str
     action: str
     along_text: str | None
@@ -73,6 +75,8 @@ class CompiledValidation:
 
 @dataclass(frozen=True, slots=True)
 class CompiledClause:
+    """A shape clause compiled to a vectorised function of its leaves."""
+
     shape: str
     fn: CompiledFn
     leaves: tuple[Leaf, ...]
@@ -86,6 +90,8 @@ class CompiledClause:
 
 @dataclass(frozen=True, slots=True)
 class Policy:
+    """Confidence of a hypothesis: prior, after validation, after refutation."""
+
     prior: float
     validated: float
     refuted: float
@@ -93,6 +99,8 @@ class Policy:
 
 @dataclass(frozen=True, slots=True)
 class CompiledAffordance:
+    """An affordance compiled: its clauses per shape and confidence."""
+
     name: str
     parent: str
     clauses: dict[str, CompiledClause]
@@ -102,6 +110,8 @@ class CompiledAffordance:
 
 @dataclass(frozen=True, slots=True)
 class RobotProfile:
+    """The robot block's quantities, texts and lists."""
+
     name: str | None
     quantities: dict[str, tuple[float, Dim]]
     texts: dict[str, str]

@@ -14,6 +14,8 @@ ALL = frozenset(SHAPES)
 
 @dataclass(frozen=True, slots=True)
 class Prop:
+    """A primitive property the rules can name: kind, dimension, shapes."""
+
     name: str
     kind: str  # qty | bool | vec
     dim: Dim

@@ -8,7 +8,6 @@ diagnostic and typed `ERR`, so checking goes on and reports all problems of a fi
 
 from __future__ import annotations
 
-import difflib
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -40,6 +39,8 @@ from ._units import ANGLE, DIMENSIONLESS, UNITS, Dim, dim_name, div, mul
 
 def did_you_mean(name: str, options) -> str:
     """``; did you mean `x`?`` for the option closest to a misspelt ``name``, else ``""``."""
+    import difflib  # only a file with a misspelt name needs it
+
     close = difflib.get_close_matches(name, sorted(set(options)), n=1, cutoff=0.6)
     return f"; did you mean `{close[0]}`?" if close else ""
 

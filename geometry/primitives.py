@@ -18,7 +18,9 @@ Vector = tuple[float, float, float]
 
 
 class _Primitive(BaseModel):
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    # defer_build: a model's validator is built when it is first used, not at import (a grid-path
+    # frame makes no sphere, and nothing validates the base class): 10-20 ms of a fresh process
+    model_config = ConfigDict(frozen=True, extra="forbid", defer_build=True)
 
     id: int = Field(ge=0, description="index of the primitive in its scene")
     n_points: int = Field(ge=0, description="input points assigned to the primitive")

@@ -77,7 +77,8 @@ def test_help_on_every_command(capsys):
 def test_cli_start_up_stays_light():
     code = (
         "import sys, afford.cli; afford.cli.build_parser(); "
-        "print(sorted(m for m in ('open3d', 'scipy', 'matplotlib') if m in sys.modules))"
+        "heavy = ('open3d', 'scipy', 'matplotlib', 'numpy', 'pydantic', 'yaml', 'secrets');"
+        "print(sorted(m for m in heavy if m in sys.modules))"
     )
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert proc.returncode == 0, proc.stderr

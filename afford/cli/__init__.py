@@ -37,8 +37,9 @@ COMMANDS = (
 __all__ = ["COMMANDS", "build_parser", "main", "run"]
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The ``afford`` argument parser with every sub-command registered."""
+def build_parser(commands: Sequence[str] = COMMANDS) -> argparse.ArgumentParser:
+    """The ``afford`` argument parser with the sub-commands ``commands`` (default: every one)
+    registered."""
     parser = argparse.ArgumentParser(
         prog=PROG,
         description="Whole-body loco-manipulation affordances from depth data "
@@ -47,7 +48,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action=_Version, nargs=0, help="show the version and exit")
     subparsers = parser.add_subparsers(title="commands", dest="command", metavar="COMMAND")
-    for name in COMMANDS:
+    for name in commands:
         importlib.import_module(f"afford.cli.{name}").register(subparsers)
     return parser
 
@@ -90,8 +91,13 @@ def run() -> None:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the ``afford`` command line; returns the exit status."""
-    parser = build_parser()
+    """Run the ``afford`` command line; returns the exit status.
+
+    ``afford COMMAND ...`` registers that command only: the others' modules and defaults are
+    not imported (10-30 ms of every fresh process); anything else (``--help``, ``--version``, a
+    misspelt command) gets the full parser."""
+    words = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser((words[0],) if words and words[0] in COMMANDS else COMMANDS)
     try:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # --help, --version, usage errors

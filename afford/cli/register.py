@@ -19,14 +19,16 @@ import re
 import sys
 import time
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import numpy as np
 from afford.cli._args import check_output, positive_float, positive_int
 
 PROG = "afford register"
 
 __all__ = ["register", "run_register"]
+
+if TYPE_CHECKING:  # numpy is imported by the commands that run, not by `afford --help`
+    import numpy as np
 
 
 def register(subparsers: Any) -> None:
@@ -138,6 +140,7 @@ def _frame_number(path: Path, fallback: int) -> int:
 
 
 def _run_frames(folder: Path, args: argparse.Namespace) -> int:
+    import numpy as np
     from afford.geometry.io.rgbd import find_frames
     from afford.geometry.register import (
         absolute_trajectory_error,
@@ -223,6 +226,8 @@ def _run_frames(folder: Path, args: argparse.Namespace) -> int:
 
 # -- two clouds ---------------------------------------------------------------------------------
 def _load_points(path: Path) -> np.ndarray:
+    import numpy as np
+
     if not path.is_file():
         raise _err(f"{path}: no such file")
     if path.suffix.lower() == ".npy":
@@ -248,6 +253,7 @@ def _load_points(path: Path) -> np.ndarray:
 
 
 def _run_pair(a: Path, b: Path, args: argparse.Namespace) -> int:
+    import numpy as np
     from afford.geometry.register import global_register
 
     check_output("-o", args.output)

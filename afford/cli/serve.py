@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import secrets
 import sys
 from pathlib import Path
 from typing import Any
@@ -97,6 +96,8 @@ def _token(args: argparse.Namespace) -> str:
             print(f"{PROG} serve: writes need the token in {path}", file=sys.stderr)
             return existing
     args.data.mkdir(parents=True, exist_ok=True)
+    import secrets
+
     token = secrets.token_urlsafe(32)
     fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
     with os.fdopen(fd, "w", encoding="utf-8") as f:

@@ -11,6 +11,7 @@ __all__ = [
     "MAX_COORD_M",
     "CloudData",
     "colors_from_columns",
+    "finite_rows",
     "points_from_columns",
     "typed_column",
     "unpack_rgb",
@@ -84,6 +85,20 @@ def colors_from_columns(cols: np.ndarray) -> npt.NDArray[np.uint8]:
     return np.clip(np.rint(np.nan_to_num(c)), 0, 255).astype(np.uint8)
 
 
+def finite_rows(points: np.ndarray) -> npt.NDArray[np.bool_]:
+    """(N,) bool: the rows of an (N, K) array whose every value is finite.
+
+    ``np.isfinite(points).all(axis=1)`` computed one column at a time: numpy reduces a short
+    last axis row by row, 15 ms for a 640 x 480 cloud against under 1 ms column by column.
+    """
+    if points.shape[1] == 0:
+        return np.ones(points.shape[0], dtype=bool)
+    ok = np.isfinite(points[:, 0])
+    for k in range(1, points.shape[1]):
+        ok &= np.isfinite(points[:, k])
+    return ok
+
+
 def points_from_columns(*columns: np.ndarray) -> npt.NDArray[np.float64]:
     """(N,) x, y, z columns (any numeric dtype) -> (N, 3) float64, non-finite rows all NaN.
 
@@ -93,7 +108,7 @@ def points_from_columns(*columns: np.ndarray) -> npt.NDArray[np.float64]:
     """
     with np.errstate(invalid="ignore"):
         xyz = np.stack(columns, axis=-1).astype(np.float64)
-    bad = ~np.isfinite(xyz).all(axis=-1)
+    bad = ~finite_rows(xyz)
     if bad.any():
         xyz[bad] = np.nan
     return xyz

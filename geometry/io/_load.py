@@ -11,7 +11,7 @@ import numpy.typing as npt
 
 from ..scene import Scene
 from ..up import resolve_up_info
-from ._cloud import MAX_COORD_M, CloudData
+from ._cloud import MAX_COORD_M, CloudData, finite_rows
 from ._errors import SceneReadError, UnitsError
 from .manifest import (
     frames_from_manifest,
@@ -93,9 +93,9 @@ def _check_points(path: Path, points: np.ndarray, valid: np.ndarray, *, scale_gi
     if idx.size > 200_000:  # robust statistics need no more than a regular subsample
         idx = idx[:: idx.size // 200_000]
     p = points[idx]
-    med = np.median(p, axis=0)
-    spread = float(np.median(np.linalg.norm(p - med, axis=1)))
-    mag = float(np.median(np.linalg.norm(p, axis=1)))
+    med = np.array([_median(p[:, k]) for k in range(3)])
+    spread = _median(_row_norms(p - med))
+    mag = _median(_row_norms(p))
     if not scale_given and (spread > _MM_SPREAD or mag > _MM_ABS):  # an explicit scale wins
         what = f"median distance from the median point {spread:.1f}"
         if spread <= _MM_SPREAD:
@@ -106,6 +106,25 @@ def _check_points(path: Path, points: np.ndarray, valid: np.ndarray, *, scale_gi
             ", or --scale 1 if they are metres far from the origin"),
         )  # fmt: skip
     _check_range(path, points, limit=MAX_COORD_M)
+
+
+def _median(values: np.ndarray) -> float:
+    """``np.median`` of a 1-D float array, the same value: the middle order statistic(s) from
+    ``np.partition`` (NaN when any value is NaN). ``np.median`` itself imports ``numpy.ma``
+    (20 ms of a fresh process) to ask whether its input is a masked array."""
+    n = values.size
+    h = n // 2
+    part = np.partition(values, [h - 1, h, n - 1] if n % 2 == 0 else [h, n - 1])
+    if np.isnan(part[-1]):
+        return float("nan")
+    return float(part[h - 1 : h + 1].mean() if n % 2 == 0 else part[h])
+
+
+def _row_norms(p: np.ndarray) -> np.ndarray:
+    """(N,) Euclidean norms of an (N, 3) array, the bits of ``np.linalg.norm(p, axis=1)`` in a
+    fifth of its time (numpy sums a length-3 axis row by row)."""
+    x, y, z = p[:, 0], p[:, 1], p[:, 2]
+    return np.sqrt(x * x + y * y + z * z)
 
 
 def _check_range(path: Path, points: np.ndarray, *, limit: float) -> None:
@@ -321,7 +340,7 @@ def load_scene(
     else:
         assert cloud is not None
         points = cloud.points
-        valid = np.isfinite(points).all(axis=1)
+        valid = finite_rows(points)
         colors, fields = cloud.colors, cloud.fields
         camera_origins = np.zeros((1, 3)) if cloud_cameras is None else cloud_cameras
         up_result = None

@@ -7,7 +7,6 @@ decompression-bomb warning and what tifffile logs about a damaged file are turne
 
 from __future__ import annotations
 
-import logging
 import warnings
 from pathlib import Path
 
@@ -41,19 +40,20 @@ def _read_image_array(path: Path) -> np.ndarray:
         raise SceneReadError(path, f"cannot read the image: {exc}") from None
 
 
-class _Records(logging.Handler):
-    def __init__(self) -> None:
-        super().__init__(logging.WARNING)
-        self.messages: list[str] = []
-
-    def emit(self, record: logging.LogRecord) -> None:
-        self.messages.append(record.getMessage())
-
-
 def _read_tiff(path: Path) -> np.ndarray:
     """tifffile's read of the first page; what it logs about a corrupt file (it logs, then
     often reads on) is kept off the terminal and makes the file an error instead."""
+    import logging  # with tifffile, which imports it too: a PNG or cloud scene needs neither
+
     import tifffile
+
+    class _Records(logging.Handler):
+        def __init__(self) -> None:
+            super().__init__(logging.WARNING)
+            self.messages: list[str] = []
+
+        def emit(self, record: logging.LogRecord) -> None:
+            self.messages.append(record.getMessage())
 
     log = logging.getLogger("tifffile")
     handler, propagate = _Records(), log.propagate

@@ -24,6 +24,7 @@ import numpy.typing as npt
 
 from ..scene import Scene
 from ..voxel import voxel_downsample
+from ._cloud import finite_rows
 from ._errors import SceneReadError
 from .camera import Intrinsics, intrinsics_for_image, read_intrinsics, read_pose
 from .images import read_color, read_depth, read_depth_raw
@@ -251,7 +252,7 @@ def voxel_filter(
     """
     if not voxel_m > 0:
         raise ValueError(f"voxel_m must be > 0, got {voxel_m}")
-    ok = np.isfinite(points).all(axis=1)
+    ok = finite_rows(points)
     pts = points[ok]
     if pts.shape[0] == 0:
         return pts.reshape(0, 3), None if colors is None else colors[:0]
@@ -367,7 +368,7 @@ def fuse_frames(
                 colors = None
             else:
                 colors[i * hw : (i + 1) * hw] = rgb.reshape(-1, 3)
-    valid = np.isfinite(points).all(axis=1)
+    valid = finite_rows(points)
     source: dict[str, object] = {
         "path": str(folder),
         "format": "rgbd",

@@ -153,3 +153,38 @@ def test_error_pickles_with_fields():
     back = pickle.loads(pickle.dumps(err))
     assert (back.path, back.line, back.field, str(back)) == ("a.pcd", 3, "POINTS", str(err))
     assert str(SceneReadError("a.pcd", "x")) == "a.pcd: x"
+
+
+def test_units_check_median_is_numpy_median():
+    # the units check's median (np.partition, no numpy.ma) gives np.median's value: odd and
+    # even counts, ties, one value, a NaN
+    from afford.geometry.io._load import _median, _row_norms
+
+    rng = np.random.default_rng(3)
+    cases = [rng.normal(size=n) * 50 for n in (1, 2, 3, 4, 7, 10, 1001, 20_000)]
+    cases += [np.array([2.0, 2.0, 1.0, 2.0]), np.array([1.0, np.nan, 3.0])]
+    for values in cases:
+        expected = np.median(values)
+        assert _median(values.copy()) == expected or (
+            np.isnan(expected) and np.isnan(_median(values))
+        )
+    p = rng.normal(size=(5000, 3)) * 1e3
+    assert np.array_equal(_row_norms(p), np.linalg.norm(p, axis=1))
+
+
+def test_loading_a_pcd_cloud_imports_neither_yaml_nor_numpy_ma(tmp_path):
+    # a fresh `afford extract FRAME.pcd` pays for what reading the frame needs, no more
+    import subprocess
+    import sys
+
+    pts = _room()
+    cols = {k: pts[:, i].astype(np.float32) for i, k in enumerate("xyz")}
+    path = write_pcd(tmp_path / "room.pcd", cols, encoding="binary_compressed")
+    code = (
+        "import sys; from afford.geometry.io import load_scene;"
+        f"s = load_scene({str(path)!r}, up=[0, 0, 1]);"
+        "print(s.n_valid, sorted(m for m in ('numpy.ma', 'yaml', 'logging', 'pydantic', 'scipy')"
+        " if m in sys.modules))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.split() == [str(len(pts)), "[]"]
