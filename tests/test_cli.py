@@ -85,6 +85,21 @@ def test_cli_start_up_stays_light():
     assert proc.stdout.strip() == "[]", "--help and --version must not import the numeric stack"
 
 
+def test_a_command_imports_no_other_commands_module(tmp_path):
+    # `afford rules check FILE` registers its own parser only: `afford demo`'s module and the
+    # demo's (numpy, the extraction) stay unimported
+    rules = Path(__file__).resolve().parents[1] / "rules" / "whole_body.aff"
+    code = (
+        "import sys; from afford.cli import main;"
+        f"status = main(['rules', 'check', {str(rules)!r}]);"
+        "print(status, sorted(m for m in ('afford.cli.demo', 'afford.cli.serve', 'afford.demo',"
+        " 'afford.extract') if m in sys.modules))"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.split()[-2:] == ["0", "[]"]
+
+
 def test_no_command_prints_usage_and_fails(capsys):
     assert main([]) == 2
     assert "usage: afford" in capsys.readouterr().err
