@@ -12,7 +12,9 @@ from .storage.models import Evidence, Hypothesis
 
 
 def belief_of(s: Any, h: Hypothesis) -> V.Belief:
-    """The hypothesis' belief: its plan's policy and every evidence record so far."""
+    """The hypothesis' belief: its plan's policy and every evidence record so far.
+
+    ``s`` is a session or a connection (in the transaction that will store the update)."""
     plan = V.plans_of(h.validation)[0]
     rows = s.execute(
         select(Evidence.evidence, Evidence.log_likelihood_ratio)

@@ -18,7 +18,7 @@ from ..deps import Id, ServiceDep
 from ..problems import PROBLEM_RESPONSES, Problem, key_reused, not_found
 from ..storage.models import Hypothesis, Oac, OacOutcome, utcnow
 from ..storage.repo import utc
-from ..storage.updates import Answer, KeyReused, request_digest, run_update, select_for_update
+from ..storage.updates import Answer, KeyReused, run_update, select_for_update
 
 router = APIRouter(tags=["oacs"], responses=PROBLEM_RESPONSES)
 
@@ -192,7 +192,7 @@ def _outcome(service: Any, oac_id: int, body: OutcomeIn, key: str | None) -> Ans
             service.db,
             route=route,
             key=key,
-            digest=request_digest(route, body.model_dump(mode="json")),
+            body=body,
             lock=lock,
             apply=apply,
         )

@@ -7,7 +7,8 @@ from typing import Annotated, Any, Literal
 
 from afford import validation as V
 from afford.extract import jsonable
-from fastapi import APIRouter, Header, Response
+from fastapi import APIRouter, Header
+from fastapi.responses import JSONResponse
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 from sqlalchemy import Table, bindparam, insert, select, update
 from starlette.concurrency import run_in_threadpool
@@ -18,7 +19,7 @@ from ..deps import Id, ServiceDep
 from ..problems import PROBLEM_RESPONSES, Problem, key_reused, not_found
 from ..storage import repo
 from ..storage.models import Evidence, Hypothesis, utcnow
-from ..storage.updates import Answer, KeyReused, request_digest, run_update
+from ..storage.updates import Answer, KeyReused, run_update
 
 router = APIRouter(tags=["validations"], responses=PROBLEM_RESPONSES)
 SCHEMA = "afford.validation/1"
@@ -147,35 +148,46 @@ _PLAN = select(Hypothesis.validation, Hypothesis.key).where(Hypothesis.id == bin
 
 def _post(service: Any, hypothesis_id: int, body: ValidationIn, key: str | None) -> Answer:
     route = f"POST /v1/hypotheses/{hypothesis_id}/validations"
-    with service.db.read_rows() as c:
-        found = c.execute(_PLAN, {"id": hypothesis_id}).first()
-    if found is None:
-        raise not_found("hypothesis", hypothesis_id)
-    plan, hkey = found
-    if plan.get("strategy") is None:
-        raise Problem(422, "Invalid validation", f"hypothesis {hypothesis_id} has no strategy")
-    digest = request_digest(route, body.model_dump(mode="json"))
+    # a force series is decided before the write transaction (it may be long: the writers of
+    # every process wait while a transaction runs); it needs the hypothesis' plan, read here.
+    # A robot's own evidence is decided in the transaction, from the row it locks: one
+    # connection, no read before.
+    decided: list[Any] = []  # [plan, key, Evidence or the Problem deciding raised]
+    if body.forces is not None:
+        with service.db.read_rows() as c:
+            found = c.execute(_PLAN, {"id": hypothesis_id}).first()
+        if found is None:
+            raise not_found("hypothesis", hypothesis_id)
+        decided += [found.validation, found.key]
+        try:
+            decided.append(_evidence(body, *decided) if _strategy_of(found) else None)
+        except Problem as exc:
+            decided.append(exc)  # raised in the transaction, after the idempotency check
 
     def lock(s: Any) -> Any:
-        row = s.execute(service.db.lock(_LOCKED), {"id": hypothesis_id}).first()
+        row = s.connection().execute(service.db.lock(_LOCKED), {"id": hypothesis_id}).first()
         if row is None:
             raise not_found("hypothesis", hypothesis_id)
         return row
 
-    evidence: list[V.Evidence] = []
-
     def apply(s: Any, h: Any) -> Answer:
-        if not evidence:
-            evidence.append(_evidence(body, plan, hkey))
-        ev = evidence[0]
+        if not _strategy_of(h):
+            raise Problem(422, "Invalid validation", f"hypothesis {hypothesis_id} has no strategy")
+        if decided and decided[:2] == [h.validation, h.key]:
+            ev = decided[2]
+            if isinstance(ev, Problem):
+                raise ev
+        else:  # a robot's evidence, or a plan that changed since it was read
+            ev = _evidence(body, h.validation, h.key)
+        c = s.connection()  # Core statements on it: no ORM execution per statement
         try:
-            before = belief_of(s, h)
+            before = belief_of(c, h)
             after = V.update_confidence(before, ev)
         except V.ValidationInputError as exc:
             raise Problem(422, "Invalid validation", str(exc)) from None
         result = _result(h, ev, before, after)
         now = utcnow()
-        evidence_id = s.execute(
+        evidence_id = c.execute(
             _INSERT_EVIDENCE,
             {
                 "hypothesis_id": h.id,
@@ -197,15 +209,28 @@ def _post(service: Any, hypothesis_id: int, body: ValidationIn, key: str | None)
             "updated_at": now,
         }
         item = repo.hypothesis_item(**{**h._asdict(), **changed})
-        s.execute(_UPDATE_HYPOTHESIS, {"row": h.id, **changed, "item": item})
+        c.execute(_UPDATE_HYPOTHESIS, {"row": h.id, **changed, "item": item})
         result = {**result, "evidence_id": evidence_id, "version": changed["version"]}
-        s.execute(_UPDATE_RESULT, {"row": evidence_id, "result": result})
+        c.execute(_UPDATE_RESULT, {"row": evidence_id, "result": result})
         return Answer(201, result)
 
     try:
-        return run_update(service.db, route=route, key=key, digest=digest, lock=lock, apply=apply)
+        return run_update(service.db, route=route, key=key, body=body, lock=lock, apply=apply)
     except KeyReused as exc:
         raise key_reused(exc.route) from None
+
+
+def answer_response(answer: Answer, *, location: str) -> JSONResponse:
+    """The answer as sent: its JSON body as it is (built from validated parts, or replayed as
+    stored; not validated again against the response model, which documents it)."""
+    headers = {"Location": location}
+    if answer.replayed:
+        headers["Idempotent-Replayed"] = "true"
+    return JSONResponse(answer.body, status_code=answer.status, headers=headers)
+
+
+def _strategy_of(row: Any) -> bool:
+    return (row.validation or {}).get("strategy") is not None
 
 
 @router.post(
@@ -217,7 +242,6 @@ def _post(service: Any, hypothesis_id: int, body: ValidationIn, key: str | None)
 async def post_validation(
     hypothesis_id: Id,
     body: ValidationIn,
-    response: Response,
     service: ServiceDep,
     _: Writer,
     idempotency_key: Annotated[
@@ -231,8 +255,4 @@ async def post_validation(
     first answer (header ``Idempotent-Replayed: true``) and is not counted again.
     """
     answer = await run_in_threadpool(_post, service, hypothesis_id, body, idempotency_key)
-    response.status_code = answer.status
-    response.headers["Location"] = f"/v1/hypotheses/{hypothesis_id}"
-    if answer.replayed:
-        response.headers["Idempotent-Replayed"] = "true"
-    return answer.body
+    return answer_response(answer, location=f"/v1/hypotheses/{hypothesis_id}")

@@ -5,7 +5,9 @@ otherwise begin lazily, and a read-then-write upgrade fails with "database is lo
 the busy timeout), and the writers of one process queue on a lock before that (SQLite's busy
 handler would otherwise poll the file lock with sleeps of up to 100 ms: the tail of the update
 latency); on PostgreSQL the repository functions lock the rows they update (``SELECT ... FOR
-UPDATE``). Every write commits before the caller returns. With SQLite ``synchronous=FULL`` (the
+UPDATE``). Confidence and OAC updates go through `Database.write_shared`: on SQLite, those
+queued behind a commit share the next transaction (`group_commit`). Every write commits before
+the caller returns. With SQLite ``synchronous=FULL`` (the
 default) an answered request survives a power loss; with ``normal`` it survives a kill of the
 process but the last commits before an OS crash or power loss may be lost (docs/service.md).
 """
@@ -15,8 +17,9 @@ from __future__ import annotations
 import contextlib
 import os
 import threading
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
+from typing import TypeVar
 
 from sqlalchemy import create_engine, event, inspect
 from sqlalchemy.engine import Connection, Engine, make_url
@@ -24,11 +27,14 @@ from sqlalchemy.exc import ArgumentError, NoSuchModuleError
 from sqlalchemy.orm import Session, sessionmaker
 
 from ..errors import ServiceConfigError
+from .group_commit import GroupCommit
 
 try:
     import fcntl as _fcntl
 except ImportError:  # Windows
     _fcntl = None  # type: ignore[assignment]
+
+T = TypeVar("T")
 
 MIGRATIONS = Path(__file__).resolve().parent.parent / "migrations"
 
@@ -83,6 +89,10 @@ class Database:
             if backend == "sqlite"
             else contextlib.nullcontext()
         )
+        # SQLite: updates queued behind a commit share the next one (one fsync for all);
+        # PostgreSQL: one transaction each (row locks let them run at once, and the server
+        # already shares one WAL flush among concurrent commits)
+        self._group = GroupCommit(self.write) if backend == "sqlite" else None
 
     @contextlib.contextmanager
     def read(self) -> Iterator[Session]:
@@ -101,6 +111,17 @@ class Database:
         """A write transaction, committed when the block exits without an exception."""
         with self._writer, self._write() as session, session.begin():
             yield session
+
+    def write_shared(self, work: Callable[[Session], T]) -> T:
+        """``work(session)`` in a write transaction, its result returned once committed.
+
+        On SQLite the transaction may be shared with concurrent callers (`GroupCommit`: each
+        work in its own savepoint, one commit for all); on PostgreSQL it is the caller's own.
+        """
+        if self._group is None:
+            with self.write() as s:
+                return work(s)
+        return self._group.run(work)
 
     def lock(self, stmt):
         """``stmt`` with ``FOR UPDATE`` where the database has row locks (PostgreSQL)."""

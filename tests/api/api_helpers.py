@@ -103,8 +103,19 @@ def free_port() -> int:
 class LiveServer:
     """``afford serve`` in a subprocess on a free loopback port."""
 
-    def __init__(self, db_url: str, data: Path, *, extra: tuple[str, ...] = ()) -> None:
+    def __init__(
+        self,
+        db_url: str,
+        data: Path,
+        *,
+        extra: tuple[str, ...] = (),
+        launcher: Path | None = None,
+        env: dict[str, str] | None = None,
+    ) -> None:
+        """``launcher``: a script run instead of ``python -m afford`` (with the same arguments,
+        ``serve ...``); ``env``: the environment (default: this one with ``AFFORD_TOKEN``)."""
         self.db_url, self.data, self.extra = db_url, data, extra
+        self.launcher, self.env = launcher, env
         self.port = free_port()
         self.url = f"http://127.0.0.1:{self.port}"
         self.proc: subprocess.Popen[bytes] | None = None
@@ -113,9 +124,10 @@ class LiveServer:
     def start(self, timeout: float = 60.0) -> LiveServer:
         import httpx2
 
-        env = dict(os.environ, AFFORD_TOKEN=TOKEN)
+        env = self.env if self.env is not None else dict(os.environ, AFFORD_TOKEN=TOKEN)
+        entry = ["-m", "afford"] if self.launcher is None else [str(self.launcher)]
         cmd = [
-            sys.executable, "-m", "afford", "serve", "--host", "127.0.0.1",
+            sys.executable, *entry, "serve", "--host", "127.0.0.1",
             "--port", str(self.port), "--db", self.db_url, "--data", str(self.data),
             *self.extra,
         ]  # fmt: skip
