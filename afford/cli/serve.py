@@ -140,15 +140,15 @@ def run(args: argparse.Namespace) -> int:
         app.state.preopened = service
         uvicorn.run(app, **common)
         return 0
-    from afford.api.workers import ENV, settings_env
+    from afford.api.workers import worker_environment
 
-    os.environ[ENV] = settings_env(settings)  # the workers' settings, token included
     if service.runner is not None:
         service.runner.start()  # jobs left running are queued again before any worker starts
     try:
-        uvicorn.run(
-            "afford.api.workers:create_worker_app", factory=True, workers=args.workers, **common
-        )
+        with worker_environment(settings, args.token_file):  # the token by file, not in env
+            uvicorn.run(
+                "afford.api.workers:create_worker_app", factory=True, workers=args.workers, **common
+            )
     finally:
         if service.runner is not None:
             service.runner.stop()

@@ -19,7 +19,7 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pytest
-from api_helpers import AUTH, LiveServer, seed_database
+from api_helpers import AUTH, TOKEN, LiveServer, seed_database
 
 pytestmark = [
     pytest.mark.slow,
@@ -187,3 +187,50 @@ def test_each_queued_job_is_claimed_by_one_process(db_url: str, tmp_path: Path) 
     assert all(p.returncode == 0 for p in procs)
     every = [j for c in claims for j in c]
     assert sorted(every) == sorted(jobs)  # each job once, none twice, none left
+
+
+@pytest.mark.parametrize("source", ["AFFORD_TOKEN", "--token-file"])
+def test_the_token_is_in_no_worker_environment(source: str, tmp_path: Path) -> None:
+    """The workers get the token by the path of a file (the user's --token-file, or one of mode
+    600 the parent writes and removes), not in their environment; writes work on both."""
+    from afford.api.workers import ENV
+
+    url = f"sqlite:///{tmp_path / 'afford.db'}"
+    scene = seed_database(url, 20)
+    env = {k: v for k, v in os.environ.items() if k != "AFFORD_TOKEN"}
+    extra: tuple[str, ...] = ("--workers", "2")
+    if source == "--token-file":
+        given = tmp_path / "token"
+        given.write_text(TOKEN + "\n")
+        extra += ("--token-file", str(given))
+    else:
+        env["AFFORD_TOKEN"] = TOKEN
+    live = LiveServer(url, tmp_path / "data", extra=extra, env=env).start()
+    try:
+        conns = pinned(live, 1)
+        files = set()
+        for pid, (conn,) in conns.items():
+            environ = Path(f"/proc/{pid}/environ").read_bytes()
+            assert TOKEN.encode() not in environ
+            settings = dict(v.split(b"=", 1) for v in environ.split(b"\0") if b"=" in v)
+            doc = json.loads(settings[ENV.encode()])
+            assert doc["settings"]["token"] is None
+            files.add(doc["token_file"])
+            status, page = call(conn, "GET", f"/v1/scenes/{scene}/hypotheses?affordance=Support")
+            assert status == 200
+            ev = {"evidence": {"strategy": "1a", "decision": "validated", "reason": str(pid)}}
+            status, answer = call(
+                conn, "POST", f"/v1/hypotheses/{page['items'][0]['id']}/validations",
+                json.dumps(ev).encode(),
+            )  # fmt: skip
+            assert status == 201, answer
+        (path,) = files
+        if source == "--token-file":
+            assert path == str(given)
+        else:
+            assert Path(path).parent == tmp_path / "data" / "tmp"
+            assert Path(path).stat().st_mode & 0o777 == 0o600
+    finally:
+        live.stop()
+    if source == "AFFORD_TOKEN":
+        assert not Path(path).exists()  # removed by the parent at its stop
