@@ -176,7 +176,7 @@ def main() -> None:
         extra = tuple(shlex.split(args.serve_args))
         if args.workers != 1:
             extra += ("--workers", str(args.workers))
-        server = LiveServer(db_url, Path(tmp) / "data", extra=extra).start()
+        server = LiveServer(db_url, Path(tmp) / "data", extra=extra).start(timeout=180)
         try:
             conn = http.client.HTTPConnection("127.0.0.1", server.port, timeout=30)
             conn.request("GET", f"/v1/scenes/{scene}/hypotheses?limit=1000", headers=AUTH)
