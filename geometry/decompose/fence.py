@@ -37,6 +37,12 @@ MAX_STICKS = 8
 #: A stick fills at most this fraction of its band's width (5-95 % spread across the line);
 #: a band cut from an area fills about 0.9 of it.
 STICK_FILL = 0.7
+#: Every band holds at least this fraction of the densest band's points per metre of its length
+#: (5-95 % spread along the line): the sticks of a fence are tubes of about one radius seen by
+#: the same sensors (the generated tunnel's posts hold 0.55-0.62 of its rail's). The last points
+#: of a strip of a pipe, once its first band is cut, are a scrap at 0.09 of it (the 1.5 M bare
+#: obstacle cloud), which would come back as a false thin cylinder across the pipe.
+STICK_DENSITY = 0.25
 #: Line hypotheses per band.
 LINE_HYPOTHESES = 200
 #: Plane fits with more points than this are surfaces, not fences (a rail at 1 cm voxels holds
@@ -51,7 +57,8 @@ def line_bands(
     band (points within ``half_width_m`` of its line, not in an earlier band), longest-held
     first, until `FENCE_COVERAGE` of the points are taken or `MAX_STICKS` bands are found;
     no bands at all when one band is filled across (more than `STICK_FILL` of its width: an
-    area, not a stick).
+    area, not a stick). The bands end, short of the coverage, at a band sparser along its line
+    than `STICK_DENSITY` of the densest before it (a scrap, not a stick).
 
     Each line joins two remaining points at least four half-widths apart; the line holding
     the most remaining points of a random ``sample`` within the band wins, and takes every
@@ -60,6 +67,7 @@ def line_bands(
     rng = np.random.default_rng(seed)
     left = np.arange(len(uv))
     bands: list[np.ndarray] = []
+    densest = 0.0
     while len(left) > (1.0 - FENCE_COVERAGE) * len(uv) and len(bands) < MAX_STICKS:
         p = uv[left if len(left) <= sample else rng.choice(left, sample, replace=False)]
         a = p[rng.integers(len(p), size=LINE_HYPOTHESES)]
@@ -79,6 +87,12 @@ def line_bands(
         lo, hi = np.percentile(off[inside], [5.0, 95.0])
         if hi - lo > STICK_FILL * 2.0 * half_width_m:
             return []
+        along = (uv[left[inside]] - a[best]) @ d[best]
+        start, end = np.percentile(along, [5.0, 95.0])
+        per_m = inside.sum() / max(end - start, 4.0 * half_width_m)
+        if per_m < STICK_DENSITY * densest:
+            break
+        densest = max(densest, per_m)
         bands.append(left[inside])
         left = left[~inside]
     return bands

@@ -56,3 +56,19 @@ def test_a_fence_whose_bands_are_not_sticks_stays_a_plane():
     pts = np.vstack([rail, post])
     f = _as_plane(pts)
     assert split_fence(f, pts, ExtractParams(), lambda piece: False) == [f]
+
+
+def test_a_sparse_scrap_beside_one_stick_is_no_fence():
+    # a strip along the top of a pipe (one dense stick) and, across it, the scrap of stray
+    # points its first band leaves: 130 points over 0.3 m against 1000 over 0.3 m. Taken as
+    # a second stick it would become a false thin cylinder across the pipe (the 1.5 M bare
+    # obstacle cloud); a fence's posts are about as dense as its rail
+    rng = np.random.default_rng(3)
+    strip = _stick(rng, [0, 0, 1.0], [0, 0.3, 1.0], 1000)
+    scrap = _stick(rng, [0, 0.05, 1.08], [0, 0.25, 1.3], 130, r=0.005)
+    pts = np.vstack([strip, scrap])
+    uv = pts[:, 1:]
+    bands = line_bands(uv, ExtractParams().thin_max_radius_m)
+    assert len(bands) == 1 and len(bands[0]) > 900
+    f = _as_plane(pts)
+    assert split_fence(f, pts, ExtractParams(), _stick_test) == [f]
