@@ -30,7 +30,7 @@ from ..fit import plane as plane_fit
 from ..voxel import group_keys
 from ._fits import _at_most, _distance_to, _Found, _labels_of, _same_layer_group, _set_raw
 from .fence import split_fence
-from .merge import _merge_similar
+from .merge import _bounds, _bounds_gap, _merge_similar
 from .params import ExtractParams
 from .terraces import merge_terraces
 
@@ -207,29 +207,41 @@ def _absorb(
     rng = np.random.default_rng(0)
     sizes = np.array([len(f.raw) for f in found])
     trees: dict[int, cKDTree] = {}
+    boxes: dict[int, tuple[np.ndarray, np.ndarray]] = {}
     out = raw_label.copy()
     for i in np.argsort(sizes, kind="stable"):
         own = found[i].raw
         if len(own) == 0:
             continue
         probe = _at_most(own, 2000, rng)
+        probe_pts, probe_eps = raw[probe], eps_raw[probe]
+        probe_box = _bounds(probe_pts)
         for j in np.argsort(-sizes, kind="stable").tolist():
             if sizes[j] < len(own):  # by decreasing size: no bigger fit follows
                 break
             if j == i or _same_layer_group(found[i], found[j]):
                 continue
-            near = _distance_to(found[j], raw[probe]) <= eps_raw[probe]
+            if j not in boxes:
+                boxes[j] = _bounds(raw[found[j].raw])
+            # no probe point is nearer fit j's points than their boxes are: farther apart than
+            # the tolerance, the gap test below fails (the draw of `back` is kept, for the
+            # random stream)
+            far = _bounds_gap(probe_box, boxes[j]) > params.cluster_tolerance_m
+            as_big = sizes[j] < 2 * len(own)
+            if far and not as_big:
+                continue
+            near = _distance_to(found[j], probe_pts) <= probe_eps
             if near.mean() < explained:
                 continue
-            if sizes[j] < 2 * len(own):  # about as big: absorb only what explains less
+            if as_big:  # about as big: absorb only what explains less
                 back = _at_most(found[j].raw, 2000, rng)
-                if np.mean(_distance_to(found[i], raw[back]) <= eps_raw[back]) >= 0.5:
+                if far or np.mean(_distance_to(found[i], raw[back]) <= eps_raw[back]) >= 0.5:
                     continue
             if j not in trees:
                 theirs = found[j].raw
                 step = max(1, len(theirs) // 50000)
                 trees[j] = cKDTree(raw[theirs[::step]])
-            gap = trees[j].query(raw[probe[near]], k=1, distance_upper_bound=1.0)[0].min()
+            gap = trees[j].query(probe_pts[near], k=1, distance_upper_bound=1.0)[0].min()
             if gap > params.cluster_tolerance_m:
                 continue
             ok = _distance_to(found[j], raw[own]) <= eps_raw[own]
@@ -240,6 +252,7 @@ def _absorb(
             sizes[j] += int(ok.sum())
             sizes[i] = 0
             trees.pop(j, None)
+            boxes.pop(j, None)
             break
     return out
 

@@ -39,8 +39,17 @@ def _similar(a: _Found, b: _Found, tol_m: float, max_angle_deg: float = 10.0) ->
 def _box_gap(a: np.ndarray, b: np.ndarray) -> float:
     """Distance between the axis-aligned bounding boxes of point sets ``a`` and ``b`` (m): a
     lower bound of every distance between a point of ``a`` and a point of ``b``."""
-    lo_a, hi_a, lo_b, hi_b = a.min(axis=0), a.max(axis=0), b.min(axis=0), b.max(axis=0)
-    apart = np.maximum(np.maximum(lo_b - hi_a, lo_a - hi_b), 0.0)
+    return _bounds_gap(_bounds(a), _bounds(b))
+
+
+def _bounds(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Lower and upper corners of the axis-aligned bounding box of the (N, 3) points ``a``."""
+    return a.min(axis=0), a.max(axis=0)
+
+
+def _bounds_gap(a: tuple[np.ndarray, np.ndarray], b: tuple[np.ndarray, np.ndarray]) -> float:
+    """Distance between two boxes given by their corners (`_bounds`), m."""
+    apart = np.maximum(np.maximum(b[0] - a[1], a[0] - b[1]), 0.0)
     return float(np.sqrt(apart @ apart))
 
 
@@ -74,6 +83,10 @@ def _merge_similar(
         return float(np.mean(_distance_to(f, pts[idx]) <= eps[idx]))
 
     own = [inlier_fraction(f, sample(getattr(f, on))) for f in groups]
+    # each group's whole box: a sample's box lies inside it, so whole boxes farther apart than
+    # the reach settle a pair before its samples are gathered (the samples are still drawn, to
+    # keep the random stream)
+    boxes = [_bounds(pts[getattr(f, on)]) if len(getattr(f, on)) else None for f in groups]
     changed = True
     while changed:
         changed = False
@@ -91,9 +104,12 @@ def _merge_similar(
                 if not _similar(a, b, 2.0 * tol, max_angle_deg):
                     continue
                 sa, sb = sample(ia), sample(ib)
-                pa, pb = pts[sa], pts[sb[:: max(1, len(sb) // 1000)]]
                 reach = params.merge_gap_m if a.shape != "plane" else params.cluster_tolerance_m
                 reach = max(reach, params.cluster_tolerance_m)
+                if boxes[i] is not None and boxes[j] is not None:
+                    if _bounds_gap(boxes[i], boxes[j]) > reach:
+                        continue
+                pa, pb = pts[sa], pts[sb[:: max(1, len(sb) // 1000)]]
                 # No point of one is nearer the other than their bounding boxes are: boxes
                 # farther apart than `reach` settle it without a KD-tree (most parallel planes
                 # of a room, which `_similar` lets through, are metres apart).
@@ -115,7 +131,12 @@ def _merge_similar(
                 if frac < 0.9 * expect:
                     continue
                 groups[i], own[i] = merged, frac
-                del groups[j], own[j]
+                if boxes[i] is not None and boxes[j] is not None:
+                    boxes[i] = (np.minimum(boxes[i][0], boxes[j][0]),
+                                np.maximum(boxes[i][1], boxes[j][1]))  # fmt: skip
+                else:
+                    boxes[i] = _bounds(pts[union])
+                del groups[j], own[j], boxes[j]
                 changed = True
                 break
             if changed:
