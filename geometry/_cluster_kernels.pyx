@@ -51,3 +51,103 @@ def edge_components(const Py_ssize_t[::1] rows, const Py_ssize_t[::1] cols,
             else:
                 labels[v] = labels[a]
     return count
+
+
+cdef inline void _join_first(const double[:, ::1] points, const Py_ssize_t[::1] order,
+                             Py_ssize_t[::1] parent, Py_ssize_t a0, Py_ssize_t a1,
+                             Py_ssize_t b0, Py_ssize_t b1, double r2) noexcept nogil:
+    """Join the components of the points order[a0:a1] and order[b0:b1] (two cells, each one
+    component) at the first pair of them at most √r2 apart."""
+    cdef Py_ssize_t ia, ib, a, b
+    cdef double ex, ey, ez
+    for ia in range(a0, a1):
+        a = order[ia]
+        for ib in range(b0, b1):
+            b = order[ib]
+            ex = points[a, 0] - points[b, 0]
+            ey = points[a, 1] - points[b, 1]
+            ez = points[a, 2] - points[b, 2]
+            if ex * ex + ey * ey + ez * ez <= r2:
+                a = _root(parent, a)
+                b = _root(parent, b)
+                if a < b:
+                    parent[b] = a
+                elif b < a:
+                    parent[a] = b
+                return
+
+
+def radius_components(const double[:, ::1] points, const Py_ssize_t[::1] order,
+                      const long long[::1] cell_key, const Py_ssize_t[::1] cell_start,
+                      const long long[::1] dims, double side, double r, Py_ssize_t[::1] parent,
+                      Py_ssize_t[::1] labels):
+    """Components of the graph joining every two of the (N, 3) ``points`` at most ``r`` apart
+    (Euclidean clustering), numbered as `edge_components` numbers them; returns their number.
+
+    The points are bucketed in cells of ``side`` < r/√3 (``cell_key``: the sorted keys
+    of the occupied cells of a grid of ``dims`` padded by 2 cells, ``order[cell_start[c]:
+    cell_start[c + 1]]`` the points of cell c), so the points of one cell are all closer than
+    r and join outright. Cells up to 2 apart are compared (one forward pass over the sorted
+    keys, a pointer per row of neighbour cells): a pair of cells already in one component is
+    skipped, else its points are compared until one pair is at most r apart (squared
+    distances against r², as `scipy.spatial.cKDTree.query_pairs` compares them).
+    No pair list is built.
+    """
+    cdef Py_ssize_t n = labels.shape[0], n_cells = cell_key.shape[0]
+    cdef Py_ssize_t c, o, q, a, b, v, count = 0
+    cdef long long key, want, base, d1 = dims[1], d2 = dims[2]
+    cdef int dx, dy, dz, gx, gy, gz, row
+    cdef double r2 = r * r, gap2
+    cdef Py_ssize_t ptr[13]
+    if not side * side * 3.0 < r2:
+        raise ValueError("side must be below r / sqrt(3)")
+    if points.shape[0] != n or order.shape[0] != n or parent.shape[0] != n:
+        raise ValueError("points, order and parent must have one length per label")
+    if cell_start.shape[0] != n_cells + 1:
+        raise ValueError("cell_start must have one entry more than cell_key")
+    for row in range(13):
+        ptr[row] = 0
+    with nogil:
+        for v in range(n):
+            parent[v] = v
+        for c in range(n_cells):  # a cell is one component
+            a = _root(parent, order[cell_start[c]])
+            for o in range(cell_start[c] + 1, cell_start[c + 1]):
+                b = _root(parent, order[o])
+                if a < b:
+                    parent[b] = a
+                elif b < a:
+                    parent[a] = b
+                    a = b
+        for c in range(n_cells):
+            key = cell_key[c]
+            for row in range(13):  # rows (dx, dy) of the forward half of the 5×5×5 block
+                if row < 3:
+                    dx, dy = 0, row
+                else:
+                    dx, dy = 1 + (row - 3) // 5, (row - 3) % 5 - 2
+                base = key + (dx * d1 + dy) * d2
+                want = base + 1 if row == 0 else base - 2
+                while ptr[row] < n_cells and cell_key[ptr[row]] < want:
+                    ptr[row] += 1  # the keys wanted grow with c: a merge, no search
+                q = ptr[row]
+                while q < n_cells and cell_key[q] <= base + 2:
+                    dz = <int>(cell_key[q] - base)
+                    # the nearest two points of the two cells can be: skip cells beyond r
+                    gx = dx - 1 if dx > 1 else 0
+                    gy = (dy - 1 if dy > 1 else (-dy - 1 if dy < -1 else 0))
+                    gz = (dz - 1 if dz > 1 else (-dz - 1 if dz < -1 else 0))
+                    gap2 = side * side * (gx * gx + gy * gy + gz * gz)
+                    if gap2 <= r2 and _root(parent, order[cell_start[c]]) != _root(
+                            parent, order[cell_start[q]]):
+                        _join_first(points, order, parent, cell_start[c], cell_start[c + 1],
+                                    cell_start[q], cell_start[q + 1], r2)
+                    q += 1
+        for v in range(n):
+            a = _root(parent, v)
+            if a == v:
+                labels[v] = count
+                count += 1
+            else:
+                labels[v] = labels[a]
+    return count

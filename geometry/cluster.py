@@ -11,9 +11,12 @@ import numpy as np
 import numpy.typing as npt
 from scipy.spatial import cKDTree
 
+from ._compiled import kernel
 from ._types import Points
 from .components import connected_components
 from .voxel import group_keys, voxel_keys
+
+_kernels = kernel("_cluster_kernels")
 
 
 def euclidean_clusters(
@@ -41,9 +44,37 @@ def euclidean_clusters(
     n = len(points)
     if n == 0:
         return np.zeros(0, dtype=np.int32)
-    pairs = cKDTree(points).query_pairs(tolerance_m, output_type="ndarray")
-    comp = connected_components(n, pairs[:, 0], pairs[:, 1])
-    return relabel_by_size(comp, min_points=min_points)
+    return relabel_by_size(radius_components(points, tolerance_m), min_points=min_points)
+
+
+def radius_components(points: Points, r: float) -> npt.NDArray[np.intp]:
+    """(N,) component of each point in the graph of pairs at most ``r`` apart, numbered as
+    `afford.geometry.components.connected_components` numbers them (by smallest point).
+
+    The compiled kernel (`afford.geometry._cluster_kernels.radius_components`) buckets the
+    points in a grid of cells just under r/√3 (the points of one cell are closer than r) and
+    compares the points of two cells up to 2 apart only while those cells are in different
+    components: the components of the pairs `cKDTree.query_pairs` lists, without listing them
+    (on dense surfaces most pairs join points already joined).
+    """
+    pts = np.ascontiguousarray(points, dtype=np.float64)
+    n = len(pts)
+    side = r / np.sqrt(3.0) * (1.0 - 1e-9)  # rounding of the cell index: stay below r/√3
+    try:
+        flat, dims = voxel_keys(pts, side, pad=2)
+    except ValueError:  # a grid too fine to number: the pairs of a KD-tree
+        pairs = cKDTree(pts).query_pairs(r, output_type="ndarray")
+        return connected_components(n, pairs[:, 0], pairs[:, 1])
+    order = np.argsort(flat, kind="stable")
+    sk = flat[order]
+    head = np.ones(n, dtype=bool)
+    head[1:] = sk[1:] != sk[:-1]
+    starts = np.append(np.flatnonzero(head), n).astype(np.intp)
+    labels = np.empty(n, dtype=np.intp)
+    _kernels.radius_components(pts, order.astype(np.intp), sk[head], starts,
+                               dims.astype(np.int64), side, float(r),
+                               np.empty(n, dtype=np.intp), labels)  # fmt: skip
+    return labels
 
 
 def relabel_by_size(labels: npt.ArrayLike, *, min_points: int = 1) -> npt.NDArray[np.int32]:

@@ -5,7 +5,7 @@
 import numpy as np
 import pytest
 from afford.geometry import _compiled
-from afford.geometry.cluster import euclidean_clusters, relabel_by_size
+from afford.geometry.cluster import euclidean_clusters, radius_components, relabel_by_size
 from afford.geometry.components import connected_components as edge_components
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
@@ -49,3 +49,29 @@ def test_euclidean_clusters_equal_the_sparse_graph_version(seed):
 def test_a_missing_kernel_says_to_run_setup():
     with pytest.raises(ImportError, match=r"scripts/setup\.sh"):
         _compiled.kernel("_no_such_kernels")
+
+
+@pytest.mark.parametrize(
+    ("seed", "n", "r", "flat"),
+    [(0, 3000, 0.01, False), (1, 20000, 0.03, False), (2, 20000, 0.02, True), (3, 500, 0.3, False)],
+)
+def test_radius_components_equal_the_pairs_of_a_kd_tree(seed, n, r, flat):
+    # sparse (thousands of components), dense and surface-like clouds; the grid kernel
+    # never lists pairs, yet must give the components of the pairs within r
+    rng = np.random.default_rng(seed)
+    pts = rng.uniform(0, 1, (n, 3))
+    if flat:
+        pts[:, 2] *= 0.01
+    pairs = cKDTree(pts).query_pairs(r, output_type="ndarray")
+    want = _scipy_components(n, pairs[:, 0], pairs[:, 1])
+    assert len(np.unique(want)) > (100 if seed < 2 else 0)
+    assert np.array_equal(radius_components(pts, r), want)
+
+
+def test_radius_components_on_a_lattice_at_the_tolerance():
+    # points exactly r apart along x on lines 1.5 r apart: each line one component
+    x, y = np.meshgrid(np.arange(40) * 0.01, np.arange(5) * 0.015)
+    pts = np.column_stack([x.ravel(), y.ravel(), np.zeros(x.size)])
+    pairs = cKDTree(pts).query_pairs(0.01, output_type="ndarray")
+    want = _scipy_components(len(pts), pairs[:, 0], pairs[:, 1])
+    assert np.array_equal(radius_components(pts, 0.01), want)
