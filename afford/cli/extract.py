@@ -170,6 +170,12 @@ def register(subparsers: Any) -> None:
         "match it on every recorded frame); --segmentation lccp always takes points",
     )
     p.add_argument(
+        "--clutter",
+        action="store_true",
+        help="grid path: also fit the pixels the grid leaves (the paper's Algorithm 1, then the "
+        "thin pass) for small objects, mugs, balls, rails; slower (0.1-2.7 s more a frame)",
+    )
+    p.add_argument(
         "--no-attachment",
         action="store_true",
         help="skip the contact analysis that decides each primitive's free_standing (faster; "
@@ -255,6 +261,11 @@ def run(args: argparse.Namespace) -> int:
         raise CliError("--base: where the robot stands needs its reachability map (--map MAP.npz)")
     if args.map is not None and args.robot is None:
         raise CliError(f"--map {args.map}: needs --robot FILE.aff (the robot it was built for)")
+    if args.clutter and args.path in (None, "points"):
+        raise CliError(
+            "--clutter: applies to the grid path (--path grid or auto); the points path fits "
+            "every point anyway"
+        )
     if args.tau_min is not None and args.tau_max is not None and args.tau_min >= args.tau_max:
         raise CliError(f"--tau-min {args.tau_min} must be smaller than --tau-max {args.tau_max}")
     overrides = {
@@ -266,6 +277,7 @@ def run(args: argparse.Namespace) -> int:
             ("sensor", args.sensor),
             ("attachment", False if args.no_attachment else None),
             ("path", args.path),
+            ("grid_clutter", True if args.clutter else None),
         )
         if value is not None
     }

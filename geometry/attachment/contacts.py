@@ -45,6 +45,8 @@ def _contacts(w: _World) -> list[_Contact]:
     reach = float(tol.max())
     owner = np.repeat(np.arange(n), [len(o) for o in own])  # samples are sorted by owner
     i, other = touching_others(s, owner, tol, reach)
+    if len(i) == 0:  # no sample within its tolerance of another primitive's
+        return []
     key = owner[i] * n + other  # (member, other) pair of each sample within tolerance
     order = np.lexsort((i, key))
     i, key = i[order], key[order]

@@ -55,6 +55,9 @@ class ExtractParams:
         carcass), see :func:`afford.geometry.decompose.split_steps`.
     attachment : decide each primitive's ``free_standing`` from its contacts
         (:mod:`afford.geometry.attachment`); off, every primitive is free-standing.
+    grid_clutter : on the grid path, also fit what the grid leaves (Algorithm 1 on the residual
+        pixels, then the thin pass: `GridParams.residual_pass`, `GridParams.thin_pass`), for
+        small objects; slower (0.1-2.7 s more a recorded frame). The points path ignores it.
     noise_from_data : without sensor positions (a bare fused cloud), estimate the noise scale
         from the data (:func:`afford.geometry.noise.noise_from_data`: local plane residuals,
         turned into the range at which the sensor model shows them) and scale every
@@ -104,6 +107,7 @@ class ExtractParams:
     noise_obliquity: float = 1.0
     attachment: bool = True
     path: str = "points"
+    grid_clutter: bool = False
 
     def __post_init__(self) -> None:
         if self.path not in PATHS:

@@ -26,7 +26,9 @@ class GridParams:
     thin_pass : run the points path's thin pass (``ExtractParams.thin_pass`` too) on the pixels
         left over, for cylinders a few pixels across, and refit cylinders along the rays; its
         normals are the residual pass's moment normals (`residual.block_normals`), so it
-        imports no open3d (it did until session 7, and was off by default for that).
+        imports no open3d. Off by default, like ``residual_pass``: together they are the
+        clutter stages (``ExtractParams.grid_clutter``, ``afford extract --clutter``), which
+        cost 0.1-2.7 s a recorded frame (docs/performance.md, session 7).
     refine_cells : a primitive's candidate pixels in the refinement are those of its cells and
         of the cells up to this many steps round them (clutter between planes: pixels of no
         planar cell that lie on a plane nonetheless). 4, tuned on the three tuning frames
@@ -35,7 +37,7 @@ class GridParams:
     merge_gap_cells : plane regions separated by at most this many cells that no region took
         (an occlusion shadow) are merged when one plane fits both.
     residual_pass : run the points path's Algorithm 1 on the valid pixels no grid primitive
-        took (`residual`): the clutter's small planes, cylinders and spheres.
+        took (`residual`): the clutter's small planes, cylinders and spheres; off by default.
     residual_min_px : smallest primitive the residual pass keeps, labelled pixels.
     join_rims : last, the valid pixels still free join the nearest grid surface within their
         distance threshold by distance alone (the points path's assignment has no normal
@@ -56,8 +58,8 @@ class GridParams:
     min_arc_deg: float = 75.0
     merge_gap_cells: int = 4
     refine_cells: int = 4
-    thin_pass: bool = True
-    residual_pass: bool = True
+    thin_pass: bool = False
+    residual_pass: bool = False
     residual_min_px: int = 300
     join_rims: bool = True
 

@@ -174,7 +174,8 @@ def extract_organised(
     from ..decompose.params import Extraction, ExtractParams
 
     params = params or ExtractParams()
-    grid = grid or GridParams()
+    if grid is None:  # the clutter stages (5-6) only when asked for: they cost 0.1-2.7 s
+        grid = GridParams(residual_pass=params.grid_clutter, thin_pass=params.grid_clutter)
     notify = progress or (lambda stage, frac: None)
     timings: dict[str, float] = {}
     started = time.perf_counter()

@@ -318,6 +318,26 @@ def test_empty_and_pointless_primitives():
     assert out.tolist() == [False]  # no points: touches nothing, held by something unseen
 
 
+def test_primitives_far_apart_touch_nothing():
+    # two wall patches 3 m apart: no sample lies within tolerance of the other's (the one-pass
+    # contact search once failed on an empty result instead of returning no contacts)
+    rng = np.random.default_rng(0)
+    patches, prims = [], []
+    for k, x in enumerate((0.0, 3.0)):
+        yz = rng.uniform(0.5, 1.5, size=(2000, 2))
+        patches.append(np.column_stack([np.full(2000, x), yz]))
+        prims.append(
+            Plane(
+                id=k, n_points=2000, rms=0.0, seed=0, normal=(1, 0, 0), offset=-x,
+                centroid=(x, 1.0, 1.0), area=1.0, extent=(1.0, 1.0),
+                axes=((0, 1, 0), (0, 0, 1)),
+            )
+        )  # fmt: skip
+    labels = np.repeat([0, 1], 2000)
+    out = free_standing(prims, np.concatenate(patches), labels, Z)
+    assert out.shape == (2,)  # judged, not failed: neither touches anything
+
+
 # ------------------------------------------------------------------------------------------
 # fast paths: they must give what the plain computations give
 

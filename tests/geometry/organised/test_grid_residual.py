@@ -15,6 +15,7 @@ from afford.geometry.primitives import Cylinder, Sphere
 synthetic = pytest.importorskip("afford.geometry.synthetic")
 SCENES = Path(__file__).resolve().parents[3].parent / "shared" / "scenes"
 NO_ATT = ExtractParams(attachment=False)
+CLUTTER = ExtractParams(attachment=False, grid_clutter=True)
 GRID_ONLY = GridParams(residual_pass=False, thin_pass=False, join_rims=False)
 
 
@@ -57,7 +58,7 @@ def test_generated_ball_is_found_only_with_the_residual_stages(name, part, radiu
     synth = synthetic.make_scene(name, n_views=1, seed=0)
     before = extract_organised(synth.scene, params=NO_ATT, grid=GRID_ONLY)
     assert not any(isinstance(p, Sphere) for p in before.primitives)
-    ex = extract_organised(synth.scene, params=NO_ATT)
+    ex = extract_organised(synth.scene, params=CLUTTER)
     balls = [p for p in ex.primitives if isinstance(p, Sphere)]
     assert balls
     ball = max(balls, key=lambda p: p.n_points)
@@ -69,7 +70,7 @@ def test_generated_ball_is_found_only_with_the_residual_stages(name, part, radiu
 
 def test_generated_mug_is_a_cylinder_of_its_radius():
     synth = synthetic.make_scene("kitchen", n_views=1, seed=0)
-    ex = extract_organised(synth.scene, params=NO_ATT)
+    ex = extract_organised(synth.scene, params=CLUTTER)
     mugs = [
         p
         for p in ex.primitives
@@ -90,7 +91,7 @@ def test_recorded_mosd_frame_matches_its_ground_truth_better():
     parts = np.where((lab >= 1) & (lab <= 9), 0, lab)  # the table's parts pooled, as the bench
     parts[lab <= 0] = -1
     before = extract_organised(scene, params=NO_ATT, grid=GRID_ONLY)
-    ex = extract_organised(scene, params=NO_ATT)
+    ex = extract_organised(scene, params=CLUTTER)
     s0, s1 = segmentation_scores(before.labels, parts), segmentation_scores(ex.labels, parts)
     assert s1.weighted_overlap >= s0.weighted_overlap + 0.02
     assert s1.objects_overlap >= s0.objects_overlap + 0.05

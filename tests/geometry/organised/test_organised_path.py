@@ -204,22 +204,48 @@ def test_cli_path_grid_on_a_recorded_frame(tmp_path):
     assert bad.returncode == 2 and "--path" in bad.stderr
 
 
-def test_grid_path_on_a_small_recorded_frame_imports_no_open3d():
+def test_cli_clutter_runs_the_residual_stages_on_the_grid_path_only(tmp_path):
+    folder = SCENES / "mosd_test24"
+    if not folder.is_dir():
+        pytest.skip(f"recorded scene mosd_test24 not found in {SCENES}")
+    runs = {}
+    for flags in ((), ("--clutter",)):
+        out = tmp_path / f"out{len(flags)}.json"
+        cmd = [sys.executable, "-m", "afford", "extract", str(folder), "--path", "grid",
+               *flags, "--no-rules", "--json", str(out), "-q"]  # fmt: skip
+        proc = subprocess.run(cmd, capture_output=True, text=True)
+        assert proc.returncode == 0, proc.stderr
+        runs[flags] = json.loads(out.read_text())
+    fast, clutter = runs[()], runs[("--clutter",)]
+    assert not {"residual", "thin"} & set(fast["timings_s"])
+    assert {"residual", "thin", "rims"} <= set(clutter["timings_s"])
+    assert clutter["input"]["extract_params"]["grid_clutter"] is True
+    assert len(clutter["primitives"]) >= len(fast["primitives"])
+    bad = subprocess.run(
+        [sys.executable, "-m", "afford", "extract", str(folder), "--clutter", "-q"],
+        capture_output=True, text=True,
+    )  # fmt: skip
+    assert bad.returncode == 2 and "--clutter" in bad.stderr and "Traceback" not in bad.stderr
+
+
+@pytest.mark.parametrize("clutter, expected", [(False, []), (True, ["scipy"])])
+def test_grid_path_on_a_small_recorded_frame_imports_no_scipy_or_open3d(clutter, expected):
     folder = SCENES / "mosd_test24"
     if not folder.is_dir():
         pytest.skip(f"recorded scene mosd_test24 not found in {SCENES}")
     rules = Path(__file__).resolve().parents[3] / "rules" / "whole_body.aff"
+    params = {"path": "grid", "grid_clutter": clutter}
     code = (
         "import json, sys; from afford.extract import run_extract;"
-        f"r = run_extract({str(folder)!r}, params={{'path': 'grid'}}, rules={str(rules)!r});"
+        f"r = run_extract({str(folder)!r}, params={params!r}, rules={str(rules)!r});"
         "heavy = sorted({m.split('.')[0] for m in sys.modules} & {'scipy', 'open3d'});"
         "print(json.dumps([len(r.extraction.primitives), len(r.hypotheses), heavy]))"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     n_primitives, n_hypotheses, heavy = json.loads(out.stdout.strip().splitlines()[-1])
-    # the residual pass runs Algorithm 1 (scipy's KD-tree); the thin pass's normals are the
-    # moment normals, so open3d stays out (~1.2 s CPU to import)
-    assert heavy == ["scipy"]
+    # the grid stages need neither; the clutter stages' Algorithm 1 uses scipy's KD-tree, and
+    # the thin pass's normals are the moment normals, so open3d (~1.2 s CPU to import) stays out
+    assert heavy == expected
     assert n_primitives > 0 and n_hypotheses > 0
 
 
