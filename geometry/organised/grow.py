@@ -21,32 +21,11 @@ References
 
 from __future__ import annotations
 
-import functools
-
 import numpy as np
 
 from ..noise import NoiseModel
+from ._grow_kernels import grow_planes_fill, grow_smooth_fill
 from .cells import Cells, plane_of_moments
-
-
-@functools.lru_cache(maxsize=4)
-def _neighbours(hc: int, wc: int) -> list[list[int]]:
-    """4-neighbours of each cell of the (hc, wc) grid, row-major (read only: cached for the
-    two growths of a frame)."""
-    out: list[list[int]] = []
-    for i in range(hc):
-        for j in range(wc):
-            nb = []
-            if i > 0:
-                nb.append((i - 1) * wc + j)
-            if i < hc - 1:
-                nb.append((i + 1) * wc + j)
-            if j > 0:
-                nb.append(i * wc + j - 1)
-            if j < wc - 1:
-                nb.append(i * wc + j + 1)
-            out.append(nb)
-    return out
 
 
 def grow_planes(
@@ -60,56 +39,39 @@ def grow_planes(
 ) -> np.ndarray:
     """Region id per cell (C,), -1 for cells in no region; ids 0.. in order of seeding.
 
-    ``candidates`` (C,) bool restricts growth to those cells (default: the planar ones).
+    ``candidates`` (C,) bool restricts growth to those cells (default: the planar ones). The
+    depth-first fill is compiled (`_grow_kernels.grow_planes_fill`); the refit on the summed
+    moments each time a region doubles is called back here.
     """
     hc, wc = cells.shape
-    nbs = _neighbours(hc, wc)
     allowed = cells.planar if candidates is None else candidates
     cos_t = float(np.cos(np.deg2rad(plane_angle_deg)))
-    eps = (plane_eps_sigmas * noise.sigma(cells.range_m)).tolist()
-    normal = cells.normal.tolist()
-    mean = cells.mean.tolist()
-    free = allowed.tolist()
-    label = [-1] * len(free)
+    eps = plane_eps_sigmas * noise.sigma(cells.range_m)
     s_total = cells.sum
     s_outer = cells.outer
     order = np.flatnonzero(allowed)
     order = order[np.argsort(cells.rms[order] / noise.sigma(cells.range_m[order]))]
-    region = 0
-    for seed in order.tolist():
-        if label[seed] >= 0:
-            continue
-        label[seed] = region
-        members = [seed]
-        nx, ny, nz = normal[seed]
-        mx, my, mz = mean[seed]
-        refit_at = 2
-        queue = [seed]
-        while queue:
-            c = queue.pop()
-            for nb in nbs[c]:
-                if not free[nb] or label[nb] >= 0:
-                    continue
-                a = normal[nb]
-                if abs(a[0] * nx + a[1] * ny + a[2] * nz) < cos_t:
-                    continue
-                b = mean[nb]
-                if abs((b[0] - mx) * nx + (b[1] - my) * ny + (b[2] - mz) * nz) > eps[nb]:
-                    continue
-                label[nb] = region
-                members.append(nb)
-                queue.append(nb)
-                if len(members) >= refit_at:  # refit on the summed moments (PEAC)
-                    refit_at *= 2
-                    m = np.asarray(members)
-                    cnt = cells.count[m].sum(keepdims=True)
-                    mu, nn, _ = plane_of_moments(
-                        cnt, s_total[m].sum(axis=0)[None], s_outer[m].sum(axis=0)[None]
-                    )
-                    mx, my, mz = (mu[0] + origin).tolist()
-                    nx, ny, nz = nn[0].tolist()
-        region += 1
-    return np.asarray(label, dtype=np.int64)
+
+    def refit(m: np.ndarray) -> tuple[list[float], list[float]]:  # PEAC: the summed moments
+        cnt = cells.count[m].sum(keepdims=True)
+        mu, nn, _ = plane_of_moments(
+            cnt, s_total[m].sum(axis=0)[None], s_outer[m].sum(axis=0)[None]
+        )
+        return (mu[0] + origin).tolist(), nn[0].tolist()
+
+    return grow_planes_fill(
+        hc, wc, order.astype(np.int64), _as_u8(allowed), _f8(cells.normal), _f8(cells.mean),
+        _f8(eps), cos_t, refit,
+    )  # fmt: skip
+
+
+def _as_u8(mask: np.ndarray) -> np.ndarray:
+    """A (C,) bool mask as contiguous uint8 (the kernels' view of it)."""
+    return np.ascontiguousarray(mask, dtype=bool).view(np.uint8)
+
+
+def _f8(a: np.ndarray) -> np.ndarray:
+    return np.ascontiguousarray(a, dtype=np.float64)
 
 
 def _region_adjacency(label: np.ndarray, shape: tuple[int, int], gap: int) -> set[tuple[int, int]]:
@@ -229,34 +191,11 @@ def grow_smooth(
     """Smooth segments (C,) over ``candidates``: a neighbour joins when its normal is within
     ``smooth_angle_deg`` of the current cell's and its centroid within ``eps_sigmas`` σ of the
     current cell's tangent plane (CAPE's growth, which lets the normal turn along a cylinder).
+    Seeds in cell order; the fill is compiled (`_grow_kernels.grow_smooth_fill`).
     """
     hc, wc = cells.shape
-    nbs = _neighbours(hc, wc)
     cos_t = float(np.cos(np.deg2rad(smooth_angle_deg)))
-    eps = (eps_sigmas * noise.sigma(cells.range_m)).tolist()
-    normal = cells.normal.tolist()
-    mean = cells.mean.tolist()
-    free = candidates.tolist()
-    label = [-1] * len(free)
-    region = 0
-    for seed in np.flatnonzero(candidates).tolist():
-        if label[seed] >= 0:
-            continue
-        label[seed] = region
-        queue = [seed]
-        while queue:
-            c = queue.pop()
-            n, m = normal[c], mean[c]
-            for nb in nbs[c]:
-                if not free[nb] or label[nb] >= 0:
-                    continue
-                a, b = normal[nb], mean[nb]
-                if abs(a[0] * n[0] + a[1] * n[1] + a[2] * n[2]) < cos_t:
-                    continue
-                gap = (b[0] - m[0]) * n[0] + (b[1] - m[1]) * n[1] + (b[2] - m[2]) * n[2]
-                if abs(gap) > eps[nb] + eps[c]:
-                    continue
-                label[nb] = region
-                queue.append(nb)
-        region += 1
-    return np.asarray(label, dtype=np.int64)
+    eps = eps_sigmas * noise.sigma(cells.range_m)
+    return grow_smooth_fill(
+        hc, wc, _as_u8(candidates), _f8(cells.normal), _f8(cells.mean), _f8(eps), cos_t
+    )
