@@ -74,11 +74,11 @@ def _f8(a: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(a, dtype=np.float64)
 
 
-def _region_adjacency(label: np.ndarray, shape: tuple[int, int], gap: int) -> set[tuple[int, int]]:
-    """Pairs (a < b) of regions whose cells are within ``gap`` + 1 cells along a row or column,
-    with only unlabelled cells between."""
+def _region_adjacency(label: np.ndarray, shape: tuple[int, int], gap: int) -> np.ndarray:
+    """Pairs (P, 2), a < b, sorted, of regions whose cells are within ``gap`` + 1 cells along
+    a row or column, with only unlabelled cells between."""
     img = label.reshape(shape)
-    pairs: set[tuple[int, int]] = set()
+    lo_all, hi_all = [], []
     for axis in (0, 1):
         for step in range(1, gap + 2):
             a = np.take(img, np.arange(img.shape[axis] - step), axis=axis)
@@ -88,10 +88,11 @@ def _region_adjacency(label: np.ndarray, shape: tuple[int, int], gap: int) -> se
                 mid = np.take(img, np.arange(k, img.shape[axis] - step + k), axis=axis)
                 between &= mid < 0
             m = (a >= 0) & (b >= 0) & (a != b) & between
-            lo = np.minimum(a[m], b[m])
-            hi = np.maximum(a[m], b[m])
-            pairs.update(zip(lo.tolist(), hi.tolist(), strict=True))
-    return pairs
+            lo_all.append(np.minimum(a[m], b[m]))
+            hi_all.append(np.maximum(a[m], b[m]))
+    n = int(label.max()) + 1 if label.size else 0
+    key = np.unique(np.concatenate(lo_all).astype(np.int64) * n + np.concatenate(hi_all))
+    return np.stack(np.divmod(key, max(n, 1)), axis=1)
 
 
 def merge_regions(
@@ -121,29 +122,34 @@ def merge_regions(
                     for k in range(3)], axis=1)  # fmt: skip
     out = np.zeros((n_regions, 3, 3))
     np.add.at(out, label[ok], cells.outer[ok])
-    parent = list(range(n_regions))
+    parent = np.arange(n_regions)
 
-    def find(a: int) -> int:
-        while parent[a] != a:
-            parent[a] = parent[parent[a]]
-            a = parent[a]
-        return a
+    def roots_of() -> np.ndarray:  # the root of every region (pointer jumping)
+        r = parent.copy()
+        while True:
+            up = r[r]
+            if np.array_equal(up, r):
+                return r
+            r = up
 
     cos_t = np.cos(np.deg2rad(plane_angle_deg))
-    tested: dict[tuple[int, int], tuple[bool, float]] = {}  # pair -> (mergeable, merged rms)
-    changed: set[int] = set()  # regions whose moments grew since their pairs were tested
+    # the pairs tested so far, by key a·n + b, sorted: mergeable, merged rms
+    t_key = np.zeros(0, dtype=np.int64)
+    t_good = np.zeros(0, dtype=bool)
+    t_rms = np.zeros(0)
+    changed = np.zeros(n_regions, dtype=bool)  # moments grown since their pairs were tested
     while True:
-        roots = np.asarray([find(r) for r in range(n_regions)])
-        pairs = np.asarray(sorted(_region_adjacency(roots[label] * ok - (~ok), cells.shape,
-                                                    gap_cells)), dtype=np.int64)  # fmt: skip
+        roots = roots_of()
+        pairs = _region_adjacency(roots[label] * ok - (~ok), cells.shape, gap_cells)
         if not len(pairs):
             break
-        for pair in list(tested):  # a pair's test depends only on its two regions' moments
-            if pair[0] in changed or pair[1] in changed:
-                del tested[pair]
-        changed.clear()
-        todo = [k for k, pair in enumerate(map(tuple, pairs.tolist())) if pair not in tested]
-        if todo:
+        stale = changed[t_key // n_regions] | changed[t_key % n_regions]
+        t_key, t_good, t_rms = t_key[~stale], t_good[~stale], t_rms[~stale]
+        changed[:] = False
+        key = pairs[:, 0] * n_regions + pairs[:, 1]
+        pos = np.minimum(np.searchsorted(t_key, key), max(len(t_key) - 1, 0))
+        todo = np.flatnonzero(~(t_key[pos] == key)) if len(t_key) else np.arange(len(key))
+        if len(todo):
             a, b = pairs[todo, 0], pairs[todo, 1]
             _, na, _ = plane_of_moments(cnt[a], tot[a], out[a])
             _, nb, _ = plane_of_moments(cnt[b], tot[b], out[b])
@@ -152,14 +158,16 @@ def merge_regions(
             good_new = (np.abs(np.einsum("ij,ij->i", na, nb)) >= cos_t) & (
                 rms_new <= planar_sigmas * noise.sigma(z)
             )
-            for k, g, r in zip(todo, good_new.tolist(), rms_new.tolist(), strict=True):
-                tested[(int(pairs[k, 0]), int(pairs[k, 1]))] = (g, r)
-        a, b = pairs[:, 0], pairs[:, 1]
-        found = [tested[pair] for pair in map(tuple, pairs.tolist())]
-        good = np.array([g for g, _ in found], dtype=bool)
-        rms = np.array([r for _, r in found], dtype=np.float64)
+            t_key = np.concatenate([t_key, key[todo]])
+            t_good = np.concatenate([t_good, good_new])
+            t_rms = np.concatenate([t_rms, rms_new])
+            by_key = np.argsort(t_key)
+            t_key, t_good, t_rms = t_key[by_key], t_good[by_key], t_rms[by_key]
+        pos = np.searchsorted(t_key, key)
+        good, rms = t_good[pos], t_rms[pos]
         if not good.any():
             break
+        a, b = pairs[:, 0], pairs[:, 1]
         merged_any = False
         used: set[int] = set()
         for k in np.flatnonzero(good)[np.argsort(rms[good])].tolist():
@@ -171,12 +179,11 @@ def merge_regions(
             cnt[ra] += cnt[rb]
             tot[ra] += tot[rb]
             out[ra] += out[rb]
-            changed.add(ra)
+            changed[ra] = True
             merged_any = True
         if not merged_any:
             break
-    roots = np.asarray([find(r) for r in range(n_regions)])
-    _, dense = np.unique(roots, return_inverse=True)
+    _, dense = np.unique(roots_of(), return_inverse=True)
     return np.where(ok, dense[np.maximum(label, 0)], -1)
 
 

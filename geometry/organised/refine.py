@@ -22,6 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..fit import ransac
+from ._refine_kernels import take_plane_pixels
 
 
 def dilate_cells(mask: np.ndarray, shape: tuple[int, int], cells: int = 1) -> np.ndarray:
@@ -107,15 +108,28 @@ def assign_pixels(
     """
     label = np.full(len(valid), -1, dtype=np.int64)
     best = np.full(len(valid), 1.0)  # fraction of eps of the best surface so far
+    with_normals = normals is not None and cos_min is not None
+    if with_normals:
+        normals = np.ascontiguousarray(normals, dtype=np.float64)
+        cos_min = np.ascontiguousarray(cos_min, dtype=np.float64)
+    eps_m = np.ascontiguousarray(eps_m, dtype=np.float64)
     for k, (shape, params, cmask) in enumerate(surfaces):
         grown = dilate_cells(cmask, cell_shape, reach_cells) if reach_cells else cmask
         pix = cell_pixels[grown].ravel()
         pix = pix[valid[pix]]
         pts = np.take(points, pix, axis=0)  # np.take: 4x faster than points[pix] on rows
         d = ransac.distance(shape, params, pts)  # >= 0, a new array
+        if shape == "plane":  # the compiled test: the same steps as below, in one pass
+            take_plane_pixels(
+                pix.astype(np.int64, copy=False), np.ascontiguousarray(d), eps_m, best, label, k,
+                normals if with_normals else _NO_NORMALS,
+                np.ascontiguousarray(params["normal"], dtype=np.float64),
+                cos_min if with_normals else _NO_COS, with_normals,
+            )  # fmt: skip
+            continue
         d /= eps_m[pix]
         b = best[pix]
-        if normals is not None and cos_min is not None:
+        if with_normals:
             near = d <= b
             keep = np.flatnonzero(near)
             pix, d, b = pix[keep], d[keep], b[keep]
@@ -127,6 +141,10 @@ def assign_pixels(
         best[pix] = d[better]
         label[pix] = k
     return label
+
+
+_NO_NORMALS = np.zeros((0, 3))
+_NO_COS = np.zeros(0)
 
 
 def members_of(label: np.ndarray, n: int) -> list[np.ndarray]:
