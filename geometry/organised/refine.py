@@ -22,7 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..fit import ransac
-from ._refine_kernels import take_plane_pixels
+from ._refine_kernels import normals_from_neighbours, take_plane_pixels
 
 
 def dilate_cells(mask: np.ndarray, shape: tuple[int, int], cells: int = 1) -> np.ndarray:
@@ -57,18 +57,10 @@ def pixel_normals(
     out = np.full((h * w, 3), np.nan)
     at = np.arange(h * w) if valid is None else np.flatnonzero(valid)
     pick = np.searchsorted(np.asarray(steps), np.minimum(step_px[at], steps[-1]))
-    for k, s in enumerate(steps):
-        rows = at[pick == k]
-        i, j = np.divmod(rows, w)
-        inside = (i >= s) & (i < h - s) & (j >= s) & (j < w - s)
-        rows = rows[inside]
-        if not len(rows):
-            continue
-        du = np.take(points, rows + s, axis=0) - np.take(points, rows - s, axis=0)
-        dv = np.take(points, rows + s * w, axis=0) - np.take(points, rows - s * w, axis=0)
-        n = np.cross(du, dv)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            out[rows] = n / np.linalg.norm(n, axis=1, keepdims=True)
+    normals_from_neighbours(  # compiled: numpy's cross product and norm, per pixel
+        np.ascontiguousarray(points, dtype=np.float64), h, w, at.astype(np.int64, copy=False),
+        pick.astype(np.int64, copy=False), np.asarray(steps, dtype=np.int64), out,
+    )  # fmt: skip
     return out
 
 
