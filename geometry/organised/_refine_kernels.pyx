@@ -1,6 +1,7 @@
 # cython: language_level=3, boundscheck=False, wraparound=False, cdivision=True, initializedcheck=False
 """The per-pixel loops of :mod:`.refine`, compiled (issue 14): the pixel normals of
-`refine.pixel_normals` and the test of `refine.assign_pixels` for one plane.
+`refine.pixel_normals`, the candidate pixels of a primitive and the test of
+`refine.assign_pixels` for one plane.
 
 After numpy's point-to-plane distances of a plane's candidate pixels, the same IEEE double
 steps as the numpy code it replaces, in one pass and without its eight temporaries: the
@@ -14,6 +15,8 @@ References
 """
 
 from libc.math cimport fabs, sqrt
+
+import numpy as np
 
 
 def take_plane_pixels(const long long[::1] pix, const double[::1] dist, const double[::1] eps_m,
@@ -73,3 +76,37 @@ def normals_from_neighbours(const double[:, ::1] points, Py_ssize_t h, Py_ssize_
             out[r, 0] = c0 / norm
             out[r, 1] = c1 / norm
             out[r, 2] = c2 / norm
+
+
+def candidate_pixels(const unsigned char[::1] cell_mask, Py_ssize_t hc, Py_ssize_t wc,
+                     Py_ssize_t reach, const long long[:, ::1] cell_pixels,
+                     const unsigned char[::1] valid):
+    """The valid pixels (int64, cell by cell, each cell's in ``cell_pixels`` order) of the
+    cells of the (hc, wc) grid within ``reach`` cells (a (2·reach+1)² square) of one in
+    ``cell_mask``: numpy's ``cell_pixels[dilate_cells(cell_mask)].ravel()`` of the valid ones."""
+    cdef Py_ssize_t n_cells = hc * wc, k = cell_pixels.shape[1]
+    grown_arr = np.zeros(n_cells, dtype=np.uint8)
+    cdef unsigned char[::1] grown = grown_arr
+    cdef Py_ssize_t i, j, a, b, c, q, p, n = 0, n_grown = 0
+    with nogil:
+        for i in range(hc):
+            for j in range(wc):
+                if not cell_mask[i * wc + j]:
+                    continue
+                for a in range(max(i - reach, 0), min(i + reach + 1, hc)):
+                    for b in range(max(j - reach, 0), min(j + reach + 1, wc)):
+                        grown[a * wc + b] = 1
+        for c in range(n_cells):
+            n_grown += grown[c]
+    out_arr = np.empty(n_grown * k, dtype=np.int64)
+    cdef long long[::1] out = out_arr
+    with nogil:
+        for c in range(n_cells):
+            if not grown[c]:
+                continue
+            for q in range(k):
+                p = cell_pixels[c, q]
+                if valid[p]:
+                    out[n] = p
+                    n += 1
+    return out_arr[:n]

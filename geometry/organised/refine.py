@@ -22,7 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..fit import ransac
-from ._refine_kernels import normals_from_neighbours, take_plane_pixels
+from ._refine_kernels import candidate_pixels, normals_from_neighbours, take_plane_pixels
 
 
 def dilate_cells(mask: np.ndarray, shape: tuple[int, int], cells: int = 1) -> np.ndarray:
@@ -105,15 +105,17 @@ def assign_pixels(
         normals = np.ascontiguousarray(normals, dtype=np.float64)
         cos_min = np.ascontiguousarray(cos_min, dtype=np.float64)
     eps_m = np.ascontiguousarray(eps_m, dtype=np.float64)
+    cell_pixels = np.ascontiguousarray(cell_pixels, dtype=np.int64)
+    valid_u8 = np.ascontiguousarray(valid, dtype=bool).view(np.uint8)
     for k, (shape, params, cmask) in enumerate(surfaces):
-        grown = dilate_cells(cmask, cell_shape, reach_cells) if reach_cells else cmask
-        pix = cell_pixels[grown].ravel()
-        pix = pix[valid[pix]]
+        # compiled: the valid pixels of the cells within reach_cells of the primitive's
+        cmask_u8 = np.ascontiguousarray(cmask, dtype=bool).view(np.uint8)
+        pix = candidate_pixels(cmask_u8, *cell_shape, reach_cells, cell_pixels, valid_u8)
         pts = np.take(points, pix, axis=0)  # np.take: 4x faster than points[pix] on rows
         d = ransac.distance(shape, params, pts)  # >= 0, a new array
         if shape == "plane":  # the compiled test: the same steps as below, in one pass
             take_plane_pixels(
-                pix.astype(np.int64, copy=False), np.ascontiguousarray(d), eps_m, best, label, k,
+                pix, np.ascontiguousarray(d), eps_m, best, label, k,
                 normals if with_normals else _NO_NORMALS,
                 np.ascontiguousarray(params["normal"], dtype=np.float64),
                 cos_min if with_normals else _NO_COS, with_normals,
