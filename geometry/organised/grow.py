@@ -151,8 +151,10 @@ def merge_regions(
         todo = np.flatnonzero(~(t_key[pos] == key)) if len(t_key) else np.arange(len(key))
         if len(todo):
             a, b = pairs[todo, 0], pairs[todo, 1]
-            _, na, _ = plane_of_moments(cnt[a], tot[a], out[a])
-            _, nb, _ = plane_of_moments(cnt[b], tot[b], out[b])
+            # each region's normal once (numpy's eigh decomposes each matrix on its own)
+            ends, at = np.unique(np.concatenate([a, b]), return_inverse=True)
+            _, n_ends, _ = plane_of_moments(cnt[ends], tot[ends], out[ends])
+            na, nb = n_ends[at[: len(a)]], n_ends[at[len(a) :]]
             mu, _, rms_new = plane_of_moments(cnt[a] + cnt[b], tot[a] + tot[b], out[a] + out[b])
             z = np.linalg.norm(mu, axis=1)  # moments are about the sensor
             good_new = (np.abs(np.einsum("ij,ij->i", na, nb)) >= cos_t) & (
