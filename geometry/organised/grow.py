@@ -21,32 +21,11 @@ References
 
 from __future__ import annotations
 
-import functools
-
 import numpy as np
 
 from ..noise import NoiseModel
+from ._grow_kernels import grow_planes_fill, grow_smooth_fill
 from .cells import Cells, plane_of_moments
-
-
-@functools.lru_cache(maxsize=4)
-def _neighbours(hc: int, wc: int) -> list[list[int]]:
-    """4-neighbours of each cell of the (hc, wc) grid, row-major (read only: cached for the
-    two growths of a frame)."""
-    out: list[list[int]] = []
-    for i in range(hc):
-        for j in range(wc):
-            nb = []
-            if i > 0:
-                nb.append((i - 1) * wc + j)
-            if i < hc - 1:
-                nb.append((i + 1) * wc + j)
-            if j > 0:
-                nb.append(i * wc + j - 1)
-            if j < wc - 1:
-                nb.append(i * wc + j + 1)
-            out.append(nb)
-    return out
 
 
 def grow_planes(
@@ -60,63 +39,46 @@ def grow_planes(
 ) -> np.ndarray:
     """Region id per cell (C,), -1 for cells in no region; ids 0.. in order of seeding.
 
-    ``candidates`` (C,) bool restricts growth to those cells (default: the planar ones).
+    ``candidates`` (C,) bool restricts growth to those cells (default: the planar ones). The
+    depth-first fill is compiled (`_grow_kernels.grow_planes_fill`); the refit on the summed
+    moments each time a region doubles is called back here.
     """
     hc, wc = cells.shape
-    nbs = _neighbours(hc, wc)
     allowed = cells.planar if candidates is None else candidates
     cos_t = float(np.cos(np.deg2rad(plane_angle_deg)))
-    eps = (plane_eps_sigmas * noise.sigma(cells.range_m)).tolist()
-    normal = cells.normal.tolist()
-    mean = cells.mean.tolist()
-    free = allowed.tolist()
-    label = [-1] * len(free)
+    eps = plane_eps_sigmas * noise.sigma(cells.range_m)
     s_total = cells.sum
     s_outer = cells.outer
     order = np.flatnonzero(allowed)
     order = order[np.argsort(cells.rms[order] / noise.sigma(cells.range_m[order]))]
-    region = 0
-    for seed in order.tolist():
-        if label[seed] >= 0:
-            continue
-        label[seed] = region
-        members = [seed]
-        nx, ny, nz = normal[seed]
-        mx, my, mz = mean[seed]
-        refit_at = 2
-        queue = [seed]
-        while queue:
-            c = queue.pop()
-            for nb in nbs[c]:
-                if not free[nb] or label[nb] >= 0:
-                    continue
-                a = normal[nb]
-                if abs(a[0] * nx + a[1] * ny + a[2] * nz) < cos_t:
-                    continue
-                b = mean[nb]
-                if abs((b[0] - mx) * nx + (b[1] - my) * ny + (b[2] - mz) * nz) > eps[nb]:
-                    continue
-                label[nb] = region
-                members.append(nb)
-                queue.append(nb)
-                if len(members) >= refit_at:  # refit on the summed moments (PEAC)
-                    refit_at *= 2
-                    m = np.asarray(members)
-                    cnt = cells.count[m].sum(keepdims=True)
-                    mu, nn, _ = plane_of_moments(
-                        cnt, s_total[m].sum(axis=0)[None], s_outer[m].sum(axis=0)[None]
-                    )
-                    mx, my, mz = (mu[0] + origin).tolist()
-                    nx, ny, nz = nn[0].tolist()
-        region += 1
-    return np.asarray(label, dtype=np.int64)
+
+    def refit(m: np.ndarray) -> tuple[list[float], list[float]]:  # PEAC: the summed moments
+        cnt = cells.count[m].sum(keepdims=True)
+        mu, nn, _ = plane_of_moments(
+            cnt, s_total[m].sum(axis=0)[None], s_outer[m].sum(axis=0)[None]
+        )
+        return (mu[0] + origin).tolist(), nn[0].tolist()
+
+    return grow_planes_fill(
+        hc, wc, order.astype(np.int64), _as_u8(allowed), _f8(cells.normal), _f8(cells.mean),
+        _f8(eps), cos_t, refit,
+    )  # fmt: skip
 
 
-def _region_adjacency(label: np.ndarray, shape: tuple[int, int], gap: int) -> set[tuple[int, int]]:
-    """Pairs (a < b) of regions whose cells are within ``gap`` + 1 cells along a row or column,
-    with only unlabelled cells between."""
+def _as_u8(mask: np.ndarray) -> np.ndarray:
+    """A (C,) bool mask as contiguous uint8 (the kernels' view of it)."""
+    return np.ascontiguousarray(mask, dtype=bool).view(np.uint8)
+
+
+def _f8(a: np.ndarray) -> np.ndarray:
+    return np.ascontiguousarray(a, dtype=np.float64)
+
+
+def _region_adjacency(label: np.ndarray, shape: tuple[int, int], gap: int) -> np.ndarray:
+    """Pairs (P, 2), a < b, sorted, of regions whose cells are within ``gap`` + 1 cells along
+    a row or column, with only unlabelled cells between."""
     img = label.reshape(shape)
-    pairs: set[tuple[int, int]] = set()
+    lo_all, hi_all = [], []
     for axis in (0, 1):
         for step in range(1, gap + 2):
             a = np.take(img, np.arange(img.shape[axis] - step), axis=axis)
@@ -126,10 +88,11 @@ def _region_adjacency(label: np.ndarray, shape: tuple[int, int], gap: int) -> se
                 mid = np.take(img, np.arange(k, img.shape[axis] - step + k), axis=axis)
                 between &= mid < 0
             m = (a >= 0) & (b >= 0) & (a != b) & between
-            lo = np.minimum(a[m], b[m])
-            hi = np.maximum(a[m], b[m])
-            pairs.update(zip(lo.tolist(), hi.tolist(), strict=True))
-    return pairs
+            lo_all.append(np.minimum(a[m], b[m]))
+            hi_all.append(np.maximum(a[m], b[m]))
+    n = int(label.max()) + 1 if label.size else 0
+    key = np.unique(np.concatenate(lo_all).astype(np.int64) * n + np.concatenate(hi_all))
+    return np.stack(np.divmod(key, max(n, 1)), axis=1)
 
 
 def merge_regions(
@@ -159,45 +122,54 @@ def merge_regions(
                     for k in range(3)], axis=1)  # fmt: skip
     out = np.zeros((n_regions, 3, 3))
     np.add.at(out, label[ok], cells.outer[ok])
-    parent = list(range(n_regions))
+    parent = np.arange(n_regions)
 
-    def find(a: int) -> int:
-        while parent[a] != a:
-            parent[a] = parent[parent[a]]
-            a = parent[a]
-        return a
+    def roots_of() -> np.ndarray:  # the root of every region (pointer jumping)
+        r = parent.copy()
+        while True:
+            up = r[r]
+            if np.array_equal(up, r):
+                return r
+            r = up
 
     cos_t = np.cos(np.deg2rad(plane_angle_deg))
-    tested: dict[tuple[int, int], tuple[bool, float]] = {}  # pair -> (mergeable, merged rms)
-    changed: set[int] = set()  # regions whose moments grew since their pairs were tested
+    # the pairs tested so far, by key a·n + b, sorted: mergeable, merged rms
+    t_key = np.zeros(0, dtype=np.int64)
+    t_good = np.zeros(0, dtype=bool)
+    t_rms = np.zeros(0)
+    changed = np.zeros(n_regions, dtype=bool)  # moments grown since their pairs were tested
     while True:
-        roots = np.asarray([find(r) for r in range(n_regions)])
-        pairs = np.asarray(sorted(_region_adjacency(roots[label] * ok - (~ok), cells.shape,
-                                                    gap_cells)), dtype=np.int64)  # fmt: skip
+        roots = roots_of()
+        pairs = _region_adjacency(roots[label] * ok - (~ok), cells.shape, gap_cells)
         if not len(pairs):
             break
-        for pair in list(tested):  # a pair's test depends only on its two regions' moments
-            if pair[0] in changed or pair[1] in changed:
-                del tested[pair]
-        changed.clear()
-        todo = [k for k, pair in enumerate(map(tuple, pairs.tolist())) if pair not in tested]
-        if todo:
+        stale = changed[t_key // n_regions] | changed[t_key % n_regions]
+        t_key, t_good, t_rms = t_key[~stale], t_good[~stale], t_rms[~stale]
+        changed[:] = False
+        key = pairs[:, 0] * n_regions + pairs[:, 1]
+        pos = np.minimum(np.searchsorted(t_key, key), max(len(t_key) - 1, 0))
+        todo = np.flatnonzero(~(t_key[pos] == key)) if len(t_key) else np.arange(len(key))
+        if len(todo):
             a, b = pairs[todo, 0], pairs[todo, 1]
-            _, na, _ = plane_of_moments(cnt[a], tot[a], out[a])
-            _, nb, _ = plane_of_moments(cnt[b], tot[b], out[b])
+            # each region's normal once (numpy's eigh decomposes each matrix on its own)
+            ends, at = np.unique(np.concatenate([a, b]), return_inverse=True)
+            _, n_ends, _ = plane_of_moments(cnt[ends], tot[ends], out[ends])
+            na, nb = n_ends[at[: len(a)]], n_ends[at[len(a) :]]
             mu, _, rms_new = plane_of_moments(cnt[a] + cnt[b], tot[a] + tot[b], out[a] + out[b])
             z = np.linalg.norm(mu, axis=1)  # moments are about the sensor
             good_new = (np.abs(np.einsum("ij,ij->i", na, nb)) >= cos_t) & (
                 rms_new <= planar_sigmas * noise.sigma(z)
             )
-            for k, g, r in zip(todo, good_new.tolist(), rms_new.tolist(), strict=True):
-                tested[(int(pairs[k, 0]), int(pairs[k, 1]))] = (g, r)
-        a, b = pairs[:, 0], pairs[:, 1]
-        found = [tested[pair] for pair in map(tuple, pairs.tolist())]
-        good = np.array([g for g, _ in found], dtype=bool)
-        rms = np.array([r for _, r in found], dtype=np.float64)
+            t_key = np.concatenate([t_key, key[todo]])
+            t_good = np.concatenate([t_good, good_new])
+            t_rms = np.concatenate([t_rms, rms_new])
+            by_key = np.argsort(t_key)
+            t_key, t_good, t_rms = t_key[by_key], t_good[by_key], t_rms[by_key]
+        pos = np.searchsorted(t_key, key)
+        good, rms = t_good[pos], t_rms[pos]
         if not good.any():
             break
+        a, b = pairs[:, 0], pairs[:, 1]
         merged_any = False
         used: set[int] = set()
         for k in np.flatnonzero(good)[np.argsort(rms[good])].tolist():
@@ -209,12 +181,11 @@ def merge_regions(
             cnt[ra] += cnt[rb]
             tot[ra] += tot[rb]
             out[ra] += out[rb]
-            changed.add(ra)
+            changed[ra] = True
             merged_any = True
         if not merged_any:
             break
-    roots = np.asarray([find(r) for r in range(n_regions)])
-    _, dense = np.unique(roots, return_inverse=True)
+    _, dense = np.unique(roots_of(), return_inverse=True)
     return np.where(ok, dense[np.maximum(label, 0)], -1)
 
 
@@ -229,34 +200,11 @@ def grow_smooth(
     """Smooth segments (C,) over ``candidates``: a neighbour joins when its normal is within
     ``smooth_angle_deg`` of the current cell's and its centroid within ``eps_sigmas`` σ of the
     current cell's tangent plane (CAPE's growth, which lets the normal turn along a cylinder).
+    Seeds in cell order; the fill is compiled (`_grow_kernels.grow_smooth_fill`).
     """
     hc, wc = cells.shape
-    nbs = _neighbours(hc, wc)
     cos_t = float(np.cos(np.deg2rad(smooth_angle_deg)))
-    eps = (eps_sigmas * noise.sigma(cells.range_m)).tolist()
-    normal = cells.normal.tolist()
-    mean = cells.mean.tolist()
-    free = candidates.tolist()
-    label = [-1] * len(free)
-    region = 0
-    for seed in np.flatnonzero(candidates).tolist():
-        if label[seed] >= 0:
-            continue
-        label[seed] = region
-        queue = [seed]
-        while queue:
-            c = queue.pop()
-            n, m = normal[c], mean[c]
-            for nb in nbs[c]:
-                if not free[nb] or label[nb] >= 0:
-                    continue
-                a, b = normal[nb], mean[nb]
-                if abs(a[0] * n[0] + a[1] * n[1] + a[2] * n[2]) < cos_t:
-                    continue
-                gap = (b[0] - m[0]) * n[0] + (b[1] - m[1]) * n[1] + (b[2] - m[2]) * n[2]
-                if abs(gap) > eps[nb] + eps[c]:
-                    continue
-                label[nb] = region
-                queue.append(nb)
-        region += 1
-    return np.asarray(label, dtype=np.int64)
+    eps = eps_sigmas * noise.sigma(cells.range_m)
+    return grow_smooth_fill(
+        hc, wc, _as_u8(candidates), _f8(cells.normal), _f8(cells.mean), _f8(eps), cos_t
+    )

@@ -22,6 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..fit import ransac
+from ._refine_kernels import candidate_pixels, normals_from_neighbours, take_plane_pixels
 
 
 def dilate_cells(mask: np.ndarray, shape: tuple[int, int], cells: int = 1) -> np.ndarray:
@@ -56,18 +57,10 @@ def pixel_normals(
     out = np.full((h * w, 3), np.nan)
     at = np.arange(h * w) if valid is None else np.flatnonzero(valid)
     pick = np.searchsorted(np.asarray(steps), np.minimum(step_px[at], steps[-1]))
-    for k, s in enumerate(steps):
-        rows = at[pick == k]
-        i, j = np.divmod(rows, w)
-        inside = (i >= s) & (i < h - s) & (j >= s) & (j < w - s)
-        rows = rows[inside]
-        if not len(rows):
-            continue
-        du = np.take(points, rows + s, axis=0) - np.take(points, rows - s, axis=0)
-        dv = np.take(points, rows + s * w, axis=0) - np.take(points, rows - s * w, axis=0)
-        n = np.cross(du, dv)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            out[rows] = n / np.linalg.norm(n, axis=1, keepdims=True)
+    normals_from_neighbours(  # compiled: numpy's cross product and norm, per pixel
+        np.ascontiguousarray(points, dtype=np.float64), h, w, at.astype(np.int64, copy=False),
+        pick.astype(np.int64, copy=False), np.asarray(steps, dtype=np.int64), out,
+    )  # fmt: skip
     return out
 
 
@@ -107,15 +100,30 @@ def assign_pixels(
     """
     label = np.full(len(valid), -1, dtype=np.int64)
     best = np.full(len(valid), 1.0)  # fraction of eps of the best surface so far
+    with_normals = normals is not None and cos_min is not None
+    if with_normals:
+        normals = np.ascontiguousarray(normals, dtype=np.float64)
+        cos_min = np.ascontiguousarray(cos_min, dtype=np.float64)
+    eps_m = np.ascontiguousarray(eps_m, dtype=np.float64)
+    cell_pixels = np.ascontiguousarray(cell_pixels, dtype=np.int64)
+    valid_u8 = np.ascontiguousarray(valid, dtype=bool).view(np.uint8)
     for k, (shape, params, cmask) in enumerate(surfaces):
-        grown = dilate_cells(cmask, cell_shape, reach_cells) if reach_cells else cmask
-        pix = cell_pixels[grown].ravel()
-        pix = pix[valid[pix]]
+        # compiled: the valid pixels of the cells within reach_cells of the primitive's
+        cmask_u8 = np.ascontiguousarray(cmask, dtype=bool).view(np.uint8)
+        pix = candidate_pixels(cmask_u8, *cell_shape, reach_cells, cell_pixels, valid_u8)
         pts = np.take(points, pix, axis=0)  # np.take: 4x faster than points[pix] on rows
         d = ransac.distance(shape, params, pts)  # >= 0, a new array
+        if shape == "plane":  # the compiled test: the same steps as below, in one pass
+            take_plane_pixels(
+                pix, np.ascontiguousarray(d), eps_m, best, label, k,
+                normals if with_normals else _NO_NORMALS,
+                np.ascontiguousarray(params["normal"], dtype=np.float64),
+                cos_min if with_normals else _NO_COS, with_normals,
+            )  # fmt: skip
+            continue
         d /= eps_m[pix]
         b = best[pix]
-        if normals is not None and cos_min is not None:
+        if with_normals:
             near = d <= b
             keep = np.flatnonzero(near)
             pix, d, b = pix[keep], d[keep], b[keep]
@@ -127,6 +135,10 @@ def assign_pixels(
         best[pix] = d[better]
         label[pix] = k
     return label
+
+
+_NO_NORMALS = np.zeros((0, 3))
+_NO_COS = np.zeros(0)
 
 
 def members_of(label: np.ndarray, n: int) -> list[np.ndarray]:
