@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ._spread_kernels import percentile_pair, rectangle_best
 from .fit import ransac
 from .primitives import Cylinder, Plane, Sphere
 from .voxel import column_max, column_min
@@ -66,11 +67,15 @@ def _rectangle_axis(q: np.ndarray, e1: np.ndarray, e2: np.ndarray) -> np.ndarray
     rim only).
     """
     u, v = q @ e1, q @ e2
+    ranks = _ranks(len(u), SPREAD_PERCENT)
 
     def best(angles: np.ndarray) -> float:
-        c, s = np.cos(angles)[:, None], np.sin(angles)[:, None]
-        a = c * u + s * v
-        b = -s * u + c * v
+        c, s = np.cos(angles), np.sin(angles)
+        if ranks is not None:  # compiled: no (angles, points) projections materialised
+            lo, hi, g_lo, g_hi = ranks
+            return float(angles[rectangle_best(u, v, c, s, lo, hi, g_lo, g_hi)])
+        a = c[:, None] * u + s[:, None] * v
+        b = -s[:, None] * u + c[:, None] * v
         span_a = _spreads(a, SPREAD_PERCENT)
         span_b = _spreads(b, SPREAD_PERCENT)
         return float(angles[np.argmin(span_a * span_b)])
@@ -85,6 +90,22 @@ SPREAD_PERCENT = (0.5, 99.5)
 
 #: Rows shorter than this take ``np.percentile`` outright (the candidate search would not pay).
 _SPREAD_DIRECT = 400
+
+
+def _ranks(n: int, percent: tuple[float, float]) -> tuple[int, int, float, float] | None:
+    """numpy's linear method for ``percent`` of ``n`` values: the ranks below the two virtual
+    indices and their weights, as `afford.geometry._spread_kernels` takes them; None when a
+    rank's upper neighbour would be clipped (fewer than 2 values)."""
+    if n < 2:
+        return None
+    qs = np.true_divide(np.asarray(percent, dtype=np.float64), 100)
+    virtual = (n - 1) * qs
+    prev = np.floor(virtual)
+    gamma = virtual - prev
+    lo, hi = int(prev[0]), int(prev[1])
+    if not 0 <= lo <= hi <= n - 2:
+        return None
+    return lo, hi, float(gamma[0]), float(gamma[1])
 
 
 def _spreads(a: np.ndarray, percent: tuple[float, float]) -> np.ndarray:
@@ -102,6 +123,10 @@ def _percentiles(a: np.ndarray, percent: tuple[float, float]) -> tuple[np.ndarra
     its k+1 smallest are among them), and likewise at the top (the lowest of ``-a``, negation
     being exact). The values found are interpolated as numpy's linear method does (`_lerp`)."""
     n = a.shape[1]
+    ranks = _ranks(n, percent)
+    if ranks is not None and len(a) <= 2:  # compiled, a row at a time
+        pairs = [percentile_pair(np.ascontiguousarray(row, dtype=np.float64), *ranks) for row in a]
+        return np.array([p[0] for p in pairs]), np.array([p[1] for p in pairs])
     qs = np.true_divide(np.asarray(percent, dtype=np.float64), 100)
     virtual = (n - 1) * qs  # numpy's linear method: its index, neighbours and weight
     prev = np.floor(virtual)
