@@ -3,7 +3,6 @@ against numpy's percentiles and the numpy rectangle search, bit for bit."""
 
 import numpy as np
 import pytest
-
 from afford.geometry._spread_kernels import percentile_pair, rectangle_best
 from afford.geometry.properties import SPREAD_PERCENT, _percentiles, _ranks, _rectangle_axis
 
