@@ -11,6 +11,7 @@ projections. Built with ``-ffp-contract=off`` (pyproject) so that ``c*u + s*v`` 
 numpy's two products and one sum.
 """
 
+from libc.math cimport INFINITY
 from libc.stdlib cimport free, malloc
 
 import numpy as np
@@ -50,74 +51,51 @@ cdef inline void _sift_min(double *h, Py_ssize_t k, Py_ssize_t i) noexcept nogil
     h[i] = x
 
 
-cdef void _low_pair(const double *x, Py_ssize_t n, Py_ssize_t k, double *h,
-                    double *r0, double *r1) noexcept nogil:
-    """The values of rank k-2 and k-1 (ascending, 0-based) of ``x[0..n-1]``; k >= 2, n >= k.
-
-    The heap is first run over every 8th value (when those hold k): its top is then a bound
-    at or above the k-th smallest of all, and the pass over all values, from a heap of k
-    copies of it, rarely inserts (the values found are the same: at least k values are at or
-    below the bound)."""
-    cdef Py_ssize_t i, step = 8 if n >= 8 * k else 1
-    cdef double bound
-    for i in range(k):
-        h[i] = x[i * step]
-    i = k // 2 - 1
-    while i >= 0:
-        _sift_max(h, k, i)
-        i -= 1
-    i = k * step
+cdef inline void _scan(const double *x, Py_ssize_t n, Py_ssize_t step, double *hl,
+                       Py_ssize_t kl, double *hh, Py_ssize_t kh) noexcept nogil:
+    """Keep in the max-heap ``hl`` the kl smallest, in the min-heap ``hh`` the kh largest of
+    its own values and every ``step``-th of ``x``."""
+    cdef Py_ssize_t i = 0
+    cdef double xi
     while i < n:
-        if x[i] < h[0]:
-            h[0] = x[i]
-            _sift_max(h, k, 0)
+        xi = x[i]
+        if xi < hl[0]:
+            hl[0] = xi
+            _sift_max(hl, kl, 0)
+        if xi > hh[0]:
+            hh[0] = xi
+            _sift_min(hh, kh, 0)
         i += step
-    if step > 1:  # k copies of the bound found, then every value
-        bound = h[0]
-        for i in range(k):
-            h[i] = bound
-        for i in range(n):
-            if x[i] < h[0]:
-                h[0] = x[i]
-                _sift_max(h, k, 0)
-    r1[0] = h[0]
-    if k == 2:
-        r0[0] = h[1]
-    else:
-        r0[0] = h[1] if h[1] > h[2] else h[2]
 
 
-cdef void _high_pair(const double *x, Py_ssize_t n, Py_ssize_t k, double *h,
-                    double *r0, double *r1) noexcept nogil:
-    """The values of rank n-k and n-k+1 (ascending, 0-based) of ``x[0..n-1]``; k >= 2, n >= k:
-    `_low_pair` mirrored."""
-    cdef Py_ssize_t i, step = 8 if n >= 8 * k else 1
-    cdef double bound
+cdef inline void _fill(double *h, Py_ssize_t k, double value) noexcept nogil:
+    cdef Py_ssize_t i
     for i in range(k):
-        h[i] = x[i * step]
-    i = k // 2 - 1
-    while i >= 0:
-        _sift_min(h, k, i)
-        i -= 1
-    i = k * step
-    while i < n:
-        if x[i] > h[0]:
-            h[0] = x[i]
-            _sift_min(h, k, 0)
-        i += step
-    if step > 1:  # k copies of the bound found, then every value
-        bound = h[0]
-        for i in range(k):
-            h[i] = bound
-        for i in range(n):
-            if x[i] > h[0]:
-                h[0] = x[i]
-                _sift_min(h, k, 0)
-    r0[0] = h[0]
-    if k == 2:
-        r1[0] = h[1]
-    else:
-        r1[0] = h[1] if h[1] < h[2] else h[2]
+        h[i] = value
+
+
+cdef void _order_pairs(const double *x, Py_ssize_t n, Py_ssize_t lo, Py_ssize_t hi,
+                       double *hl, double *hh, double *r) noexcept nogil:
+    """``r[0..3]``: the values of rank lo, lo+1, hi, hi+1 (ascending, 0-based) of
+    ``x[0..n-1]``; 0 <= lo <= hi <= n-2.
+
+    Heap selection of the lo+2 smallest and n-hi largest. The heaps are first run over every
+    8th value (when those hold enough): their tops are then bounds at or beyond the ranks
+    sought, and the pass over all values, from heaps holding only copies of the bounds,
+    rarely inserts (the values found are the same: enough values lie at or beyond a bound)."""
+    cdef Py_ssize_t kl = lo + 2, kh = n - hi
+    cdef Py_ssize_t step = 8 if n >= 8 * (kl if kl > kh else kh) else 1
+    _fill(hl, kl, INFINITY)
+    _fill(hh, kh, -INFINITY)
+    if step > 1:
+        _scan(x, n, step, hl, kl, hh, kh)
+        _fill(hl, kl, hl[0])
+        _fill(hh, kh, hh[0])
+    _scan(x, n, 1, hl, kl, hh, kh)
+    r[1] = hl[0]
+    r[0] = hl[1] if kl == 2 or hl[1] > hl[2] else hl[2]
+    r[2] = hh[0]
+    r[3] = hh[1] if kh == 2 or hh[1] < hh[2] else hh[2]
 
 
 cdef inline double _lerp(double a, double b, double t) noexcept nogil:
@@ -131,11 +109,11 @@ cdef inline double _lerp(double a, double b, double t) noexcept nogil:
 cdef inline void _pair(const double *x, Py_ssize_t n, Py_ssize_t lo, Py_ssize_t hi,
                        double g0, double g1, double *h, double *low,
                        double *high) noexcept nogil:
-    cdef double a, b
-    _low_pair(x, n, lo + 2, h, &a, &b)
-    low[0] = _lerp(a, b, g0)
-    _high_pair(x, n, n - hi, h, &a, &b)
-    high[0] = _lerp(a, b, g1)
+    """The linear-method percentiles at virtual indices lo + g0, hi + g1; ``h`` holds 2n."""
+    cdef double r[4]
+    _order_pairs(x, n, lo, hi, h, h + n, r)
+    low[0] = _lerp(r[0], r[1], g0)
+    high[0] = _lerp(r[2], r[3], g1)
 
 
 def percentile_pair(const double[::1] x, Py_ssize_t lo, Py_ssize_t hi, double g0, double g1):
@@ -145,7 +123,7 @@ def percentile_pair(const double[::1] x, Py_ssize_t lo, Py_ssize_t hi, double g0
     cdef double low, high
     if lo < 0 or hi < lo or hi > n - 2:
         raise ValueError("ranks out of range")
-    cdef double *h = <double *> malloc(n * sizeof(double))
+    cdef double *h = <double *> malloc(2 * n * sizeof(double))
     if h == NULL:
         raise MemoryError()
     with nogil:
@@ -164,7 +142,7 @@ def rectangle_best(const double[::1] u, const double[::1] v, const double[::1] c
         raise ValueError("shapes differ")
     if lo < 0 or hi < lo or hi > n - 2:
         raise ValueError("ranks out of range")
-    cdef double *buf = <double *> malloc(3 * n * sizeof(double))
+    cdef double *buf = <double *> malloc(4 * n * sizeof(double))
     if buf == NULL:
         raise MemoryError()
     cdef double *a = buf

@@ -188,7 +188,7 @@ def _nearest_camera(cams: np.ndarray, probe: np.ndarray) -> np.ndarray:
     """(P, 3) the sensor of ``cams`` nearest each of ``probe``; scipy's KD-tree is imported only
     for several sensors (one organised frame has one)."""
     if len(cams) == 1:
-        return cams[[0] * len(probe)]
+        return np.repeat(cams[:1], len(probe), axis=0)
     from scipy.spatial import cKDTree
 
     return cams[cKDTree(cams).query(probe)[1]]
