@@ -1,10 +1,11 @@
 # cython: language_level=3, boundscheck=False, wraparound=False, cdivision=True, initializedcheck=False
 """Percentile spreads of projected points (compiled; issue 14).
 
-The two order statistics either side of a low and a high percentile of a row, found with a
-bounded heap (Floyd's heap selection; Knuth, TAOCP vol. 3, 5.2.3) in one pass instead of a
-partition of the row, and interpolated as numpy's linear method does: the same values, to the
-last bit, as ``np.percentile(x, percent)`` (`afford.geometry.properties._percentiles`).
+The two order statistics either side of a low and a high percentile of a row, found by heap
+selection (a max-heap of the k smallest, a min-heap of the k largest; Knuth, TAOCP vol. 3,
+5.2.3) over every 8th value and then the whole row, instead of a partition of the row, and
+interpolated as numpy's linear method does: the same values, to the last bit, as
+``np.percentile(x, percent)`` (`afford.geometry.properties._percentiles`).
 `rectangle_best` runs the tightest-rectangle search of `afford.geometry.properties.
 _rectangle_axis` over its candidate angles without materialising the (angles, points)
 projections. Built with ``-ffp-contract=off`` (pyproject) so that ``c*u + s*v`` rounds as
@@ -13,8 +14,6 @@ numpy's two products and one sum.
 
 from libc.math cimport INFINITY
 from libc.stdlib cimport free, malloc
-
-import numpy as np
 
 
 cdef inline void _sift_max(double *h, Py_ssize_t k, Py_ssize_t i) noexcept nogil:

@@ -63,11 +63,11 @@ def _rectangle_axis(q: np.ndarray, e1: np.ndarray, e2: np.ndarray) -> np.ndarray
     The principal axis of a square door or table top is arbitrary (the spread is the same in
     every direction), and extents measured along a diagonal overstate its size by up to 41 %;
     the tightest rectangle finds its sides. Searched in 2° steps, then 0.25° round the best;
-    the spreads by `_spreads` (the same values as ``np.percentile``, on the points near the
-    rim only).
+    the spreads by the compiled ``rectangle_best`` (`afford.geometry._spread_kernels`, heap
+    selection of the tails), else by `_spreads`: both the same values as ``np.percentile``.
     """
     u, v = q @ e1, q @ e2
-    ranks = _ranks(len(u), SPREAD_PERCENT)
+    ranks = _ranks(len(u), SPREAD_PERCENT) if u.dtype == v.dtype == np.float64 else None
 
     def best(angles: np.ndarray) -> float:
         c, s = np.cos(angles), np.sin(angles)
@@ -124,8 +124,8 @@ def _percentiles(a: np.ndarray, percent: tuple[float, float]) -> tuple[np.ndarra
     being exact). The values found are interpolated as numpy's linear method does (`_lerp`)."""
     n = a.shape[1]
     ranks = _ranks(n, percent)
-    if ranks is not None and len(a) <= 2:  # compiled, a row at a time
-        pairs = [percentile_pair(np.ascontiguousarray(row, dtype=np.float64), *ranks) for row in a]
+    if ranks is not None and len(a) <= 2 and a.dtype == np.float64:  # compiled, row by row
+        pairs = [percentile_pair(np.ascontiguousarray(row), *ranks) for row in a]
         return np.array([p[0] for p in pairs]), np.array([p[1] for p in pairs])
     qs = np.true_divide(np.asarray(percent, dtype=np.float64), 100)
     virtual = (n - 1) * qs  # numpy's linear method: its index, neighbours and weight
