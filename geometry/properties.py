@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ._spread_kernels import percentile_pair, rectangle_best
 from .fit import ransac
 from .primitives import Cylinder, Plane, Sphere
 from .voxel import column_max, column_min
@@ -62,15 +63,19 @@ def _rectangle_axis(q: np.ndarray, e1: np.ndarray, e2: np.ndarray) -> np.ndarray
     The principal axis of a square door or table top is arbitrary (the spread is the same in
     every direction), and extents measured along a diagonal overstate its size by up to 41 %;
     the tightest rectangle finds its sides. Searched in 2° steps, then 0.25° round the best;
-    the spreads by `_spreads` (the same values as ``np.percentile``, on the points near the
-    rim only).
+    the spreads by the compiled ``rectangle_best`` (`afford.geometry._spread_kernels`, heap
+    selection of the tails), else by `_spreads`: both the same values as ``np.percentile``.
     """
     u, v = q @ e1, q @ e2
+    ranks = _ranks(len(u), SPREAD_PERCENT) if u.dtype == v.dtype == np.float64 else None
 
     def best(angles: np.ndarray) -> float:
-        c, s = np.cos(angles)[:, None], np.sin(angles)[:, None]
-        a = c * u + s * v
-        b = -s * u + c * v
+        c, s = np.cos(angles), np.sin(angles)
+        if ranks is not None:  # compiled: no (angles, points) projections materialised
+            lo, hi, g_lo, g_hi = ranks
+            return float(angles[rectangle_best(u, v, c, s, lo, hi, g_lo, g_hi)])
+        a = c[:, None] * u + s[:, None] * v
+        b = -s[:, None] * u + c[:, None] * v
         span_a = _spreads(a, SPREAD_PERCENT)
         span_b = _spreads(b, SPREAD_PERCENT)
         return float(angles[np.argmin(span_a * span_b)])
@@ -85,6 +90,22 @@ SPREAD_PERCENT = (0.5, 99.5)
 
 #: Rows shorter than this take ``np.percentile`` outright (the candidate search would not pay).
 _SPREAD_DIRECT = 400
+
+
+def _ranks(n: int, percent: tuple[float, float]) -> tuple[int, int, float, float] | None:
+    """numpy's linear method for ``percent`` of ``n`` values: the ranks below the two virtual
+    indices and their weights, as `afford.geometry._spread_kernels` takes them; None when a
+    rank's upper neighbour would be clipped (fewer than 2 values)."""
+    if n < 2:
+        return None
+    qs = np.true_divide(np.asarray(percent, dtype=np.float64), 100)
+    virtual = (n - 1) * qs
+    prev = np.floor(virtual)
+    gamma = virtual - prev
+    lo, hi = int(prev[0]), int(prev[1])
+    if not 0 <= lo <= hi <= n - 2:
+        return None
+    return lo, hi, float(gamma[0]), float(gamma[1])
 
 
 def _spreads(a: np.ndarray, percent: tuple[float, float]) -> np.ndarray:
@@ -102,6 +123,10 @@ def _percentiles(a: np.ndarray, percent: tuple[float, float]) -> tuple[np.ndarra
     its k+1 smallest are among them), and likewise at the top (the lowest of ``-a``, negation
     being exact). The values found are interpolated as numpy's linear method does (`_lerp`)."""
     n = a.shape[1]
+    ranks = _ranks(n, percent)
+    if ranks is not None and len(a) <= 2 and a.dtype == np.float64:  # compiled, row by row
+        pairs = [percentile_pair(np.ascontiguousarray(row), *ranks) for row in a]
+        return np.array([p[0] for p in pairs]), np.array([p[1] for p in pairs])
     qs = np.true_divide(np.asarray(percent, dtype=np.float64), 100)
     virtual = (n - 1) * qs  # numpy's linear method: its index, neighbours and weight
     prev = np.floor(virtual)
@@ -163,7 +188,7 @@ def _nearest_camera(cams: np.ndarray, probe: np.ndarray) -> np.ndarray:
     """(P, 3) the sensor of ``cams`` nearest each of ``probe``; scipy's KD-tree is imported only
     for several sensors (one organised frame has one)."""
     if len(cams) == 1:
-        return cams[[0] * len(probe)]
+        return np.repeat(cams[:1], len(probe), axis=0)
     from scipy.spatial import cKDTree
 
     return cams[cKDTree(cams).query(probe)[1]]

@@ -1,0 +1,164 @@
+# cython: language_level=3, boundscheck=False, wraparound=False, cdivision=True, initializedcheck=False
+"""Percentile spreads of projected points (compiled; issue 14).
+
+The two order statistics either side of a low and a high percentile of a row, found by heap
+selection (a max-heap of the k smallest, a min-heap of the k largest; Knuth, TAOCP vol. 3,
+5.2.3) over every 8th value and then the whole row, instead of a partition of the row, and
+interpolated as numpy's linear method does: the same values, to the last bit, as
+``np.percentile(x, percent)`` (`afford.geometry.properties._percentiles`).
+`rectangle_best` runs the tightest-rectangle search of `afford.geometry.properties.
+_rectangle_axis` over its candidate angles without materialising the (angles, points)
+projections. Built with ``-ffp-contract=off`` (pyproject) so that ``c*u + s*v`` rounds as
+numpy's two products and one sum.
+"""
+
+from libc.math cimport INFINITY
+from libc.stdlib cimport free, malloc
+
+
+cdef inline void _sift_max(double *h, Py_ssize_t k, Py_ssize_t i) noexcept nogil:
+    """Restore the max-heap ``h[0..k-1]`` below ``i``."""
+    cdef Py_ssize_t c
+    cdef double x = h[i]
+    while True:
+        c = 2 * i + 1
+        if c >= k:
+            break
+        if c + 1 < k and h[c + 1] > h[c]:
+            c += 1
+        if h[c] <= x:
+            break
+        h[i] = h[c]
+        i = c
+    h[i] = x
+
+
+cdef inline void _sift_min(double *h, Py_ssize_t k, Py_ssize_t i) noexcept nogil:
+    """Restore the min-heap ``h[0..k-1]`` below ``i``."""
+    cdef Py_ssize_t c
+    cdef double x = h[i]
+    while True:
+        c = 2 * i + 1
+        if c >= k:
+            break
+        if c + 1 < k and h[c + 1] < h[c]:
+            c += 1
+        if h[c] >= x:
+            break
+        h[i] = h[c]
+        i = c
+    h[i] = x
+
+
+cdef inline void _scan(const double *x, Py_ssize_t n, Py_ssize_t step, double *hl,
+                       Py_ssize_t kl, double *hh, Py_ssize_t kh) noexcept nogil:
+    """Keep in the max-heap ``hl`` the kl smallest, in the min-heap ``hh`` the kh largest of
+    its own values and every ``step``-th of ``x``."""
+    cdef Py_ssize_t i = 0
+    cdef double xi
+    while i < n:
+        xi = x[i]
+        if xi < hl[0]:
+            hl[0] = xi
+            _sift_max(hl, kl, 0)
+        if xi > hh[0]:
+            hh[0] = xi
+            _sift_min(hh, kh, 0)
+        i += step
+
+
+cdef inline void _fill(double *h, Py_ssize_t k, double value) noexcept nogil:
+    cdef Py_ssize_t i
+    for i in range(k):
+        h[i] = value
+
+
+cdef void _order_pairs(const double *x, Py_ssize_t n, Py_ssize_t lo, Py_ssize_t hi,
+                       double *hl, double *hh, double *r) noexcept nogil:
+    """``r[0..3]``: the values of rank lo, lo+1, hi, hi+1 (ascending, 0-based) of
+    ``x[0..n-1]``; 0 <= lo <= hi <= n-2.
+
+    Heap selection of the lo+2 smallest and n-hi largest. The heaps are first run over every
+    8th value (when those hold enough): their tops are then bounds at or beyond the ranks
+    sought, and the pass over all values, from heaps holding only copies of the bounds,
+    rarely inserts (the values found are the same: enough values lie at or beyond a bound)."""
+    cdef Py_ssize_t kl = lo + 2, kh = n - hi
+    cdef Py_ssize_t step = 8 if n >= 8 * (kl if kl > kh else kh) else 1
+    _fill(hl, kl, INFINITY)
+    _fill(hh, kh, -INFINITY)
+    if step > 1:
+        _scan(x, n, step, hl, kl, hh, kh)
+        _fill(hl, kl, hl[0])
+        _fill(hh, kh, hh[0])
+    _scan(x, n, 1, hl, kl, hh, kh)
+    r[1] = hl[0]
+    r[0] = hl[1] if kl == 2 or hl[1] > hl[2] else hl[2]
+    r[2] = hh[0]
+    r[3] = hh[1] if kh == 2 or hh[1] < hh[2] else hh[2]
+
+
+cdef inline double _lerp(double a, double b, double t) noexcept nogil:
+    """numpy's ``_lerp``: ``a + (b - a) t``, from ``b`` for ``t >= 0.5``."""
+    cdef double diff = b - a
+    if t >= 0.5:
+        return b - diff * (1 - t)
+    return a + diff * t
+
+
+cdef inline void _pair(const double *x, Py_ssize_t n, Py_ssize_t lo, Py_ssize_t hi,
+                       double g0, double g1, double *h, double *low,
+                       double *high) noexcept nogil:
+    """The linear-method percentiles at virtual indices lo + g0, hi + g1; ``h`` holds 2n."""
+    cdef double r[4]
+    _order_pairs(x, n, lo, hi, h, h + n, r)
+    low[0] = _lerp(r[0], r[1], g0)
+    high[0] = _lerp(r[2], r[3], g1)
+
+
+def percentile_pair(const double[::1] x, Py_ssize_t lo, Py_ssize_t hi, double g0, double g1):
+    """(low, high): the linear-method percentiles of ``x`` whose virtual indices are
+    ``lo + g0`` and ``hi + g1`` (0 <= lo, hi <= n - 2)."""
+    cdef Py_ssize_t n = x.shape[0]
+    cdef double low, high
+    if lo < 0 or hi < lo or hi > n - 2:
+        raise ValueError("ranks out of range")
+    cdef double *h = <double *> malloc(2 * n * sizeof(double))
+    if h == NULL:
+        raise MemoryError()
+    with nogil:
+        _pair(&x[0], n, lo, hi, g0, g1, h, &low, &high)
+    free(h)
+    return low, high
+
+
+def rectangle_best(const double[::1] u, const double[::1] v, const double[::1] c,
+                   const double[::1] s, Py_ssize_t lo, Py_ssize_t hi, double g0, double g1):
+    """The first index ``j`` minimising the product of the spreads (high - low percentile)
+    of ``c[j] u + s[j] v`` and ``-s[j] u + c[j] v``."""
+    cdef Py_ssize_t n = u.shape[0], m = c.shape[0], i, j, best = 0
+    cdef double cj, sj, la, ha, lb, hb, area, best_area = 0
+    if v.shape[0] != n or s.shape[0] != m or m < 1:
+        raise ValueError("shapes differ")
+    if lo < 0 or hi < lo or hi > n - 2:
+        raise ValueError("ranks out of range")
+    cdef double *buf = <double *> malloc(4 * n * sizeof(double))
+    if buf == NULL:
+        raise MemoryError()
+    cdef double *a = buf
+    cdef double *b = buf + n
+    cdef double *h = buf + 2 * n
+    with nogil:
+        for j in range(m):
+            cj = c[j]
+            sj = s[j]
+            for i in range(n):
+                a[i] = cj * u[i] + sj * v[i]
+                b[i] = (-sj) * u[i] + cj * v[i]
+            _pair(a, n, lo, hi, g0, g1, h, &la, &ha)
+            _pair(b, n, lo, hi, g0, g1, h, &lb, &hb)
+            area = (ha - la) * (hb - lb)
+            if j == 0 or area < best_area:
+                best_area = area
+                best = j
+    free(buf)
+    return best
