@@ -20,6 +20,22 @@ cdef inline Py_ssize_t _root(Py_ssize_t[::1] parent, Py_ssize_t v) noexcept nogi
     return v
 
 
+cdef inline Py_ssize_t _number_roots(Py_ssize_t[::1] parent,
+                                     Py_ssize_t[::1] labels) noexcept nogil:
+    """Number the components of the union-find forest ``parent`` 0, 1, ... in the order of
+    their smallest node (roots are the smallest nodes: unions hook the larger root under the
+    smaller), writing each node's component to ``labels``; returns their number."""
+    cdef Py_ssize_t v, a, count = 0
+    for v in range(labels.shape[0]):
+        a = _root(parent, v)
+        if a == v:
+            labels[v] = count
+            count += 1
+        else:
+            labels[v] = labels[a]
+    return count
+
+
 def edge_components(const Py_ssize_t[::1] rows, const Py_ssize_t[::1] cols,
                     Py_ssize_t[::1] parent, Py_ssize_t[::1] labels):
     """Component of every node (0..n-1 with n = len(labels)) of the graph with edges
@@ -43,13 +59,7 @@ def edge_components(const Py_ssize_t[::1] rows, const Py_ssize_t[::1] cols,
                 parent[b] = a
             elif b < a:
                 parent[a] = b
-        for v in range(n):
-            a = _root(parent, v)
-            if a == v:
-                labels[v] = count
-                count += 1
-            else:
-                labels[v] = labels[a]
+        count = _number_roots(parent, labels)
     return count
 
 
@@ -143,11 +153,5 @@ def radius_components(const double[:, ::1] points, const Py_ssize_t[::1] order,
                         _join_first(points, order, parent, cell_start[c], cell_start[c + 1],
                                     cell_start[q], cell_start[q + 1], r2)
                     q += 1
-        for v in range(n):
-            a = _root(parent, v)
-            if a == v:
-                labels[v] = count
-                count += 1
-            else:
-                labels[v] = labels[a]
+        count = _number_roots(parent, labels)
     return count
