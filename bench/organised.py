@@ -21,7 +21,8 @@ default command, ``afford extract FRAME --rules rules/whole_body.aff`` with ``--
 
 ``"split"``: the grid path's defaults were tuned on mosd_learn0, mosd_learn33 and pcl_office1
 (``tune``); the other frames are held out. Run:
-``.venv/bin/python bench/organised.py [--frames a,b,/path/to/frame] [--out FILE.jsonl]``; a
+``.venv/bin/python bench/organised.py [--frames a,b,/path/to/frame] [--out FILE.jsonl]
+[--clutter]`` (``--clutter``: the grid path's clutter pass too); a
 frame with a ``/`` is a folder path, e.g. one 7-Scenes frame (its depth, colour and pose files
 and ``camera-intrinsics.txt`` linked into a folder of its own, so that it loads as one frame).
 """
@@ -42,11 +43,12 @@ TUNE = {"mosd_learn0", "mosd_learn33", "pcl_office1"}
 AFFORD = str(ROOT / ".venv" / "bin" / "afford")
 
 
-def run_path(frame: Path, path: str, tmp: Path) -> dict:
-    """One fresh ``afford extract`` with ``--path``: times, JSON document and labels."""
+def run_path(frame: Path, path: str, tmp: Path, extra: tuple[str, ...] = ()) -> dict:
+    """One fresh ``afford extract`` with ``--path`` (and ``extra`` flags): times, JSON
+    document and labels."""
     out, lab = tmp / f"{frame.name}-{path}.json", tmp / f"{frame.name}-{path}.npy"
     cmd = [AFFORD, "extract", str(frame), "--rules", "rules/whole_body.aff", "--json", str(out),
-           "--labels", str(lab), "--path", path, "-q"]  # fmt: skip
+           "--labels", str(lab), "--path", path, "-q", *extra]  # fmt: skip
     wall, cpu, proc = timed(cmd)
     if proc.returncode != 0:
         return {"error": proc.stderr[-400:]}
@@ -171,6 +173,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--frames", default=",".join(FRAMES))
     ap.add_argument("--out", type=Path, default=None, help="also append the lines to this file")
+    ap.add_argument("--clutter", action="store_true", help="run the grid path with --clutter")
     args = ap.parse_args()
     if not SCENES.is_dir():
         print(json.dumps({"skipped": f"not found: {SCENES}"}))
@@ -181,9 +184,10 @@ def main() -> None:
             if not frame.is_dir():
                 print(json.dumps({"frame": name, "skipped": "not found"}))
                 continue
-            grid = run_path(frame, "grid", Path(tmpdir))  # interleaved: same load for both
+            extra = ("--clutter",) if args.clutter else ()
+            grid = run_path(frame, "grid", Path(tmpdir), extra)  # interleaved: same load
             points = run_path(frame, "points", Path(tmpdir))
-            row: dict = {"bench": "organised", "frame": name,
+            row: dict = {"bench": "organised", "frame": name, "clutter": args.clutter,
                          "split": "tune" if name in TUNE else "held_out"}  # fmt: skip
             if "error" in grid or "error" in points:
                 row["error"] = {"grid": grid.get("error"), "points": points.get("error")}

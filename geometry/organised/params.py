@@ -26,9 +26,9 @@ class GridParams:
     thin_pass : run the points path's thin pass (``ExtractParams.thin_pass`` too) on the pixels
         left over, for cylinders a few pixels across, and refit cylinders along the rays; its
         normals are the residual pass's moment normals (`residual.block_normals`), so it
-        imports no open3d. Off by default, like ``residual_pass``: together they are the
-        clutter stages (``ExtractParams.grid_clutter``, ``afford extract --clutter``), which
-        cost 0.1-2.7 s a recorded frame (docs/performance.md, session 7).
+        imports no open3d. Off by default: with ``residual_fits="algorithm1"`` it and the
+        residual pass were the clutter stages of session 7 (0.1-2.7 s a recorded frame,
+        docs/performance.md); the ``"components"`` fits need no thin pass.
     refine_cells : a primitive's candidate pixels in the refinement are those of its cells and
         of the cells up to this many steps round them (clutter between planes: pixels of no
         planar cell that lie on a plane nonetheless). 4, tuned on the three tuning frames
@@ -36,9 +36,13 @@ class GridParams:
         up; 1 until session 6).
     merge_gap_cells : plane regions separated by at most this many cells that no region took
         (an occlusion shadow) are merged when one plane fits both.
-    residual_pass : run the points path's Algorithm 1 on the valid pixels no grid primitive
-        took (`residual`): the clutter's small planes, cylinders and spheres; off by default.
+    residual_pass : fit the valid pixels no grid primitive took: the clutter's small planes,
+        cylinders and spheres (``ExtractParams.grid_clutter``, ``afford extract --clutter``);
+        off by default.
     residual_min_px : smallest primitive the residual pass keeps, labelled pixels.
+    residual_fits : how the residual pass fits: ``"components"`` (`clutter`: Algorithm 1 per
+        connected component of the residual pixels on the image grid, closed-form refits) or
+        ``"algorithm1"`` (`residual`: the points path's coarse pass on their voxels).
     join_rims : last, the valid pixels still free join the nearest grid surface within their
         distance threshold by distance alone (the points path's assignment has no normal
         test): rims whose pixel normals straddle an edge (mOSD learn33 GT objects overlap
@@ -61,11 +65,16 @@ class GridParams:
     thin_pass: bool = False
     residual_pass: bool = False
     residual_min_px: int = 300
+    residual_fits: str = "components"
     join_rims: bool = True
 
     def __post_init__(self) -> None:
         if not (isinstance(self.refine_cells, int) and 0 <= self.refine_cells <= 16):
             raise ValueError(f"refine_cells must be an integer in [0, 16], got {self.refine_cells}")
+        if self.residual_fits not in ("components", "algorithm1"):
+            raise ValueError(
+                f"residual_fits must be 'components' or 'algorithm1', got {self.residual_fits!r}"
+            )
         if not (isinstance(self.cell_px, int) and 3 <= self.cell_px <= 64):
             raise ValueError(f"cell_px must be an integer in [3, 64], got {self.cell_px!r}")
         for name in ("planar_sigmas", "plane_angle_deg", "plane_eps_sigmas", "smooth_angle_deg",

@@ -13,6 +13,7 @@ from ..primitives import Cylinder, Plane, Sphere
 from ..properties import build_primitive, floor_height
 from ..scene import Scene
 from .cells import cell_planes
+from .clutter import clutter_pass
 from .cylinders import _surface_distance, cylinder_of_segment, fit_circle, grow_cylinder
 from .grid import grid_shape
 from .grow import grow_planes, grow_smooth, merge_regions
@@ -79,22 +80,44 @@ def _thin_cylinders(fits, raw, raw_label, origin, params, seed):
     return out, raw_label
 
 
-def _join_rims(fits, label, points, valid, eps_px, cells, reach_cells):
+def _join_rims(fits, label, points, valid, eps_px, cells, reach_cells, loose=(), min_px=0):
     """The valid pixels no primitive took join the surface nearest them within their distance
     threshold, ``reach_cells`` cells round its own, by distance alone (in place on ``label``):
     the normal test of the refinement leaves the rims of planes and objects whose pixel
     normals straddle an edge, which the points path's assignment (`decompose.assign`), by
     distance too, labels. Only fits with cells take part (the residual and thin fits have
-    none; their pixels were all taken by distance already)."""
+    none; their pixels were all taken by distance already). The planes of ``loose`` (fit
+    indices: the clutter pass's) yield too: one with at least half of its pixels on a grid
+    surface is a scrap of it, those pixels join it and the rest stay only if ``min_px``."""
     ids = [k for k, f in enumerate(fits) if len(f.cells) and f.cells.any()]
     if not ids:
         return
     surfaces = [(fits[k].shape, fits[k].params, fits[k].cells) for k in ids]
-    free = valid & (label < 0)
+    loose = [k for k in loose if fits[k].shape == "plane"]
+    free = valid & ((label < 0) | np.isin(label, loose))
     got = assign_pixels(points, free, eps_px, cells.pixels, cells.shape, surfaces,
                         reach_cells=reach_cells)  # fmt: skip
     hit = got >= 0
+    for k in loose:  # a clutter plane keeps its pixels unless it is a scrap of a grid surface
+        mine = label == k
+        moved = mine & hit
+        if moved.sum() < 0.5 * mine.sum():
+            hit &= ~mine
+        elif (mine & ~hit).sum() < min_px:
+            label[mine & ~hit] = -1
     label[hit] = np.asarray(ids)[got[hit]]
+
+
+def _drop_empty(fits, label):
+    """The fits that still label a pixel (the rims may take a clutter plane's), ``label``
+    renumbered to them."""
+    n = np.bincount(label[label >= 0], minlength=len(fits))
+    keep = np.flatnonzero(n > 0)
+    if len(keep) == len(fits):
+        return fits, label
+    remap = np.full(len(fits) + 1, -1, dtype=np.int64)
+    remap[keep] = np.arange(len(keep))
+    return [fits[k] for k in keep.tolist()], remap[label]
 
 
 def _refit(fit: _Fit, pts: np.ndarray) -> None:
@@ -158,11 +181,14 @@ def extract_organised(
     3. ``cylinders`` (`cylinders`): smooth segments of the cells left, tested as cylinders.
     4. ``pixels`` (`refine`): every valid pixel near a primitive's cells joins the nearest
        surface within its threshold; primitives refitted on their pixels, assigned once more.
-    5. ``residual`` (`residual`): the paper's Algorithm 1, as the points path runs it, on the
-       valid pixels no grid primitive took (clutter: small planes, cylinders, spheres).
-    6. ``thin``: the points path's thin pass on the pixels still left (rails, legs, handles a
-       few pixels across), on moment normals; cylinders refitted along the sensor rays.
-    7. ``rims``: the pixels still free join the nearest grid surface by distance alone.
+    5. ``residual``: the paper's Algorithm 1 on the valid pixels no grid primitive took
+       (clutter: small planes, cylinders, spheres), per connected component of them on the
+       image grid (`clutter`, ``GridParams.residual_fits="components"``, the default), or as
+       the points path runs it on their voxels (`residual`, ``"algorithm1"``).
+    6. ``thin`` (with ``"algorithm1"`` and ``GridParams.thin_pass``): the points path's thin
+       pass on the pixels still left, on moment normals; cylinders refitted along the rays.
+    7. ``rims``: the pixels still free join the nearest grid surface by distance alone, and
+       so do the clutter planes that are scraps of one (half their pixels on it).
     8. ``properties``, ``attachment``: as on the points path (`afford.geometry.properties`,
        `afford.geometry.attachment`).
 
@@ -174,8 +200,8 @@ def extract_organised(
     from ..decompose.params import Extraction, ExtractParams
 
     params = params or ExtractParams()
-    if grid is None:  # the clutter stages (5-6) only when asked for: they cost 0.1-2.7 s
-        grid = GridParams(residual_pass=params.grid_clutter, thin_pass=params.grid_clutter)
+    if grid is None:  # the clutter stage (5) only when asked for; the thin pass (6) belongs
+        grid = GridParams(residual_pass=params.grid_clutter)  # to residual_fits="algorithm1"
     notify = progress or (lambda stage, frac: None)
     timings: dict[str, float] = {}
     started = time.perf_counter()
@@ -309,10 +335,15 @@ def extract_organised(
     valid_idx = np.flatnonzero(valid)
     raw = np.take(points, valid_idx, axis=0)
     raw_label = label[valid_idx].astype(np.int32)
-    if grid.residual_pass:  # Algorithm 1 on the clutter no grid primitive took
+    n_grid = len(fits)
+    if grid.residual_pass and grid.residual_fits == "components":  # per image component
+        left = clutter_pass(raw, raw_label, valid_idx, shape, origin, params, seed=seed,
+                            min_px=grid.residual_min_px)  # fmt: skip
+    elif grid.residual_pass:  # Algorithm 1 on the voxels of the clutter
         left = residual_pass(
             raw, raw_label, origin, params, seed=seed, min_px=grid.residual_min_px,
         )  # fmt: skip
+    if grid.residual_pass:
         for r in left:
             raw_label[r.raw] = len(fits)
             no_cells = np.zeros(len(cells.count), dtype=bool)
@@ -324,7 +355,10 @@ def extract_organised(
         label[valid_idx] = raw_label
         stage("thin")
     if grid.join_rims:
-        _join_rims(fits, label, points, valid, eps_px, cells, grid.refine_cells)
+        _join_rims(fits, label, points, valid, eps_px, cells, grid.refine_cells,
+                   loose=range(n_grid, len(fits)) if grid.residual_fits == "components" else (),
+                   min_px=grid.residual_min_px)  # fmt: skip
+        fits, label = _drop_empty(fits, label)
         raw_label = label[valid_idx].astype(np.int32)
         stage("rims")
     for f, idx in zip(fits, members_of(raw_label, len(fits)), strict=True):
@@ -371,6 +405,7 @@ def extract_organised(
         "n_cells": len(cells.count),
         "n_planar_cells": int(cells.planar.sum()),
         "n_segments": len(fits),
+        "clutter": grid.residual_fits if grid.residual_pass else None,
         "floor_height": h0,
     }
     return Extraction(tuple(primitives), label.astype(np.int32), segments, timings, params, stats)

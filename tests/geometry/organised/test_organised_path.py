@@ -218,7 +218,8 @@ def test_cli_clutter_runs_the_residual_stages_on_the_grid_path_only(tmp_path):
         runs[flags] = json.loads(out.read_text())
     fast, clutter = runs[()], runs[("--clutter",)]
     assert not {"residual", "thin"} & set(fast["timings_s"])
-    assert {"residual", "thin", "rims"} <= set(clutter["timings_s"])
+    assert {"residual", "rims"} <= set(clutter["timings_s"])
+    assert "thin" not in clutter["timings_s"]  # the component fits need no thin pass
     assert clutter["input"]["extract_params"]["grid_clutter"] is True
     assert len(clutter["primitives"]) >= len(fast["primitives"])
     bad = subprocess.run(
@@ -228,7 +229,7 @@ def test_cli_clutter_runs_the_residual_stages_on_the_grid_path_only(tmp_path):
     assert bad.returncode == 2 and "--clutter" in bad.stderr and "Traceback" not in bad.stderr
 
 
-@pytest.mark.parametrize("clutter, expected", [(False, []), (True, ["scipy"])])
+@pytest.mark.parametrize("clutter, expected", [(False, []), (True, [])])
 def test_grid_path_on_a_small_recorded_frame_imports_no_scipy_or_open3d(clutter, expected):
     folder = SCENES / "mosd_test24"
     if not folder.is_dir():
@@ -243,8 +244,8 @@ def test_grid_path_on_a_small_recorded_frame_imports_no_scipy_or_open3d(clutter,
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     n_primitives, n_hypotheses, heavy = json.loads(out.stdout.strip().splitlines()[-1])
-    # the grid stages need neither; the clutter stages' Algorithm 1 uses scipy's KD-tree, and
-    # the thin pass's normals are the moment normals, so open3d (~1.2 s CPU to import) stays out
+    # the grid stages need neither, nor does the clutter pass (image components, moment
+    # normals, compiled MSAC scoring): no scipy KD-tree, no open3d (~1.2 s CPU to import)
     assert heavy == expected
     assert n_primitives > 0 and n_hypotheses > 0
 

@@ -1,0 +1,86 @@
+"""The clutter pass on the image grid (`afford.geometry.organised.clutter`): components of the
+residual pixels, the arc test, and Algorithm 1 per component on generated organised frames."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from afford.geometry.decompose import ExtractParams
+from afford.geometry.organised import GridParams, extract_organised
+from afford.geometry.organised.clutter import arc_deg, clutter_pass, residual_components
+from afford.geometry.primitives import Cylinder, Sphere
+
+synthetic = pytest.importorskip("afford.geometry.synthetic")
+NO_ATT = ExtractParams(attachment=False)
+
+
+def test_components_split_at_a_depth_jump_and_at_a_gap():
+    h, w = 10, 20
+    z = np.full((h, w), 1.0)
+    z[:, 10:] = 1.5  # a jump of 0.5 m between columns 9 and 10
+    u, v = np.meshgrid(np.arange(w) * 0.002, np.arange(h) * 0.002)
+    pts = np.stack([u, v, z], axis=-1).reshape(-1, 3)
+    idx = np.arange(h * w)
+    idx = idx[(idx % w) != 4]  # column 4 missing: a gap
+    comp, a, b = residual_components(idx, (h, w), pts[idx], np.full(len(idx), 0.01))
+    assert len(np.unique(comp)) == 3
+    cols = idx % w
+    for group in (cols < 4, (cols > 4) & (cols < 10), cols >= 10):
+        assert len(np.unique(comp[group])) == 1
+    assert len(a) == len(b) and (comp[a] == comp[b]).all()
+
+
+def test_arc_of_a_half_cylinder_and_of_a_flat_strip():
+    phi = np.linspace(-np.pi / 2, np.pi / 2, 400)
+    z = np.linspace(0, 0.2, 400)
+    pts = np.c_[0.04 * np.cos(phi), 0.04 * np.sin(phi), z]
+    params = {"axis": np.array([0.0, 0.0, 1.0]), "axis_point": np.zeros(3), "radius": 0.04}
+    assert arc_deg("cylinder", params, pts) >= 165
+    strip = pts[np.abs(phi) < 0.2]
+    assert arc_deg("cylinder", params, strip) <= 30
+    ring = np.c_[0.1 * np.cos(phi), 0.1 * np.sin(phi), np.zeros(400)] + [0, 0, 1.0]
+    ball = {"center": np.array([0.0, 0.0, 1.0]), "radius": 0.1}
+    assert arc_deg("sphere", ball, ring) < 10  # a band: narrow across it
+
+
+def test_clutter_pass_finds_nothing_on_too_few_pixels():
+    raw = np.random.default_rng(1).normal(size=(100, 3)) + np.array([0.0, 0.0, 2.0])
+    label = np.full(100, -1, dtype=np.int32)
+    got = clutter_pass(raw, label, np.arange(100), (10, 10), np.zeros(3), NO_ATT, seed=0,
+                       min_px=300)  # fmt: skip
+    assert got == []
+
+
+def _part_of(synth, ex, p) -> tuple[str, float]:
+    lab = synth.labels[ex.labels == p.id]
+    lab = lab[lab >= 0]
+    counts = np.bincount(lab, minlength=len(synth.parts))
+    return synth.parts[int(counts.argmax())], float(counts.max() / max(len(lab), 1))
+
+
+def test_generated_kitchen_mug_and_ball_by_components():
+    synth = synthetic.make_scene("kitchen", n_views=1, seed=0)
+    params = ExtractParams(attachment=False, grid_clutter=True)
+    ex = extract_organised(synth.scene, params=params, grid=GridParams(residual_pass=True))
+    assert ex.stats["clutter"] == "components"
+    assert "thin" not in ex.timings_s
+    parts = {p.id: _part_of(synth, ex, p) for p in ex.primitives}
+    mugs = [p for p in ex.primitives if isinstance(p, Cylinder) and parts[p.id][0] == "mug"]
+    balls = [p for p in ex.primitives if isinstance(p, Sphere) and parts[p.id][0] == "ball"]
+    assert mugs and abs(mugs[0].radius - 0.04) < 0.005
+    assert balls and abs(balls[0].radius - 0.07) < 0.15 * 0.07
+    # no curved primitive on a flat part of the kitchen
+    for p in ex.primitives:
+        if p.type != "plane":
+            assert parts[p.id][0] in ("mug", "ball"), (p.type, parts[p.id])
+    valid = synth.scene.valid
+    assert (ex.labels[valid] >= 0).mean() > 0.97
+
+
+def test_algorithm1_residual_still_selectable():
+    synth = synthetic.make_scene("kitchen", n_views=1, seed=0)
+    grid = GridParams(residual_pass=True, residual_fits="algorithm1")
+    ex = extract_organised(synth.scene, params=NO_ATT, grid=grid)
+    assert ex.stats["clutter"] == "algorithm1"
+    with pytest.raises(ValueError, match="residual_fits"):
+        GridParams(residual_fits="ransac")
