@@ -172,8 +172,9 @@ def register(subparsers: Any) -> None:
     p.add_argument(
         "--clutter",
         action="store_true",
-        help="grid path: also fit the pixels the grid leaves (the paper's Algorithm 1, then the "
-        "thin pass) for small objects, mugs, balls, rails; slower (0.1-2.7 s more a frame)",
+        help="grid path: also fit the pixels the grid leaves (the paper's Algorithm 1 on each "
+        "connected piece of them in the image) for small objects, mugs, balls, rails; "
+        "0.02-0.35 s more a frame",
     )
     p.add_argument(
         "--no-attachment",

@@ -101,6 +101,9 @@ def residual_components(
 #: (the points path's ``plane_preference`` is 0.8: a 4 cm mug 1 m away, ε 6 mm, scores 0.84
 #: as a plane; the flat scraps of the generated frames 0.95-0.97).
 FLAT_SHARE = 0.9
+#: A plane taking this share of a component's remaining pixels ends its search: no curved
+#: model would be tested (the flat test rejects it on those inliers anyway).
+FLAT_COVER = 0.97
 #: Largest normal radius of curved shapes' hypotheses and tests, m.
 CURVED_RADIUS_M = 0.035
 #: Normal radii (m): each pixel takes the smallest that spans four depth steps at its range.
@@ -118,7 +121,7 @@ def ranged_normals(pts, z, r_min, r_max, params, cams) -> np.ndarray:
     out = np.full(pts.shape, np.nan)
     for k in np.unique(want).tolist():
         sel = want == k
-        out[sel] = block_normals(pts, radius_m=float(levels[k]), camera_origins=cams)[sel]
+        out[sel] = block_normals(pts, radius_m=float(levels[k]), camera_origins=cams, want=sel)[sel]
     return out
 
 
@@ -307,6 +310,8 @@ def _fit_component(p, n_flat, n_curved, eps, cos_min, partner_of, split, params,
                                  params)  # fmt: skip
             if got is not None:
                 best[shape] = got
+            if shape == "plane" and got is not None and got[2].mean() >= FLAT_COVER:
+                break  # one plane takes (nearly) every remaining pixel: no curved model to try
         if not best:
             break
         plane = best["plane"][1] if "plane" in best else None

@@ -65,13 +65,16 @@ def voxel_mean_normals(normals: np.ndarray, inverse: np.ndarray, n_vox: int) -> 
         return np.where(norm > 0, acc / norm, 0.0)
 
 
-def block_normals(points: np.ndarray, *, radius_m: float, camera_origins) -> np.ndarray:
+def block_normals(
+    points: np.ndarray, *, radius_m: float, camera_origins, want: np.ndarray | None = None
+) -> np.ndarray:
     """(N, 3) unit normal per point, turned towards the nearest of ``camera_origins``: the
     least-variance direction of the points in the 3 × 3 × 3 block of grid cells of side
     ``radius_m`` / 1.5 round the point's cell (a neighbourhood of about ``radius_m``, from the
     cells' summed moments: no KD-tree, no open3d; NaN where the block holds fewer than 3
     points). The signature of `afford.geometry.normals.estimate_normals`, whose radius
-    neighbourhoods it stands in for."""
+    neighbourhoods it stands in for. ``want`` (N,) bool: only those points' normals (NaN
+    elsewhere; the same values, computed only for their cells)."""
     cell_m = float(radius_m) / 1.5
     keys, dims = voxel_keys(points, cell_m, pad=1)
     cells, inverse, count = group_keys(keys)
@@ -85,26 +88,30 @@ def block_normals(points: np.ndarray, *, radius_m: float, camera_origins) -> np.
         ],
         1,
     )
-    m0, m1, m2 = count.astype(np.float64), s1.copy(), s2.copy()
+    need = np.arange(n_c) if want is None else np.unique(inverse[want])
+    m0, m1, m2 = count[need].astype(np.float64), s1[need], s2[need]
     for dx in (-1, 0, 1):
         for dy in (-1, 0, 1):
             for dz in (-1, 0, 1):
                 if dx == dy == dz == 0:
                     continue
-                nb = cells + (dx * dims[1] + dy) * dims[2] + dz
+                nb = cells[need] + (dx * dims[1] + dy) * dims[2] + dz
                 pos = np.minimum(np.searchsorted(cells, nb), n_c - 1)
                 hit = np.flatnonzero(cells[pos] == nb)
                 m0[hit] += count[pos[hit]]
                 m1[hit] += s1[pos[hit]]
                 m2[hit] += s2[pos[hit]]
     mu = m1 / m0[:, None]
-    cov = np.empty((n_c, 3, 3))
+    cov = np.empty((len(need), 3, 3))
     for k, (a, b) in enumerate(pairs):
         cov[:, a, b] = cov[:, b, a] = m2[:, k] / m0 - mu[:, a] * mu[:, b]
     _, vec = np.linalg.eigh(cov)
-    normal = vec[:, :, 0]
-    normal[m0 < 3] = np.nan
+    normal = np.full((n_c, 3), np.nan)
+    normal[need] = vec[:, :, 0]
+    normal[need[m0 < 3]] = np.nan
     out = normal[inverse]
+    if want is not None:
+        out[~want] = np.nan
     cams = np.asarray(camera_origins, dtype=np.float64).reshape(-1, 3)
     if len(cams) == 1:
         to_cam = cams[0] - points
