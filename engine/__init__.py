@@ -1,24 +1,50 @@
 """afford.engine: rule files -> checked, compiled rule sets -> affordance hypotheses.
 
 The language is described in ``docs/rules.md``; the grammar is ``grammar.lark`` (LALR). Importing
-this package never imports open3d (it needs numpy, lark and the pydantic primitive models only).
+this package never imports open3d, nor numpy: parsing and checking need neither (``afford rules
+check`` starts in about the time of ``afford --version``); the evaluation (`evaluate`,
+`evaluate_masks`, `explain`, their `Hypothesis` and `Explanation`) is imported when first named,
+and imports numpy.
 """
 
 from __future__ import annotations
 
+import importlib
 import os
 import threading
+from typing import TYPE_CHECKING, Any
 
 from ._ast import RuleFile, Span
 from ._check import RuleSet, check_and_compile
 from ._diagnostics import CODES, Diagnostic, EngineInputError, RuleError
-from ._eval import Hypothesis, evaluate, evaluate_masks
-from ._explain import Explanation, explain
 from ._format import format_file
 from ._ontology import Ontology
 from ._parser import parse_rules
 
+if TYPE_CHECKING:
+    from ._eval import Hypothesis, evaluate, evaluate_masks
+    from ._explain import Explanation, explain
+
 PathLike = str | os.PathLike[str]
+
+#: the names this package takes from its evaluation modules (numpy), imported when first named
+_EVALUATION = {
+    "Hypothesis": "_eval",
+    "evaluate": "_eval",
+    "evaluate_masks": "_eval",
+    "Explanation": "_explain",
+    "explain": "_explain",
+}
+
+
+def __getattr__(name: str) -> Any:
+    """`evaluate`, `explain` and their result classes, imported on first use (PEP 562)."""
+    module = _EVALUATION.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"{__name__}.{module}"), name)
+    globals()[name] = value
+    return value
 
 
 def load_rules(path: PathLike) -> RuleSet:

@@ -2,7 +2,8 @@
 
 One pass gathers every problem (miniwdl style); each expression is typed and, at the same time,
 compiled into a numpy function over per-property columns, so a clean check *is* the compiled
-form. The stages, each in its own module:
+form (numpy itself is imported only when a rule set is first evaluated). The stages, each in
+its own module:
 
 - `afford.engine._loading`: read the root file and its includes (parsed trees cached by content);
 - `afford.engine._gather`: gather the definitions of all files, check the class hierarchy;
@@ -16,8 +17,6 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
-
-import numpy as np
 
 from ._compile import Compiler
 from ._diagnostics import Diagnostic
@@ -61,8 +60,7 @@ def _check_and_compile(
     if not files or any(d.severity == "error" for d in diags):
         return None, _sort(diags)
     checker = Compiler(files, lines, diags)
-    with np.errstate(all="ignore"):
-        ruleset = checker.run(files[-1].display)
+    ruleset = checker.run(files[-1].display)  # types and compiles; evaluates nothing (no numpy)
     diags = _sort(diags)
     # de-duplicate (a constant used from several places reports its own error once)
     uniq = list(dict.fromkeys(diags))

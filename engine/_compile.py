@@ -7,7 +7,7 @@ loaded files and returns the `RuleSet` (the caller drops it if any error was rep
 
 from __future__ import annotations
 
-import numpy as np
+from typing import TYPE_CHECKING
 
 from . import _ast as syntax
 from ._diagnostics import Diagnostic
@@ -33,11 +33,16 @@ from ._props import MEASURE_DIM, SENSE_OPS, STRATEGIES
 from ._typecheck import DISPATCH, did_you_mean
 from ._units import FORCE, Dim, dim_name
 
+if TYPE_CHECKING:
+    import numpy as np
+
 
 def _constant(value: bool) -> CompiledFn:
     """The function of a clause whose condition is known when compiling: ``value`` for all."""
 
     def fn(c: Columns, tr: Trace | None) -> np.ndarray:
+        import numpy as np
+
         return np.full(c["n"], value)
 
     return fn

@@ -8,14 +8,13 @@ operand is typed, so each leaf knows its sense.
 
 from __future__ import annotations
 
-import numpy as np
-
 from . import _ast as syntax
 from ._format import expr_text
 from ._model import new_leaf
 from ._nodes import (
     COMPARISONS,
     ERR,
+    LOGIC,
     Typed,
     ev_binary,
     ev_compare,
@@ -64,7 +63,7 @@ class ConditionChecker(ExprChecker):
                     )
                     return ERR
             return ERR  # one side is invalid
-        f = np.logical_and if e.op == "and" else np.logical_or
+        f = LOGIC[e.op]
         return new_typed(
             Typed, ("bool", DIMENSIONLESS, None, ev_binary, True, True, a, b, None, f, None)
         )

@@ -2,22 +2,22 @@
 
 Lexing is one ``re.split`` over a pattern with one group: it returns skipped text and tokens in
 turn, matched and sliced in C. A token's terminal is a dict lookup by its text (keywords,
-punctuation) or else by its first character; offsets are a ``cumsum`` of the part lengths, lines
-and columns one vectorised ``searchsorted``. Only the few tokens that need a second look get a
-Python loop: ``UNIT`` words (a unit only right after a number) and ``STRATEGY`` (only after
-``validate``: read in the same match, split afterwards). It agrees with lark's contextual lexer
+punctuation) or else by its first character; offsets are an ``accumulate`` of the part lengths,
+lines from one ``bisect`` per line among the token offsets (no numpy: checking a file
+imports none). Only the few tokens that need a second look get a Python loop: ``UNIT`` words (a
+unit only right after a number) and ``STRATEGY`` (only after ``validate``: read in the same
+match, split afterwards). It agrees with lark's contextual lexer
 on every token the parser accepts (``tests/engine/test_parser_differential.py``).
 """
 
 from __future__ import annotations
 
 import re
+from bisect import bisect_left
 from dataclasses import dataclass
-from itertools import compress
-from operator import itemgetter
+from itertools import accumulate, chain, compress, count, repeat
+from operator import add, itemgetter, sub
 from typing import cast
-
-import numpy as np
 
 KEYWORDS = (
     "include const on override drop robot class is affordance validate along confidence and or "
@@ -97,45 +97,45 @@ class Tokens:
 def tokenize(text: str) -> Tokens | None:
     """The tokens of ``text``, or None if a character starts no terminal.
 
-    ``re.split`` does the matching and the slicing in C; every later step is a ``map`` or a
-    numpy operation over all tokens, or a loop over the few tokens that need a second look
-    (units after numbers, ``validate`` with its strategy).
+    ``re.split`` does the matching and the slicing in C; every later step is a ``map`` over all
+    tokens (``accumulate`` for the offsets, a ``bisect`` per line for the lines: no Python loop per
+    token),
+    or a loop over the few tokens that need a second look (units after numbers, ``validate``
+    with its strategy). No numpy: checking a rule file (``afford rules check``) never imports it.
     """
     parts = _TOKEN.split(text)
     values = parts[1::2]
     terms = list(map(_FIXED.get, values, map(_KIND.get, map(_first, values))))
-    offsets = np.cumsum(np.fromiter(map(len, parts), np.int64, len(parts)))
-    starts, ends = offsets[0:-1:2], offsets[1::2]
     if None in terms:  # a character no terminal reads (never inside a comment)
         return None
+    offsets = list(accumulate(map(len, parts)))
+    starts, ends = offsets[0:-1:2], offsets[1::2]
     if "COMMENT" in terms:
         keep = list(map("COMMENT".__ne__, terms))
         values = list(compress(values, keep))
         terms = list(compress(terms, keep))
-        kept = np.array(keep, bool)
-        starts, ends = starts[kept], ends[kept]
-    n = len(values)
-    units = np.fromiter(map(UNIT_WORDS.__contains__, values), bool, n)
-    for i in np.flatnonzero(units).tolist():
+        starts = list(compress(starts, keep))
+        ends = list(compress(ends, keep))
+    for i in compress(count(), map(UNIT_WORDS.__contains__, values)):
         if i and terms[i - 1] == "NUMBER":
             terms[i] = "UNIT"
         elif "^" in values[i]:  # a squared unit where no unit fits
             return None
     if "validate" in text:
         starts, ends = _split_strategies(text, values, terms, starts, ends)
-    # 1-based line of each token: newlines before it; tokens never span lines
-    if text.isascii():
-        newlines = np.flatnonzero(np.frombuffer(text.encode("ascii"), np.uint8) == 10)
-    else:
-        newlines = np.flatnonzero(np.frombuffer(text.encode("utf-32-le"), np.uint32) == 10)
-    line0 = np.searchsorted(newlines, starts)
-    line_start = np.concatenate(([0], newlines + 1))[line0]
+    # line k (0-based) starts after the k newlines before it, at len(lines[:k]) + k; the tokens
+    # of a line are those from the first starting at or after its start (tokens never span
+    # lines), found by one bisect per line; then each token's line and 1-based column
+    line_start = [0, *map(add, accumulate(map(len, text.split("\n")[:-1])), count(1))]
+    first = [*map(bisect_left, repeat(starts), line_start), len(starts)]
+    per_line = list(map(sub, first[1:], first[:-1]))
+    base = list(chain.from_iterable(map(repeat, map(sub, line_start, repeat(1)), per_line)))
     return Tokens(
         cast("list[str]", terms),  # no None: the check above returned
         values,
-        (line0 + 1).tolist(),
-        (starts - line_start + 1).tolist(),
-        (ends - line_start + 1).tolist(),
+        list(chain.from_iterable(map(repeat, count(1), per_line))),
+        list(map(sub, starts, base)),
+        list(map(sub, ends, base)),
     )
 
 
@@ -143,35 +143,35 @@ def _split_strategies(
     text: str,
     values: list[str],
     terms: list[str | None],
-    starts: np.ndarray,
-    ends: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray]:
+    starts: list[int],
+    ends: list[int],
+) -> tuple[list[int], list[int]]:
     """Split each ``validate 1a`` token into ``VALIDATE`` and ``STRATEGY`` (lists in place)."""
     at: list[int] = []
     cut: list[int] = []
     for m in _VALIDATE_STRATEGY.finditer(text):
-        i = int(np.searchsorted(starts, m.start()))
+        i = bisect_left(starts, m.start())
         if i < len(values) and starts[i] == m.start() and len(values[i]) > 8:
             at.append(i)  # not text inside a comment or a string
             cut.append(m.end())
     if not at:
         return starts, ends
-    strategies = [values[i][c - starts[i] :] for i, c in zip(at, cut, strict=True)]
-    prev = 0
     v: list[str] = []
     t: list[str | None] = []
-    for i, s in zip(at, strategies, strict=True):
+    s: list[int] = []
+    e: list[int] = []
+    prev = 0
+    for i, c in zip(at, cut, strict=True):
+        strategy = values[i][c - starts[i] :]
         v += values[prev:i]
-        v += ("validate", s)
+        v += ("validate", strategy)
         t += terms[prev:i]
         t += ("VALIDATE", "STRATEGY")
+        s += starts[prev:i]
+        s += (starts[i], c)
+        e += ends[prev:i]
+        e += (starts[i] + 8, c + len(strategy))
         prev = i + 1
     values[:] = v + values[prev:]
     terms[:] = t + terms[prev:]
-    idx = np.array(at) + 1
-    cuts = np.array(cut)
-    ends = ends.copy()
-    ends[idx - 1] = starts[idx - 1] + 8
-    starts = np.insert(starts, idx, cuts)
-    ends = np.insert(ends, idx, cuts + np.fromiter(map(len, strategies), np.int64, len(at)))
-    return starts, ends
+    return s + starts[prev:], e + ends[prev:]

@@ -5,18 +5,23 @@ A node that depends on the primitives is evaluated over whole columns (one numpy
 property, built once per shape by `build_columns`): ``node.run(columns, trace)`` calls the node's
 ``eval_fn``, one of the ``ev_*`` functions below, shared by every node of its kind. A node whose
 value is known when the file is checked (constants, robot fields) carries it in ``const``.
+
+Checking a file imports no numpy (``afford rules check`` starts in half the time): the ``ev_*``
+functions import it when they run, and a node names its numpy function (``param`` =
+``"greater_equal"``, ...) rather than holding it.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from typing import Any, NamedTuple
-
-import numpy as np
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 from ._model import Columns, Trace
 from ._units import DIMENSIONLESS, Dim, dim_name
+
+if TYPE_CHECKING:
+    import numpy as np
 
 #: ``eval_fn(node, columns, trace)`` of a `Typed` node
 EvalFn = Callable[[Any, Columns, Trace | None], Any]
@@ -29,7 +34,8 @@ class Typed(NamedTuple):
     module's ``ev_*`` functions and reads its operands from the node: ``first``, ``second``,
     ``third`` (child nodes: the two sides of a comparison; value, low and high end of a range;
     vector, direction and tolerance of ``aligned``), ``param`` (what the kind needs besides:
-    the ufunc of an operator, the column name of a property, the sign of ``up``/``down``) and
+    the name of an operator's numpy function, the column name of a property, the sign of
+    ``up``/``down``) and
     ``leaf_index`` (the `Leaf` whose measurement this node records in a trace). The checker builds
     one per node (~11 000 for a 500-affordance file): a named tuple built by ``tuple.__new__``
     costs a third of a slotted class's ``__init__``; a closure per node (a function and its
@@ -75,6 +81,8 @@ def ev_up(node: Typed, columns: Columns, trace: Trace | None) -> Any:
 
 
 def ev_flag(node: Typed, columns: Columns, trace: Trace | None) -> Any:
+    import numpy as np
+
     ok = np.asarray(columns[node.param], bool)
     if trace is not None and node.leaf_index is not None:
         trace[node.leaf_index] = (ok, None, ok)
@@ -86,6 +94,8 @@ def ev_neg(node: Typed, columns: Columns, trace: Trace | None) -> Any:
 
 
 def ev_abs(node: Typed, columns: Columns, trace: Trace | None) -> Any:
+    import numpy as np
+
     return np.abs(node.first.run(columns, trace))
 
 
@@ -96,26 +106,37 @@ def ev_angle(node: Typed, columns: Columns, trace: Trace | None) -> Any:
 
 
 def ev_reduce(node: Typed, columns: Columns, trace: Trace | None) -> Any:
+    """``min`` / ``max`` (``param`` = ``"minimum"`` / ``"maximum"``) of two or more operands."""
+    import numpy as np
+
+    fn = getattr(np, node.param)
     args = node.first
     out = args[0].run(columns, trace)
     for arg in args[1:]:
-        out = node.param(out, arg.run(columns, trace))
+        out = fn(out, arg.run(columns, trace))
     return out
 
 
 def ev_binary(node: Typed, columns: Columns, trace: Trace | None) -> Any:
-    """Arithmetic (``param`` = np.add, ...) and ``and`` / ``or`` (both sides always run, so every
-    leaf is traced for explanations)."""
-    return node.param(node.first.run(columns, trace), node.second.run(columns, trace))
+    """Arithmetic (``param`` = ``"add"``, ...) and ``and`` / ``or`` (``"logical_and"``, ...; both
+    sides always run, so every leaf is traced for explanations)."""
+    import numpy as np
+
+    return getattr(np, node.param)(node.first.run(columns, trace), node.second.run(columns, trace))
 
 
 def ev_not(node: Typed, columns: Columns, trace: Trace | None) -> Any:
+    import numpy as np
+
     return ~np.asarray(node.first.run(columns, trace), dtype=bool)
 
 
 def ev_compare(node: Typed, columns: Columns, trace: Trace | None) -> Any:
+    """A comparison (``param`` = ``"greater_equal"``, ...)."""
+    import numpy as np
+
     left, right = node.first.run(columns, trace), node.second.run(columns, trace)
-    ok = node.param(left, right)
+    ok = getattr(np, node.param)(left, right)
     if trace is not None and node.leaf_index is not None:
         trace[node.leaf_index] = (left, right, ok)
     return ok
@@ -131,6 +152,8 @@ def ev_in_range(node: Typed, columns: Columns, trace: Trace | None) -> Any:
 
 
 def ev_direction(node: Typed, columns: Columns, trace: Trace | None) -> Any:
+    import numpy as np
+
     undirected, perpendicular, memo_key = node.param
     angle = memo(
         columns,
@@ -149,8 +172,11 @@ def ev_direction(node: Typed, columns: Columns, trace: Trace | None) -> Any:
 
 #: the node of an expression that failed to check (its error is already reported)
 ERR = Typed("err")
-ARITH = {"+": np.add, "-": np.subtract, "*": np.multiply, "/": np.divide}
-COMPARISONS = {">=": np.greater_equal, ">": np.greater, "<=": np.less_equal, "<": np.less}
+#: the numpy function (its name) of each operator
+ARITH = {"+": "add", "-": "subtract", "*": "multiply", "/": "divide"}
+COMPARISONS = {">=": "greater_equal", ">": "greater", "<=": "less_equal", "<": "less"}
+LOGIC = {"and": "logical_and", "or": "logical_or"}
+REDUCTIONS = {"min": "minimum", "max": "maximum"}
 
 
 def kind_name(node: Typed) -> str:
@@ -162,6 +188,8 @@ def kind_name(node: Typed) -> str:
 
 def angle_between(a: np.ndarray, b: np.ndarray, undirected: bool) -> np.ndarray:
     """Angle between unit vectors (columns are normalised when built; ``up`` too)."""
+    import numpy as np
+
     a = np.asarray(a, dtype=float)
     b = np.asarray(b, dtype=float)
     if b.ndim == 1:

@@ -11,8 +11,6 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 
-import numpy as np
-
 from . import _ast as syntax
 from ._diagnostics import Diagnostic, make_diagnostic
 from ._format import expr_text
@@ -21,6 +19,7 @@ from ._model import Leaf, new_leaf
 from ._nodes import (
     ARITH,
     ERR,
+    REDUCTIONS,
     Typed,
     ev_abs,
     ev_angle,
@@ -324,7 +323,7 @@ class ExprChecker:
             if a.is_const:
                 return Typed("qty", dim, abs(a.const))
             return Typed("qty", dim, eval_fn=ev_abs, uses_props=uses, first=a)
-        red = np.minimum if e.func == "min" else np.maximum
+        red = REDUCTIONS[e.func]
         if all(a.is_const for a in args):
             return Typed(
                 "qty", dim, float((min if e.func == "min" else max)(a.const for a in args))

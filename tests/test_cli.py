@@ -100,6 +100,32 @@ def test_a_command_imports_no_other_commands_module(tmp_path):
     assert proc.stdout.split()[-2:] == ["0", "[]"]
 
 
+def test_rules_check_and_fmt_import_no_numpy(tmp_path):
+    # checking is typing and compiling, no evaluation: `afford rules check` starts in about the
+    # time of `afford --version` (numpy alone is ~0.1 s of a cold start); a file with errors
+    # too (each diagnostic's path: did-you-mean, unit mismatch, division by zero)
+    rules = Path(__file__).resolve().parents[1] / "rules"
+    bad = tmp_path / "bad.aff"
+    bad.write_text(
+        "class Affordance\nconst w = 1 m / 0\naffordance A is Affordance {\n"
+        "  plane: aera >= 1 m^2 and height > 2 N and min(height, 1 m) < 2 m\n"
+        "  validate 1a: push, resistance >= 5 N\n}\n",
+        encoding="utf-8",
+    )
+    code = (
+        "import sys; from afford.cli import main;"
+        f"a = main(['rules', 'check', {str(rules / 'whole_body.aff')!r}, "
+        f"{str(rules / 'table1.aff')!r}]);"
+        f"b = main(['rules', 'check', {str(bad)!r}]);"
+        f"c = main(['rules', 'fmt', '--check', {str(rules / 'table1.aff')!r}]);"
+        "print(a, b, c, 'numpy' in sys.modules)"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    assert "did you mean `area`" in proc.stdout and "division by zero" in proc.stdout
+    assert proc.stdout.split()[-4:] == ["0", "1", "0", "False"]
+
+
 def test_no_command_prints_usage_and_fails(capsys):
     assert main([]) == 2
     assert "usage: afford" in capsys.readouterr().err
