@@ -22,7 +22,7 @@ from ._props import PROPS, SHAPES
 @cache
 def _shape_names() -> dict[type, str]:
     """Shape name by primitive class (imported on first evaluation: checking a file needs no
-    pydantic models)."""
+    primitives)."""
     from afford.geometry.primitives import Cylinder, Plane, Sphere
 
     return {Plane: "plane", Cylinder: "cylinder", Sphere: "sphere"}

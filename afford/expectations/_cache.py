@@ -144,11 +144,11 @@ def _sorted_inliers(points: np.ndarray, labels: np.ndarray, valid: np.ndarray):
 
 
 def _primitives_from(docs: list[dict[str, Any]]) -> tuple[Any, ...]:
-    from afford.geometry.primitives import Primitive
-    from pydantic import TypeAdapter
+    """The primitives of a cache entry (``model_dump`` dicts), validated; a doc of no known
+    ``type`` raises KeyError, a faulty one pydantic's ValidationError (a ValueError)."""
+    from afford.geometry.primitives import KINDS
 
-    adapter = TypeAdapter(Primitive)
-    return tuple(adapter.validate_python(d) for d in docs)
+    return tuple(KINDS[d["type"]](**d) for d in docs)
 
 
 def _extract(ef_scene: SceneRef, opts: ExtractOptions, progress: Any) -> Any:

@@ -8,7 +8,6 @@ from pathlib import Path
 import numpy as np
 import yaml
 from PIL import Image
-from pydantic import ValidationError
 
 from ..primitives import Cylinder, Plane, Sphere
 from ._generate import GroundTruth, SyntheticScene, SyntheticSceneError
@@ -311,7 +310,7 @@ def load_ground_truth(path: str | Path) -> tuple[tuple[str, ...], tuple[GroundTr
             cls = _TYPES[part["type"]]
             prims.append(cls(id=part["id"], n_points=part["n_points"], **part["params"]))
             names.append(str(part["name"]))
-        except (KeyError, TypeError, ValidationError) as exc:
+        except (KeyError, TypeError, ValueError) as exc:  # ValueError: pydantic's ValidationError
             why = str(exc).splitlines()[0]
             raise SyntheticSceneError(f"{p}: parts[{i}]: malformed ({why})") from None
     return tuple(names), tuple(prims)
