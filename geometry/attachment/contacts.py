@@ -50,26 +50,31 @@ def _contacts(w: _World) -> list[_Contact]:
     key = owner[i] * n + other  # (member, other) pair of each sample within tolerance
     order = np.lexsort((i, key))
     i, key = i[order], key[order]
-    pair, starts = np.unique(key, return_index=True)
-    ends = [*starts[1:].tolist(), len(key)]
-    bounds = dict(zip(pair.tolist(), zip(starts.tolist(), ends, strict=True), strict=True))
+    pair, starts, counts = np.unique(key, return_index=True, return_counts=True)
+    a, b = np.divmod(pair, n)
+    back = np.minimum(np.searchsorted(pair, b * n + a), len(pair) - 1)  # the (other, member)
+    both = (a < b) & (pair[back] == b * n + a)  # increasing pairs, member < other
+    both &= counts + counts[back] >= w.params.min_contact_points
+    # each side's median height and tolerance of its contact samples, all pairs at once
+    height = _segment_medians(w.height[i], starts, counts)
+    tol_med = _segment_medians(w.tol[i], starts, counts)
+    rests = height <= w.bottom[a] + tol_med  # at the bottom of the member...
+    rest_ab = rests & (height[back] <= height)  # ...and over the other
     out = []
-    for p in pair.tolist():  # increasing: (member, other) pairs in order, member < other here
-        a, b = divmod(p, n)
-        back = bounds.get(b * n + a)
-        if a > b or back is None:
-            continue
-        ci, cj = i[slice(*bounds[p])], i[slice(*back)]
-        if len(ci) + len(cj) >= w.params.min_contact_points:
-            out.append(
-                _Contact(
-                    a, b, ci, cj, _rests(w, ci, cj, w.bottom[a]), _rests(w, cj, ci, w.bottom[b])
-                )
-            )
+    for p in np.flatnonzero(both).tolist():
+        q = int(back[p])
+        si, sj = i[starts[p] : starts[p] + counts[p]], i[starts[q] : starts[q] + counts[q]]
+        rest_ba = bool(rests[q] and height[p] <= height[q])
+        out.append(_Contact(int(a[p]), int(b[p]), si, sj, bool(rest_ab[p]), rest_ba))
     return out
 
 
-def _rests(w: _World, si, sj, bottom_i) -> bool:
-    """Whether a contact is at the bottom of the first primitive and over the second."""
-    hi, hj = np.median(w.height[si]), np.median(w.height[sj])
-    return bool(hi <= bottom_i + float(np.median(w.tol[si])) and hj <= hi)
+def _segment_medians(values, starts, counts):
+    """``np.median`` of each run ``values[starts[k] : starts[k] + counts[k]]`` (finite
+    values, ``starts`` increasing, runs covering ``values``), all runs in one sort: the middle
+    value of an odd run, the mean of the middle two of an even one, as numpy takes them."""
+    run = np.repeat(np.arange(len(starts)), counts)
+    v = values[np.lexsort((values, run))]
+    upper = v[starts + counts // 2]
+    lower = v[starts + (counts - 1) // 2]
+    return np.where(counts % 2 == 1, upper, (lower + upper) / 2)

@@ -8,13 +8,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._compiled import kernel
 from .._types import unit
-from ..components import connected_components
-from ..neighbours import k_nearest, pairs_within, tree_pays
+from ..neighbours import k_nearest, tree_pays
 from ..noise import NOISE_MODELS, nearest_sensor_distance
 from ..primitives import Cylinder, Plane, Sphere
+from ..voxel import column_min, voxel_keys
 from .params import UNKNOWN_RANGE_M, AttachmentInputError, AttachmentParams
 from .structure import _largest_dimension
+
+_kernels = kernel("attachment._sample_kernels")
 
 
 @dataclass(frozen=True, eq=False)
@@ -81,10 +84,10 @@ def _samples(prims, pts, pos, params: AttachmentParams):
         single = np.bincount(ko[cells.count == 1], minlength=n) / np.maximum(n_cells, 1)
         dense = cells.count >= params.min_cell_points
         dense |= np.bincount(ko[dense], minlength=n)[ko] < 2 * params.min_part_samples
-        first, key, ko = cells.first[dense], cells.key[dense], ko[dense]
+        first, ko = cells.first[dense], ko[dense]
         p = pts[first]
         on = np.flatnonzero(_on_own_surface(p, ko, prims, params))
-        main = _main_parts(p, ko, key[on], on, cells.steps, params)
+        main = _main_parts(p, ko, on, params)
         out_p.append(p[on[main]])
         out_o.append(ko[on[main]])
     for k, prim in enumerate(prims):
@@ -107,7 +110,6 @@ class _Cells:
     count: np.ndarray  # (C,) points of that owner there
     owner: np.ndarray  # (C,) owner position
     key: np.ndarray  # (C,) int64 code of (owner, cell), increasing
-    steps: np.ndarray  # (3,) code differences to the next cell along z, y and x
 
 
 def _first_per_cell(pts, pos, cell_m) -> _Cells:
@@ -158,24 +160,27 @@ def _first_per_cell(pts, pos, cell_m) -> _Cells:
         count=np.diff(np.append(starts, len(code))),
         owner=key // int(span),
         key=key,
-        steps=np.array([1, d2, d1 * d2], dtype=np.int64),
     )
 
 
-def _gapless_code(p, o, low, cell_m):
+def _gapless_code(p, o, low, cell_m, pad=0):
     """(owner, cell) codes of points ``p`` (owners ``o``) spread too far for one code per cell
-    of their box: along each axis, gaps between occupied cells shrink to one empty cell, so
-    the order of cells and which of them are face neighbours are kept. Also the dimensions."""
+    of their box: along each axis, gaps between occupied cells shrink to ``max(pad, 1)`` empty
+    cells, so the order of cells and which of them are neighbours up to that many cells apart
+    are kept; ``pad`` padding cells below the first occupied, ``max(pad, 1)`` above the last.
+    Also the dimensions."""
+    gap = max(pad, 1)
     ijk = ((p - low) / cell_m).astype(np.int64)
     dims = []
     for axis in range(3):
         occupied, inverse = np.unique(ijk[:, axis], return_inverse=True)
-        ijk[:, axis] = np.cumsum(np.minimum(np.diff(occupied, prepend=occupied[0]), 2))[inverse]
-        dims.append(int(ijk[:, axis].max()) + 2)
+        steps = np.minimum(np.diff(occupied, prepend=occupied[0]), gap + 1)
+        ijk[:, axis] = pad + np.cumsum(steps)[inverse]
+        dims.append(int(ijk[:, axis].max()) + 1 + gap)
     if float(dims[0]) * dims[1] * dims[2] * (int(o.max()) + 1) >= 2.0**62:
         raise AttachmentInputError(
             f"points: too many occupied {cell_m} m sample cells to number "
-            f"({[d - 2 for d in dims]} along x, y, z)"
+            f"({[d - 1 - gap - pad for d in dims]} along x, y, z)"
         )
     return ((o * dims[0] + ijk[:, 0]) * dims[1] + ijk[:, 1]) * dims[2] + ijk[:, 2], dims
 
@@ -209,22 +214,21 @@ def _on_own_surface(p, o, prims, params: AttachmentParams):
     bounds = np.searchsorted(o, np.arange(len(prims) + 1))
     planes = np.flatnonzero(is_plane & (np.diff(bounds) > 0))
     q, oq = p[check], o[check]
-    onto = np.zeros(len(check), bool)
+    onto = np.zeros(len(check), np.uint8)
+    box = np.array([[p[bounds[j] : bounds[j + 1], axis].min() for axis in range(3)]
+                    + [p[bounds[j] : bounds[j + 1], axis].max() for axis in range(3)]
+                    for j in planes]).reshape(-1, 6)  # fmt: skip
     group = max(1, (1 << 22) // len(check))  # planes per pass: (samples, planes) stays small
     for first in range(0, len(planes), group):
-        some = planes[first : first + group]
-        normals = np.array([prims[j].normal for j in some], dtype=np.float64)
-        offsets = np.array([prims[j].offset for j in some], dtype=np.float64)
-        on_plane = np.abs(q @ normals.T + offsets) <= near  # (samples, planes)
-        on_plane &= oq[:, None] != some[None]
-        for col, j in enumerate(some):
-            idx = np.flatnonzero(on_plane[:, col] & ~onto)
-            mine = p[bounds[j] : bounds[j + 1]]
-            inside = np.ones(len(idx), bool)
-            for axis in range(3):
-                lo, hi = mine[:, axis].min() - pad, mine[:, axis].max() + pad
-                inside &= (q[idx, axis] >= lo) & (q[idx, axis] <= hi)
-            onto[idx[inside]] = True
+        some = slice(first, first + group)
+        normals = np.array([prims[j].normal for j in planes[some]], dtype=np.float64)
+        offsets = np.array([prims[j].offset for j in planes[some]], dtype=np.float64)
+        _kernels.mark_on_other_plane(  # compiled: |q · n + offset| <= near, in the box
+            np.ascontiguousarray(q @ normals.T), offsets, near, oq, planes[some].astype(np.int64),
+            np.ascontiguousarray(box[some, :3] - pad), np.ascontiguousarray(box[some, 3:] + pad),
+            q, onto,
+        )  # fmt: skip
+    onto = onto.view(bool)
     check = check[onto]
     if len(check) == 0:
         return keep
@@ -249,18 +253,17 @@ def _on_own_surface(p, o, prims, params: AttachmentParams):
     return keep
 
 
-def _main_parts(p, o, key, on, steps, params: AttachmentParams):
+def _main_parts(p, o, on, params: AttachmentParams):
     """Mask over the samples ``p[on]`` keeping those in the main connected parts of their
     primitive: a few points on the primitive's surface far from its body (flying pixels near a
     wall) make false contacts.
 
     The parts are the Euclidean clusters of each primitive's samples (links up to
-    ``part_link_m``, as :func:`afford.geometry.cluster.euclidean_clusters`), found without
-    listing every link: samples in face-neighbouring cells (codes ``key`` + ``steps``; ``key``
-    increasing) are linked where they are close enough (always, for links longer than the
-    cells' farthest corners), then only the samples outside the largest part so found look
-    for their other links (:func:`afford.geometry.neighbours.pairs_within`). A link missed
-    that way joins two samples of one part already."""
+    ``part_link_m``, as :func:`afford.geometry.cluster.euclidean_clusters`), all primitives in
+    one pass of the compiled union-find over a cell grid (`_owner_clusters`): the components
+    the pairs of a KD-tree (or of the neighbour grid) give, without listing the pairs. Parts
+    smaller than ``min_part_samples`` or ``min_part_fraction`` of the primitive's largest are
+    left out (primitives with fewer than twice ``min_part_samples`` samples keep all)."""
     n = len(on)
     keep = np.ones(n, bool)
     if n == 0:
@@ -270,39 +273,9 @@ def _main_parts(p, o, key, on, steps, params: AttachmentParams):
     checked = np.bincount(oq, minlength=n_prims) >= 2 * params.min_part_samples
     if not checked.any():
         return keep
-    link_m = params.part_link_m
-    sure = link_m > 6**0.5 * params.sample_spacing_m * (1 + 1e-6)
-    rows, cols = [], []
-    for step in steps:
-        want = key + step
-        j = np.minimum(np.searchsorted(key, want), n - 1)
-        i = np.flatnonzero(key[j] == want)
-        j = j[i]
-        if not sure:
-            d = q[i] - q[j]
-            close = np.einsum("ij,ij->i", d, d) <= link_m**2 * (1 - 1e-9)  # surely a link
-            i, j = i[close], j[close]
-        rows.append(i)
-        cols.append(j)
-    comp = _components(n, rows, cols)
+    comp = _owner_clusters(q, oq, n_prims, params.part_link_m)
     comp_owner = np.zeros(int(comp.max()) + 1, np.int64)
     comp_owner[comp] = oq
-    by_size = np.lexsort((np.bincount(comp), comp_owner))
-    last = np.ones(len(by_size), bool)
-    last[:-1] = comp_owner[by_size[1:]] != comp_owner[by_size[:-1]]
-    largest = np.zeros(len(by_size), bool)
-    largest[by_size[last]] = True  # one per primitive
-    rest = np.flatnonzero(checked[oq] & ~largest[comp])
-    if len(rest):
-        where = np.full(len(p), -1, np.int64)
-        where[on] = np.arange(n)
-        i, found, _ = pairs_within(q[rest], p, link_m, tree=tree_pays(len(p)))
-        a = rest[i]  # all pairs within link_m, as query_pairs
-        b = where[found]
-        ok = (b >= 0) & (o[found] == oq[a])
-        comp = _components(len(comp_owner), [comp[a[ok]]], [comp[b[ok]]])[comp]
-        comp_owner = np.zeros(int(comp.max()) + 1, np.int64)
-        comp_owner[comp] = oq
     sizes = np.bincount(comp)
     biggest = np.zeros(n_prims)
     np.maximum.at(biggest, comp_owner, sizes)
@@ -311,11 +284,33 @@ def _main_parts(p, o, key, on, steps, params: AttachmentParams):
     return keep
 
 
-def _components(n, rows, cols):
-    """Connected components (labels 0..) of the graph on ``n`` nodes with the given links."""
-    r = np.concatenate(rows) if rows else np.zeros(0, np.intp)
-    c = np.concatenate(cols) if cols else np.zeros(0, np.intp)
-    return connected_components(n, r, c)
+def _owner_clusters(q, oq, n_owner, r):
+    """(n,) Euclidean cluster of each sample ``q`` among the samples of its own owner ``oq``
+    (links up to ``r``): the compiled `afford.geometry._cluster_kernels.radius_components` on
+    cells just under r/√3 coded ``owner · span + cell`` (each owner's cells a block of codes;
+    two padding cells keep the neighbour offsets it compares, up to 2 cells, inside the
+    block). Where the box holds too many cells to code, runs of empty cells shrink to 3
+    (`_gapless_code`: cells 3 apart hold no pair within r)."""
+    side = r / np.sqrt(3.0) * (1.0 - 1e-9)  # rounding of the cell index: stay below r/√3
+    try:
+        cell, dims = voxel_keys(q, side, pad=2)
+        if float(np.prod(dims.astype(float))) * n_owner >= 2.0**62:
+            raise ValueError("too many cells")
+        code = oq * int(np.prod(dims)) + cell
+    except ValueError:
+        code, dims = _gapless_code(q, oq, column_min(q), side, pad=2)
+    order = np.argsort(code, kind="stable").astype(np.intp)
+    sk = code[order]
+    head = np.ones(len(sk), bool)
+    np.not_equal(sk[1:], sk[:-1], out=head[1:])
+    starts = np.append(np.flatnonzero(head), len(sk)).astype(np.intp)
+    comp = np.empty(len(q), np.intp)
+    kernel("_cluster_kernels").radius_components(
+        np.ascontiguousarray(q, dtype=np.float64), order, sk[head], starts,
+        np.array([dims[0] * n_owner, dims[1], dims[2]], dtype=np.int64), side, float(r),
+        np.empty(len(q), np.intp), comp,
+    )  # fmt: skip
+    return comp
 
 
 def _model_samples(prim, params: AttachmentParams):

@@ -383,7 +383,7 @@ def test_main_parts_are_those_of_euclidean_clusters(seed, spacing_m, link_m):
     assert len(p) == len(pairs[0]) and sorted(cells.count) == sorted(pairs[1])
     assert (pos[cells.first] == o).all() and (np.diff(cells.key) > 0).all()
     on = np.flatnonzero(np.random.default_rng(seed).random(len(p)) < 0.9)  # a filter before
-    got = att._main_parts(p, o, cells.key[on], on, cells.steps, params)
+    got = att._main_parts(p, o, on, params)
     want = np.ones(len(on), bool)
     for k in np.unique(o[on]):
         idx = np.flatnonzero(o[on] == k)
@@ -394,6 +394,68 @@ def test_main_parts_are_those_of_euclidean_clusters(seed, spacing_m, link_m):
         want[idx] = sizes[lab] >= max(params.min_part_samples, params.min_part_fraction * sizes[0])
     assert np.array_equal(got, want)
     assert (~want).sum() > 0  # stray clumps were dropped
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_owner_clusters_are_each_owners_euclidean_clusters_and_survive_far_samples(seed):
+    from afford.geometry.attachment import samples as att
+    from afford.geometry.cluster import radius_components
+
+    rng = np.random.default_rng(seed)
+    pts, pos = _clouds(seed, n_owners=3)
+    q, oq = pts[pos >= 0], pos[pos >= 0].astype(np.int64)
+    q = q[:: 1 + seed]  # sparser: more parts
+    oq = oq[:: 1 + seed]
+
+    def same_partition(got, own):
+        for k in np.unique(own):
+            idx = np.flatnonzero(own == k)
+            want = radius_components(q[idx], 0.03)
+            # one-to-one between the kernel's labels and the reference's on each owner
+            pairs = np.unique(np.column_stack([got[idx], want]), axis=0)
+            assert len(pairs) == len(np.unique(want)) == len(np.unique(got[idx]))
+        assert not set(got[own == 0]) & set(got[own != 0])  # no part spans two owners
+
+    same_partition(att._owner_clusters(q, oq, 3, 0.03), oq)
+    far = q.copy()
+    far[rng.integers(len(q))] = (1e9, -1e9, 1e9)  # no code per cell of the box: gaps closed
+    q = far
+    same_partition(att._owner_clusters(q, oq, 3, 0.03), oq)
+
+
+def test_segment_medians_are_numpys():
+    from afford.geometry.attachment.contacts import _segment_medians
+
+    rng = np.random.default_rng(3)
+    counts = rng.integers(1, 12, 200)
+    starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    values = rng.normal(size=int(counts.sum())).round(2)  # ties
+    want = [np.median(values[s : s + c]) for s, c in zip(starts, counts, strict=True)]
+    assert _segment_medians(values, starts, counts).tolist() == want
+
+
+def test_plane_mark_kernel_is_the_numpy_column_pass():
+    from afford.geometry._compiled import kernel
+
+    rng = np.random.default_rng(5)
+    q = rng.uniform(-1, 1, (3000, 3))
+    own = rng.integers(0, 6, len(q)).astype(np.int64)
+    plane = np.array([0, 2, 3, 5], dtype=np.int64)
+    normals = rng.normal(size=(4, 3))
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    offsets = rng.uniform(-0.5, 0.5, 4)
+    lo, hi = rng.uniform(-1, 0, (4, 3)), rng.uniform(0, 1, (4, 3))
+    dot = np.ascontiguousarray(q @ normals.T)
+    got = np.zeros(len(q), np.uint8)
+    got[:5] = 1  # marks already set stay
+    kernel("attachment._sample_kernels").mark_on_other_plane(
+        dot, offsets, 0.05, own, plane, lo, hi, q, got
+    )
+    on = (np.abs(dot + offsets) <= 0.05) & (own[:, None] != plane[None])
+    inside = ((q[:, None] >= lo[None]) & (q[:, None] <= hi[None])).all(axis=2)
+    want = (on & inside).any(axis=1)
+    want[:5] = True
+    assert 50 < want.sum() < len(q) and np.array_equal(got.view(bool), want)
 
 
 def test_parts_join_neither_across_primitives_nor_across_the_grid_edge():
@@ -413,7 +475,7 @@ def test_parts_join_neither_across_primitives_nor_across_the_grid_edge():
     cells = att._first_per_cell(pts, pos, 0.02)
     p, o = pts[cells.first], cells.owner
     on = np.arange(len(p))
-    keep = att._main_parts(p, o, cells.key, on, cells.steps, AttachmentParams())
+    keep = att._main_parts(p, o, on, AttachmentParams())
     dropped = p[~keep]
     assert len(dropped) == 30  # both rows; neither joins through the floor or the grid's edge
     assert set(np.round(dropped[:, 2], 2)) == {1.0, 0.02}
