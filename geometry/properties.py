@@ -17,18 +17,21 @@ def _vec(v) -> tuple[float, float, float]:
     return (float(v[0]), float(v[1]), float(v[2]))
 
 
-def plane_region(points: np.ndarray, normal: np.ndarray) -> tuple[float, tuple, tuple]:
-    """Area (m²) of the occupied region of ``points`` on a plane, its extents and axes.
+def plane_region(
+    points: np.ndarray, normal: np.ndarray, centre: np.ndarray | None = None
+) -> tuple[float, tuple, tuple]:
+    """Area (m²) of the occupied region of ``points`` on a plane, its extents and axes
+    (``centre``: ``points.mean(axis=0)`` when the caller has it).
 
     The area counts occupied cells of a 2 cm raster in the plane after a one-cell closing, so
     it measures the surface seen (holes of the size of a cell are closed), not a bounding box.
     """
-    centre = points.mean(axis=0)
+    centre = points.mean(axis=0) if centre is None else centre
     q = points - centre
-    q = q - np.outer(q @ normal, normal)
+    q -= np.outer(q @ normal, normal)
     _, _, vt = np.linalg.svd(q[:: max(1, len(q) // 20000)], full_matrices=False)
-    a1 = _rectangle_axis(q[:: max(1, len(q) // 4000)], vt[0], np.cross(normal, vt[0]))
-    a2 = np.cross(normal, a1)
+    a1 = _rectangle_axis(q[:: max(1, len(q) // 4000)], vt[0], _cross(normal, vt[0]))
+    a2 = _cross(normal, a1)
     uv = np.stack([q @ a1, q @ a2], axis=1)
     lo, hi = _percentiles(uv[:: max(1, len(uv) // 50000)].T, SPREAD_PERCENT)
     extent = (float(hi[0] - lo[0]), float(hi[1] - lo[1]))
@@ -43,18 +46,31 @@ def plane_region(points: np.ndarray, normal: np.ndarray) -> tuple[float, tuple, 
     return area, extent, (_vec(a1), _vec(a2))
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``np.cross`` of two 3-vectors, in the same products and differences (its overhead is
+    ~20 µs a call)."""
+    a0, a1, a2 = (float(x) for x in a)
+    b0, b1, b2 = (float(x) for x in b)
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+
+
 def _close_3x3(grid: np.ndarray) -> np.ndarray:
     """Binary closing by a full 3×3 square, outside the grid empty: ``scipy.ndimage.
     binary_closing(grid, structure=np.ones((3, 3)))`` in shifted ORs and ANDs, so that the
-    frame path does not import scipy.ndimage (0.3 s of start-up) for one closing."""
+    frame path does not import scipy.ndimage (0.3 s of start-up) for one closing. The square
+    is separable: a dilation (erosion) along the rows, then the columns, outside empty."""
 
-    def shifts(g: np.ndarray):
-        p = np.pad(g, 1)
-        h, w = g.shape
-        return (p[i : i + h, j : j + w] for i in range(3) for j in range(3))
+    def along(g: np.ndarray, axis: int, op) -> np.ndarray:
+        out = g.copy()
+        pad = np.zeros_like(g[:1] if axis == 0 else g[:, :1])
+        lo = np.concatenate([pad, g[:-1]] if axis == 0 else [pad, g[:, :-1]], axis=axis)
+        hi = np.concatenate([g[1:], pad] if axis == 0 else [g[:, 1:], pad], axis=axis)
+        op(out, lo, out=out)
+        op(out, hi, out=out)
+        return out
 
-    dilated = np.logical_or.reduce(list(shifts(grid)))
-    return np.logical_and.reduce(list(shifts(dilated)))
+    dilated = along(along(grid, 0, np.logical_or), 1, np.logical_or)
+    return along(along(dilated, 0, np.logical_and), 1, np.logical_and)
 
 
 def _rectangle_axis(q: np.ndarray, e1: np.ndarray, e2: np.ndarray) -> np.ndarray:
@@ -220,7 +236,7 @@ def build_primitive(
         if np.mean(np.sign((near - probe) @ normal)) < 0:
             normal = -normal
         offset = float(-normal @ centroid)
-        area, extent, axes = plane_region(points, normal)
+        area, extent, axes = plane_region(points, normal, centroid)
         rise = points[:: max(1, len(points) // 50000)] @ up - floor
         low, high = (float(v[0]) for v in _percentiles(rise[None], SPREAD_PERCENT))
         return Plane(

@@ -54,6 +54,17 @@ def merge_planes(
     for f in fits:
         reach.append(dilate_cells(f.cells, cell_shape, gap_cells) if gap_cells else f.cells)
     alive = [f.shape == "plane" and len(m) > 0 for f, m in zip(fits, members, strict=True)]
+    # a fit's version counts its merges; a pair tested and left apart stays apart until one of
+    # its fits changes (the test reads nothing else), so a later round does not refit it again
+    version = [0] * len(fits)
+    apart: set[tuple[int, int, int, int]] = set()
+    shares: dict[tuple[int, int], float] = {}
+
+    def own_share(k: int, idx: np.ndarray) -> float:  # its own plane's, on its own sample
+        if (k, version[k]) not in shares:
+            shares[k, version[k]] = share(fits[k].params, idx)
+        return shares[k, version[k]]
+
     changed = True
     while changed:
         changed = False
@@ -69,14 +80,20 @@ def merge_planes(
                     continue
                 if not (reach[i] & b.cells).any():
                     continue
+                tested = (i, j, version[i], version[j])
+                if tested in apart:
+                    continue
                 sa, sb = sample(members[i]), sample(members[j])
                 both = np.concatenate([sa, sb])
                 q = points[both]
                 union = plane_fit.refine(q, q, a.params)
-                if share(union, sa) < keep * share(a.params, sa):
+                held = share(union, sa) >= keep * own_share(i, sa) and share(
+                    union, sb
+                ) >= keep * own_share(j, sb)
+                if not held:
+                    apart.add(tested)
                     continue
-                if share(union, sb) < keep * share(b.params, sb):
-                    continue
+                version[i] += 1
                 a.params = union
                 a.cells = a.cells | b.cells
                 reach[i] = reach[i] | reach[j]
