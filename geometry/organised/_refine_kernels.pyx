@@ -110,3 +110,33 @@ def candidate_pixels(const unsigned char[::1] cell_mask, Py_ssize_t hc, Py_ssize
                     out[n] = p
                     n += 1
     return out_arr[:n]
+
+
+def members_order(const long long[::1] label, Py_ssize_t n, Py_ssize_t[::1] order,
+                  Py_ssize_t[::1] bounds):
+    """Counting sort of the entries of ``label`` equal to 0..n-1: ``order[bounds[k]:
+    bounds[k + 1]]`` the increasing indices of the entries equal to k (``bounds`` (n + 1,),
+    ``order`` at least as long as those entries); others (negative, n or more) are left out.
+    The stable argsort of `refine.members_of` did the same in O(N log N) (a radix sort)."""
+    cdef Py_ssize_t i, k, total = 0, m = label.shape[0]
+    cdef long long v
+    if bounds.shape[0] != n + 1:
+        raise ValueError("bounds must hold n + 1 entries")
+    with nogil:
+        for k in range(n + 1):
+            bounds[k] = 0
+        for i in range(m):
+            v = label[i]
+            if 0 <= v < n:
+                bounds[v + 1] += 1
+        for k in range(n):
+            bounds[k + 1] += bounds[k]
+    if bounds[n] > order.shape[0]:
+        raise ValueError("order is too short")
+    cdef Py_ssize_t[::1] at = np.array(bounds[:n], dtype=np.intp) if n else np.zeros(1, np.intp)
+    with nogil:
+        for i in range(m):
+            v = label[i]
+            if 0 <= v < n:
+                order[at[v]] = i
+                at[v] += 1

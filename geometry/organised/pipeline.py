@@ -97,18 +97,20 @@ def _join_rims(fits, label, points, valid, eps_px, cells, reach_cells):
     label[hit] = np.asarray(ids)[got[hit]]
 
 
-def _refit(fit: _Fit, pts: np.ndarray) -> None:
-    """Refit ``fit.params`` on its labelled points ``pts`` (in place)."""
-    if len(pts) < 50:
+def _refit(fit: _Fit, points: np.ndarray, idx: np.ndarray) -> None:
+    """Refit ``fit.params`` on its labelled points ``points[idx]`` (in place); a plane
+    gathers only the every k-th it fits to."""
+    if len(idx) < 50:
         return
     if fit.shape == "plane":
         # plain TLS on the inliers: a robust refit's scale (MAD) is 0 on a far wall whose
         # depths sit mostly on one quantisation step, and it returns that step's plane
-        q = pts[:: max(1, len(pts) // 20000)]
+        q = np.take(points, idx[:: max(1, len(idx) // 20000)], axis=0)
         fit.params = plane_fit.refine(q, q, fit.params)
         return
     from ..fit.cylinder import orthonormal
 
+    pts = np.take(points, idx, axis=0)
     axis = np.asarray(fit.params["axis"])
     e1, e2 = orthonormal(axis)
     centre = pts.mean(axis=0)
@@ -243,7 +245,7 @@ def extract_organised(
                 pix = cells.pixels[f.cells].ravel()
                 pix = pix[valid[pix]]
                 on = _surface_distance(f.params, np.take(points, pix, axis=0)) <= eps_px[pix]
-                _refit(f, np.take(points, pix[on], axis=0))
+                _refit(f, points, pix[on])
             fits.append(f)
     in_cylinder = np.zeros(len(cells.count), dtype=bool)
     for f in fits:
@@ -287,7 +289,7 @@ def extract_organised(
         surfaces = [(f.shape, f.params, f.cells) for f in fits]
         label = assign_pixels(points, valid, eps_px, cells.pixels, cells.shape, surfaces, **tol)
         for f, idx in zip(fits, members_of(label, len(fits)), strict=True):
-            _refit(f, np.take(points, idx, axis=0))
+            _refit(f, points, idx)
     fits, label = merge_planes(
         fits, label, points, eps_px, cells.shape, gap_cells=grid.merge_gap_cells,
         angle_deg=grid.plane_angle_deg,
@@ -296,7 +298,7 @@ def extract_organised(
     label = assign_pixels(points, valid, eps_px, cells.pixels, cells.shape, surfaces, **tol)
     for f, idx in zip(fits, members_of(label, len(fits)), strict=True):
         if f.shape == "plane":
-            _refit(f, np.take(points, idx, axis=0))
+            _refit(f, points, idx)
     counts = np.bincount(label[label >= 0], minlength=len(fits))
     min_px = [grid.min_plane_px if f.shape == "plane" else grid.min_cylinder_px for f in fits]
     keep = [k for k in np.argsort(-counts, kind="stable").tolist() if counts[k] >= min_px[k]]

@@ -22,7 +22,12 @@ from __future__ import annotations
 import numpy as np
 
 from ..fit import ransac
-from ._refine_kernels import candidate_pixels, normals_from_neighbours, take_plane_pixels
+from ._refine_kernels import (
+    candidate_pixels,
+    members_order,
+    normals_from_neighbours,
+    take_plane_pixels,
+)
 
 
 def dilate_cells(mask: np.ndarray, shape: tuple[int, int], cells: int = 1) -> np.ndarray:
@@ -142,10 +147,10 @@ _NO_COS = np.zeros(0)
 
 
 def members_of(label: np.ndarray, n: int) -> list[np.ndarray]:
-    """Indices of the entries of ``label`` equal to 0, 1, ..., n-1 (one sort, not n scans)."""
-    if n < 2**15 and (not label.size or -(2**15) <= label.min() <= label.max() < 2**15):
-        # numpy radix-sorts 16-bit keys: 3x faster, the same stable order
-        label = label.astype(np.int16)
-    order = np.argsort(label, kind="stable")
-    bounds = np.searchsorted(label[order], np.arange(n + 1))
+    """Indices of the entries of ``label`` equal to 0, 1, ..., n-1, each increasing: one
+    compiled counting sort (`_refine_kernels.members_order`), not n scans (nor a sort)."""
+    label = np.ascontiguousarray(label, dtype=np.int64)
+    order = np.empty(len(label), dtype=np.intp)
+    bounds = np.empty(n + 1, dtype=np.intp)
+    members_order(label, n, order, bounds)
     return [order[bounds[k] : bounds[k + 1]] for k in range(n)]

@@ -211,3 +211,19 @@ def test_compiled_pixel_assignment_is_the_numpy_loop(frame, with_normals):
     assert (got >= 0).sum() > 0.3 * scene.n_valid
     assert len(np.unique(got[got >= 0])) >= 5
     np.testing.assert_array_equal(got, want)
+
+
+def test_members_are_those_of_a_stable_argsort():
+    from afford.geometry.organised.refine import members_of
+
+    rng = np.random.default_rng(9)
+    for trial in range(200):
+        n = int(rng.integers(0, 60))
+        label = rng.integers(-3, n + 3, int(rng.integers(0, 4000)))
+        label = label.astype(np.int32 if trial % 2 else np.int64)
+        order = np.argsort(label, kind="stable")
+        bounds = np.searchsorted(label[order], np.arange(n + 1))
+        got = members_of(label, n)
+        assert len(got) == n
+        for k in range(n):
+            assert np.array_equal(got[k], order[bounds[k] : bounds[k + 1]]), (trial, k)
