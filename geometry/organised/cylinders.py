@@ -58,14 +58,18 @@ def cylinder_of_segment(
     radius_range_m: tuple[float, float],
     min_arc_deg: float,
     eps_m: np.ndarray,
+    pix: np.ndarray | None = None,
 ) -> dict | None:
     """The cylinder ``{"axis", "axis_point", "radius"}`` of one segment, or None.
 
     ``points`` (N, 3) the segment's valid pixels, ``cell_normals`` (K, 3) its cells' normals,
     ``eps_m`` (N,) each pixel's inlier distance; at least ``MIN_INLIER_FRACTION`` of the pixels must
-    lie within it of the fitted surface, and its residual be well below their plane's.
+    lie within it of the fitted surface, and its residual be well below their plane's. With
+    ``pix``, ``points`` and ``eps_m`` are the whole frame's and the segment's pixels are those
+    indices (only the every k-th the test uses is gathered).
     """
-    if len(cell_normals) < 4 or len(points) < 50:
+    n = len(points) if pix is None else len(pix)
+    if len(cell_normals) < 4 or n < 50:
         return None
     w, v = np.linalg.eigh(cell_normals.T @ cell_normals)
     if w[0] > 0.05 * w.sum():  # the normals do not lie in one plane: no single axis
@@ -77,8 +81,11 @@ def cylinder_of_segment(
     spread = _angular_span(ang)
     if np.rad2deg(spread) < min_arc_deg:
         return None
-    step = max(1, len(points) // MAX_FIT_POINTS)
-    points, eps_m = points[::step], eps_m[::step]
+    step = max(1, n // MAX_FIT_POINTS)
+    if pix is None:
+        points, eps_m = points[::step], eps_m[::step]
+    else:
+        points, eps_m = np.take(points, pix[::step], axis=0), eps_m[pix[::step]]
     centre = points.mean(axis=0)
     q = points - centre
     c2, r = fit_circle(q @ e1, q @ e2)

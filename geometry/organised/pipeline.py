@@ -217,16 +217,15 @@ def extract_organised(
         grid.pixel_eps_sigmas * noise.sigma(rng), params.eps_min_m, params.eps_max_m
     )
     fits: list[_Fit] = []
-    n_seg = int(smooth.max()) + 1 if (smooth >= 0).any() else 0
-    for s in range(n_seg):  # CAPE: a smooth segment is a cylinder or left to the planes
-        m = smooth == s
-        if cells.count[m].sum() < grid.min_cylinder_px:
-            continue
+    seg = smooth >= 0  # pixels per segment (exact sums: integer counts)
+    seg_px = np.bincount(smooth[seg], weights=cells.count[seg]) if seg.any() else np.zeros(0)
+    for s in np.flatnonzero(seg_px >= grid.min_cylinder_px).tolist():
+        m = smooth == s  # CAPE: a smooth segment is a cylinder or left to the planes
         pix = cells.pixels[m].ravel()
         pix = pix[valid[pix]]
         cyl = cylinder_of_segment(
-            points[pix], cells.normal[m], radius_range_m=params.radius_range_m,
-            min_arc_deg=grid.min_arc_deg, eps_m=eps_px[pix],
+            points, cells.normal[m], radius_range_m=params.radius_range_m,
+            min_arc_deg=grid.min_arc_deg, eps_m=eps_px, pix=pix,
         )  # fmt: skip
         if cyl is None:  # a floor that runs smoothly into a curved wall: try without it
             m = m & ~_dominant_plane_cells(cells.normal, m, grid.plane_angle_deg)
@@ -234,8 +233,8 @@ def extract_organised(
             pix = pix[valid[pix]]
             if len(pix) >= grid.min_cylinder_px:
                 cyl = cylinder_of_segment(
-                    points[pix], cells.normal[m], radius_range_m=params.radius_range_m,
-                    min_arc_deg=grid.min_arc_deg, eps_m=eps_px[pix],
+                    points, cells.normal[m], radius_range_m=params.radius_range_m,
+                    min_arc_deg=grid.min_arc_deg, eps_m=eps_px, pix=pix,
                 )  # fmt: skip
         if cyl is not None:
             f = _Fit("cylinder", cyl, m, len(fits))
