@@ -8,7 +8,8 @@ interpolated as numpy's linear method does: the same values, to the last bit, as
 ``np.percentile(x, percent)`` (`afford.geometry.properties._percentiles`).
 `rectangle_best` runs the tightest-rectangle search of `afford.geometry.properties.
 _rectangle_axis` over its candidate angles without materialising the (angles, points)
-projections. Built with ``-ffp-contract=off`` (pyproject) so that ``c*u + s*v`` rounds as
+projections, each angle's heaps started from where the points they held at the angle before
+now project (few values then enter them). Built with ``-ffp-contract=off`` (pyproject) so that ``c*u + s*v`` rounds as
 numpy's two products and one sum.
 """
 
@@ -131,34 +132,178 @@ def percentile_pair(const double[::1] x, Py_ssize_t lo, Py_ssize_t hi, double g0
     return low, high
 
 
+cdef inline void _sift_max_i(double *h, Py_ssize_t *ix, Py_ssize_t k,
+                             Py_ssize_t i) noexcept nogil:
+    """`_sift_max` moving each value's point index ``ix`` along."""
+    cdef Py_ssize_t c, xi = ix[i]
+    cdef double x = h[i]
+    while True:
+        c = 2 * i + 1
+        if c >= k:
+            break
+        if c + 1 < k and h[c + 1] > h[c]:
+            c += 1
+        if h[c] <= x:
+            break
+        h[i] = h[c]
+        ix[i] = ix[c]
+        i = c
+    h[i] = x
+    ix[i] = xi
+
+
+cdef inline void _sift_min_i(double *h, Py_ssize_t *ix, Py_ssize_t k,
+                             Py_ssize_t i) noexcept nogil:
+    """`_sift_min` moving each value's point index ``ix`` along."""
+    cdef Py_ssize_t c, xi = ix[i]
+    cdef double x = h[i]
+    while True:
+        c = 2 * i + 1
+        if c >= k:
+            break
+        if c + 1 < k and h[c + 1] < h[c]:
+            c += 1
+        if h[c] >= x:
+            break
+        h[i] = h[c]
+        ix[i] = ix[c]
+        i = c
+    h[i] = x
+    ix[i] = xi
+
+
+cdef struct _Tails:
+    # the max-heap of the kl smallest and the min-heap of the kh largest values of one
+    # projection, each value with its point (-1 for a copy of a bound)
+    double *lo
+    Py_ssize_t *lo_ix
+    double *hi
+    Py_ssize_t *hi_ix
+
+
+cdef inline void _take(_Tails *t, Py_ssize_t kl, Py_ssize_t kh, double x,
+                       Py_ssize_t i) noexcept nogil:
+    if x < t.lo[0]:
+        t.lo[0] = x
+        t.lo_ix[0] = i
+        _sift_max_i(t.lo, t.lo_ix, kl, 0)
+    if x > t.hi[0]:
+        t.hi[0] = x
+        t.hi_ix[0] = i
+        _sift_min_i(t.hi, t.hi_ix, kh, 0)
+
+
+cdef inline void _fill_i(double *h, Py_ssize_t *ix, Py_ssize_t k, double value) noexcept nogil:
+    cdef Py_ssize_t i
+    for i in range(k):
+        h[i] = value
+        ix[i] = -1
+
+
+cdef inline bint _known(const Py_ssize_t *ix, Py_ssize_t k) noexcept nogil:
+    cdef Py_ssize_t i
+    for i in range(k):
+        if ix[i] < 0:
+            return False
+    return True
+
+
 def rectangle_best(const double[::1] u, const double[::1] v, const double[::1] c,
                    const double[::1] s, Py_ssize_t lo, Py_ssize_t hi, double g0, double g1):
     """The first index ``j`` minimising the product of the spreads (high - low percentile)
-    of ``c[j] u + s[j] v`` and ``-s[j] u + c[j] v``."""
-    cdef Py_ssize_t n = u.shape[0], m = c.shape[0], i, j, best = 0
-    cdef double cj, sj, la, ha, lb, hb, area, best_area = 0
+    of ``c[j] u + s[j] v`` and ``-s[j] u + c[j] v``.
+
+    For each angle the four heaps of `_order_pairs` (the kl smallest, the kh largest of each
+    projection) start full of a bound and take, in one pass over the points, each value beyond
+    it. The bound is where the points the heap held at the angle before now project (their
+    extreme: as many points lie at or within it as the heap holds), a bound that the next
+    angle's order statistic is close to, so that few values enter the heap; at the first angle,
+    or when a heap ended with a bound's copy in it, the heap's top over every 8th point, as
+    `_order_pairs` takes it. A heap's values do not depend on the bound it starts from nor on
+    the order the values come in (the kl smallest of all): the same spreads to the last bit."""
+    cdef Py_ssize_t n = u.shape[0], m = c.shape[0], i, j, t, best = 0
+    cdef Py_ssize_t kl, kh
+    cdef double cj, sj, la, ha, lb, hb, area, best_area = 0, x, y, bla, bha, blb, bhb
     if v.shape[0] != n or s.shape[0] != m or m < 1:
         raise ValueError("shapes differ")
     if lo < 0 or hi < lo or hi > n - 2:
         raise ValueError("ranks out of range")
-    cdef double *buf = <double *> malloc(4 * n * sizeof(double))
-    if buf == NULL:
+    kl = lo + 2
+    kh = n - hi
+    cdef Py_ssize_t k = kl if kl > kh else kh
+    cdef double *vals = <double *> malloc(4 * k * sizeof(double))
+    cdef Py_ssize_t *idx = <Py_ssize_t *> malloc(4 * k * sizeof(Py_ssize_t))
+    if vals == NULL or idx == NULL:
+        free(vals)
+        free(idx)
         raise MemoryError()
-    cdef double *a = buf
-    cdef double *b = buf + n
-    cdef double *h = buf + 2 * n
+    cdef _Tails ta, tb
+    ta.lo, ta.hi, tb.lo, tb.hi = vals, vals + k, vals + 2 * k, vals + 3 * k
+    ta.lo_ix, ta.hi_ix, tb.lo_ix, tb.hi_ix = idx, idx + k, idx + 2 * k, idx + 3 * k
+    cdef bint strided = n >= 8 * k
     with nogil:
+        _fill_i(ta.lo, ta.lo_ix, kl, INFINITY)  # no points held yet: strided bounds
+        _fill_i(ta.hi, ta.hi_ix, kh, -INFINITY)
+        _fill_i(tb.lo, tb.lo_ix, kl, INFINITY)
+        _fill_i(tb.hi, tb.hi_ix, kh, -INFINITY)
         for j in range(m):
             cj = c[j]
             sj = s[j]
+            if strided and not (_known(ta.lo_ix, kl) and _known(ta.hi_ix, kh)
+                                and _known(tb.lo_ix, kl) and _known(tb.hi_ix, kh)):
+                _fill_i(ta.lo, ta.lo_ix, kl, INFINITY)
+                _fill_i(ta.hi, ta.hi_ix, kh, -INFINITY)
+                _fill_i(tb.lo, tb.lo_ix, kl, INFINITY)
+                _fill_i(tb.hi, tb.hi_ix, kh, -INFINITY)
+                i = 0
+                while i < n:
+                    _take(&ta, kl, kh, cj * u[i] + sj * v[i], i)
+                    _take(&tb, kl, kh, (-sj) * u[i] + cj * v[i], i)
+                    i += 8
+                bla, bha, blb, bhb = ta.lo[0], ta.hi[0], tb.lo[0], tb.hi[0]
+            elif strided:  # where the points held at the angle before project now
+                bla, bha, blb, bhb = -INFINITY, INFINITY, -INFINITY, INFINITY
+                for t in range(kl):
+                    i = ta.lo_ix[t]
+                    x = cj * u[i] + sj * v[i]
+                    bla = x if x > bla else bla
+                    i = tb.lo_ix[t]
+                    y = (-sj) * u[i] + cj * v[i]
+                    blb = y if y > blb else blb
+                for t in range(kh):
+                    i = ta.hi_ix[t]
+                    x = cj * u[i] + sj * v[i]
+                    bha = x if x < bha else bha
+                    i = tb.hi_ix[t]
+                    y = (-sj) * u[i] + cj * v[i]
+                    bhb = y if y < bhb else bhb
+            else:  # short rows: from nothing, as `_order_pairs` without its strided pass
+                bla, bha, blb, bhb = INFINITY, -INFINITY, INFINITY, -INFINITY
+            _fill_i(ta.lo, ta.lo_ix, kl, bla)
+            _fill_i(ta.hi, ta.hi_ix, kh, bha)
+            _fill_i(tb.lo, tb.lo_ix, kl, blb)
+            _fill_i(tb.hi, tb.hi_ix, kh, bhb)
             for i in range(n):
-                a[i] = cj * u[i] + sj * v[i]
-                b[i] = (-sj) * u[i] + cj * v[i]
-            _pair(a, n, lo, hi, g0, g1, h, &la, &ha)
-            _pair(b, n, lo, hi, g0, g1, h, &lb, &hb)
+                _take(&ta, kl, kh, cj * u[i] + sj * v[i], i)
+                _take(&tb, kl, kh, (-sj) * u[i] + cj * v[i], i)
+            _extract(ta.lo, kl, ta.hi, kh, g0, g1, &la, &ha)
+            _extract(tb.lo, kl, tb.hi, kh, g0, g1, &lb, &hb)
             area = (ha - la) * (hb - lb)
             if j == 0 or area < best_area:
                 best_area = area
                 best = j
-    free(buf)
+    free(vals)
+    free(idx)
     return best
+
+
+cdef inline void _extract(const double *hl, Py_ssize_t kl, const double *hh, Py_ssize_t kh,
+                          double g0, double g1, double *low, double *high) noexcept nogil:
+    """The two percentiles from heaps filled as `_order_pairs` fills them."""
+    cdef double r0, r1, r2, r3
+    r1 = hl[0]
+    r0 = hl[1] if kl == 2 or hl[1] > hl[2] else hl[2]
+    r2 = hh[0]
+    r3 = hh[1] if kh == 2 or hh[1] < hh[2] else hh[2]
+    low[0] = _lerp(r0, r1, g0)
+    high[0] = _lerp(r2, r3, g1)

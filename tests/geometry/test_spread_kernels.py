@@ -82,3 +82,27 @@ def test_rectangle_axis_finds_the_sides_of_a_rotated_square():
     assert min(abs(axis @ side), abs(axis @ other)) < np.sin(
         np.deg2rad(1.0)
     )  # 0.5 % spreads of 6000 points
+
+
+def test_rectangle_best_from_chained_bounds_equals_the_numpy_search():
+    # the heaps of each angle start from where the points held at the angle before project
+    # now; ties, repeated points and a centre off the middle exercise the fallbacks
+    rng = np.random.default_rng(11)
+    for trial in range(150):
+        n = int(rng.integers(2, 9000))
+        uv = rng.uniform(-1, 1, (n, 2)) * rng.uniform(0.05, 3.0, 2)
+        kind = trial % 5
+        if kind == 1:
+            uv = rng.integers(-3, 4, (n, 2)) * 0.01  # few distinct values
+        if kind == 2:
+            uv[: n // 2] = uv[0]  # half the points on one
+        if kind == 3:
+            uv = rng.normal(size=(n, 2)) * rng.uniform(0.1, 2, 2) + 3.0  # off the origin
+        u, v = (np.ascontiguousarray(x, dtype=np.float64) for x in uv.T)
+        ranks = _ranks(n, SPREAD_PERCENT)
+        coarse = np.deg2rad(np.arange(0.0, 90.0, 2.0))
+        fine = np.deg2rad(rng.uniform(0, 90) + np.arange(-2.0, 2.01, 0.25))
+        scattered = rng.uniform(0, 2 * np.pi, int(rng.integers(1, 20)))
+        for angles in (coarse, fine, scattered):
+            got = rectangle_best(u, v, np.cos(angles), np.sin(angles), *ranks)
+            assert got == _numpy_best(u, v, angles), (trial, kind, n)
