@@ -18,18 +18,10 @@ import json
 import os
 import subprocess
 import sys
-from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-SCENES = ROOT.parent / "shared" / "scenes"
-FRAMES = (
-    "pcl_office1", "cape_tunnel", "pcl_table_scene_mug", "mosd_learn0", "mosd_learn33",
-    "mosd_test24", "mosd_test55", "pcl_milk_cartoon_clorox", "pcl_region_growing_rgb",
-)  # fmt: skip
+from frame_speed import CHILD_ENV, FRAMES, ROOT, SCENES  # the same 9 frames, same child env
+
 STAGES = ("cells", "cylinders", "grow", "pixels", "rims", "properties", "attachment")
-
-#: Bytecode written and read as on an installed machine (see `bench/frame_speed.py`).
-CHILD_ENV = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
 
 
 def _child(frame: str) -> None:

@@ -17,9 +17,11 @@ from libc.math cimport INFINITY
 from libc.stdlib cimport free, malloc
 
 
-cdef inline void _sift_max(double *h, Py_ssize_t k, Py_ssize_t i) noexcept nogil:
-    """Restore the max-heap ``h[0..k-1]`` below ``i``."""
-    cdef Py_ssize_t c
+cdef inline void _sift_max(double *h, Py_ssize_t *ix, Py_ssize_t k,
+                           Py_ssize_t i) noexcept nogil:
+    """Restore the max-heap ``h[0..k-1]`` below ``i``, moving each value's point index
+    ``ix`` along (NULL: no indices)."""
+    cdef Py_ssize_t c, xi = ix[i] if ix != NULL else 0
     cdef double x = h[i]
     while True:
         c = 2 * i + 1
@@ -30,13 +32,19 @@ cdef inline void _sift_max(double *h, Py_ssize_t k, Py_ssize_t i) noexcept nogil
         if h[c] <= x:
             break
         h[i] = h[c]
+        if ix != NULL:
+            ix[i] = ix[c]
         i = c
     h[i] = x
+    if ix != NULL:
+        ix[i] = xi
 
 
-cdef inline void _sift_min(double *h, Py_ssize_t k, Py_ssize_t i) noexcept nogil:
-    """Restore the min-heap ``h[0..k-1]`` below ``i``."""
-    cdef Py_ssize_t c
+cdef inline void _sift_min(double *h, Py_ssize_t *ix, Py_ssize_t k,
+                           Py_ssize_t i) noexcept nogil:
+    """Restore the min-heap ``h[0..k-1]`` below ``i``, moving each value's point index
+    ``ix`` along (NULL: no indices)."""
+    cdef Py_ssize_t c, xi = ix[i] if ix != NULL else 0
     cdef double x = h[i]
     while True:
         c = 2 * i + 1
@@ -47,8 +55,12 @@ cdef inline void _sift_min(double *h, Py_ssize_t k, Py_ssize_t i) noexcept nogil
         if h[c] >= x:
             break
         h[i] = h[c]
+        if ix != NULL:
+            ix[i] = ix[c]
         i = c
     h[i] = x
+    if ix != NULL:
+        ix[i] = xi
 
 
 cdef inline void _scan(const double *x, Py_ssize_t n, Py_ssize_t step, double *hl,
@@ -61,10 +73,10 @@ cdef inline void _scan(const double *x, Py_ssize_t n, Py_ssize_t step, double *h
         xi = x[i]
         if xi < hl[0]:
             hl[0] = xi
-            _sift_max(hl, kl, 0)
+            _sift_max(hl, NULL, kl, 0)
         if xi > hh[0]:
             hh[0] = xi
-            _sift_min(hh, kh, 0)
+            _sift_min(hh, NULL, kh, 0)
         i += step
 
 
@@ -132,46 +144,6 @@ def percentile_pair(const double[::1] x, Py_ssize_t lo, Py_ssize_t hi, double g0
     return low, high
 
 
-cdef inline void _sift_max_i(double *h, Py_ssize_t *ix, Py_ssize_t k,
-                             Py_ssize_t i) noexcept nogil:
-    """`_sift_max` moving each value's point index ``ix`` along."""
-    cdef Py_ssize_t c, xi = ix[i]
-    cdef double x = h[i]
-    while True:
-        c = 2 * i + 1
-        if c >= k:
-            break
-        if c + 1 < k and h[c + 1] > h[c]:
-            c += 1
-        if h[c] <= x:
-            break
-        h[i] = h[c]
-        ix[i] = ix[c]
-        i = c
-    h[i] = x
-    ix[i] = xi
-
-
-cdef inline void _sift_min_i(double *h, Py_ssize_t *ix, Py_ssize_t k,
-                             Py_ssize_t i) noexcept nogil:
-    """`_sift_min` moving each value's point index ``ix`` along."""
-    cdef Py_ssize_t c, xi = ix[i]
-    cdef double x = h[i]
-    while True:
-        c = 2 * i + 1
-        if c >= k:
-            break
-        if c + 1 < k and h[c + 1] < h[c]:
-            c += 1
-        if h[c] >= x:
-            break
-        h[i] = h[c]
-        ix[i] = ix[c]
-        i = c
-    h[i] = x
-    ix[i] = xi
-
-
 cdef struct _Tails:
     # the max-heap of the kl smallest and the min-heap of the kh largest values of one
     # projection, each value with its point (-1 for a copy of a bound)
@@ -186,11 +158,11 @@ cdef inline void _take(_Tails *t, Py_ssize_t kl, Py_ssize_t kh, double x,
     if x < t.lo[0]:
         t.lo[0] = x
         t.lo_ix[0] = i
-        _sift_max_i(t.lo, t.lo_ix, kl, 0)
+        _sift_max(t.lo, t.lo_ix, kl, 0)
     if x > t.hi[0]:
         t.hi[0] = x
         t.hi_ix[0] = i
-        _sift_min_i(t.hi, t.hi_ix, kh, 0)
+        _sift_min(t.hi, t.hi_ix, kh, 0)
 
 
 cdef inline void _fill_i(double *h, Py_ssize_t *ix, Py_ssize_t k, double value) noexcept nogil:
