@@ -120,18 +120,20 @@ def _drop_empty(fits, label):
     return [fits[k] for k in keep.tolist()], remap[label]
 
 
-def _refit(fit: _Fit, pts: np.ndarray) -> None:
-    """Refit ``fit.params`` on its labelled points ``pts`` (in place)."""
-    if len(pts) < 50:
+def _refit(fit: _Fit, points: np.ndarray, idx: np.ndarray) -> None:
+    """Refit ``fit.params`` on its labelled points ``points[idx]`` (in place); a plane
+    gathers only the every k-th it fits to."""
+    if len(idx) < 50:
         return
     if fit.shape == "plane":
         # plain TLS on the inliers: a robust refit's scale (MAD) is 0 on a far wall whose
         # depths sit mostly on one quantisation step, and it returns that step's plane
-        q = pts[:: max(1, len(pts) // 20000)]
+        q = np.take(points, idx[:: max(1, len(idx) // 20000)], axis=0)
         fit.params = plane_fit.refine(q, q, fit.params)
         return
     from ..fit.cylinder import orthonormal
 
+    pts = np.take(points, idx, axis=0)
     axis = np.asarray(fit.params["axis"])
     e1, e2 = orthonormal(axis)
     centre = pts.mean(axis=0)
@@ -241,16 +243,15 @@ def extract_organised(
         grid.pixel_eps_sigmas * noise.sigma(rng), params.eps_min_m, params.eps_max_m
     )
     fits: list[_Fit] = []
-    n_seg = int(smooth.max()) + 1 if (smooth >= 0).any() else 0
-    for s in range(n_seg):  # CAPE: a smooth segment is a cylinder or left to the planes
-        m = smooth == s
-        if cells.count[m].sum() < grid.min_cylinder_px:
-            continue
+    seg = smooth >= 0  # pixels per segment (exact sums: integer counts)
+    seg_px = np.bincount(smooth[seg], weights=cells.count[seg]) if seg.any() else np.zeros(0)
+    for s in np.flatnonzero(seg_px >= grid.min_cylinder_px).tolist():
+        m = smooth == s  # CAPE: a smooth segment is a cylinder or left to the planes
         pix = cells.pixels[m].ravel()
         pix = pix[valid[pix]]
         cyl = cylinder_of_segment(
-            points[pix], cells.normal[m], radius_range_m=params.radius_range_m,
-            min_arc_deg=grid.min_arc_deg, eps_m=eps_px[pix],
+            points, cells.normal[m], radius_range_m=params.radius_range_m,
+            min_arc_deg=grid.min_arc_deg, eps_m=eps_px, pix=pix,
         )  # fmt: skip
         if cyl is None:  # a floor that runs smoothly into a curved wall: try without it
             m = m & ~_dominant_plane_cells(cells.normal, m, grid.plane_angle_deg)
@@ -258,8 +259,8 @@ def extract_organised(
             pix = pix[valid[pix]]
             if len(pix) >= grid.min_cylinder_px:
                 cyl = cylinder_of_segment(
-                    points[pix], cells.normal[m], radius_range_m=params.radius_range_m,
-                    min_arc_deg=grid.min_arc_deg, eps_m=eps_px[pix],
+                    points, cells.normal[m], radius_range_m=params.radius_range_m,
+                    min_arc_deg=grid.min_arc_deg, eps_m=eps_px, pix=pix,
                 )  # fmt: skip
         if cyl is not None:
             f = _Fit("cylinder", cyl, m, len(fits))
@@ -269,7 +270,7 @@ def extract_organised(
                 pix = cells.pixels[f.cells].ravel()
                 pix = pix[valid[pix]]
                 on = _surface_distance(f.params, np.take(points, pix, axis=0)) <= eps_px[pix]
-                _refit(f, np.take(points, pix[on], axis=0))
+                _refit(f, points, pix[on])
             fits.append(f)
     in_cylinder = np.zeros(len(cells.count), dtype=bool)
     for f in fits:
@@ -313,7 +314,7 @@ def extract_organised(
         surfaces = [(f.shape, f.params, f.cells) for f in fits]
         label = assign_pixels(points, valid, eps_px, cells.pixels, cells.shape, surfaces, **tol)
         for f, idx in zip(fits, members_of(label, len(fits)), strict=True):
-            _refit(f, np.take(points, idx, axis=0))
+            _refit(f, points, idx)
     fits, label = merge_planes(
         fits, label, points, eps_px, cells.shape, gap_cells=grid.merge_gap_cells,
         angle_deg=grid.plane_angle_deg,
@@ -322,7 +323,7 @@ def extract_organised(
     label = assign_pixels(points, valid, eps_px, cells.pixels, cells.shape, surfaces, **tol)
     for f, idx in zip(fits, members_of(label, len(fits)), strict=True):
         if f.shape == "plane":
-            _refit(f, np.take(points, idx, axis=0))
+            _refit(f, points, idx)
     counts = np.bincount(label[label >= 0], minlength=len(fits))
     min_px = [grid.min_plane_px if f.shape == "plane" else grid.min_cylinder_px for f in fits]
     keep = [k for k in np.argsort(-counts, kind="stable").tolist() if counts[k] >= min_px[k]]
