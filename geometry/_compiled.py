@@ -7,6 +7,7 @@ build it instead of running a slow path silently.
 from __future__ import annotations
 
 import importlib
+import os
 from types import ModuleType
 
 
@@ -20,3 +21,14 @@ def kernel(name: str) -> ModuleType:
             "`bash scripts/setup.sh` (or `pip install -e .`, which needs a C compiler and the "
             "Python headers: apt-get install gcc python3-dev) from the repository root"
         ) from err
+
+
+def kernel_threads() -> int:
+    """Threads the OpenMP kernels (normals, RANSAC scoring) share their work among: the cores
+    this process may run on (as open3d's ``EstimateMaxThreads``), at most 8;
+    ``AFFORD_THREADS`` overrides it (1: single-threaded). Their results do not depend on it."""
+    wanted = os.environ.get("AFFORD_THREADS", "").strip()
+    if wanted.isdigit() and int(wanted) > 0:
+        return int(wanted)
+    usable = os.sched_getaffinity(0) if hasattr(os, "sched_getaffinity") else None
+    return max(1, min(len(usable) if usable else (os.cpu_count() or 1), 8))

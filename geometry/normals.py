@@ -5,8 +5,22 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
-from ._open3d import import_open3d
+from ._compiled import kernel, kernel_threads
 from ._types import Normals, Points
+
+
+def hybrid_normals(points: Points, radius_m: float, max_nn: int) -> Normals:
+    """Unoriented unit normals of ``points`` from each one's ``max_nn`` nearest points closer
+    than ``radius_m``: what open3d's ``estimate_normals(KDTreeSearchParamHybrid(radius_m,
+    max_nn))`` returns, bit for bit, computed by :mod:`afford.geometry._normal_kernels` (the
+    same KD-tree, covariance and eigensolver) without importing open3d, on every core the
+    process may use (`kernel_threads`, as open3d's OpenMP loop)."""
+    cloud = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 3)
+    out = np.empty_like(cloud)
+    kernel("_normal_kernels").hybrid_normals(
+        cloud, float(radius_m), int(max_nn), out, kernel_threads()
+    )
+    return out
 
 
 def estimate_normals(
@@ -27,12 +41,12 @@ def estimate_normals(
     keeps large radii cheap (about 30 neighbours whatever the density).
 
     Each normal points towards the nearest of ``camera_origins`` (the side the sensor saw).
+    The normals of one radius are open3d's hybrid search normals (`hybrid_normals`).
     ``finest`` may hold normals already computed for all points at the smallest radius; they
     are reused instead of recomputed.
     """
     from .voxel import voxel_downsample  # local: voxel imports nothing heavy, avoids a cycle
 
-    o3d = import_open3d()
     n = len(points)
     normals = np.zeros((n, 3))
     radii = np.broadcast_to(np.asarray(radius_m, dtype=np.float64), (n,))
@@ -48,9 +62,7 @@ def estimate_normals(
         else:
             cloud, inverse, _ = voxel_downsample(points, float(r) / 3.0)
             pick = inverse[sel]
-        pcd = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(cloud))
-        pcd.estimate_normals(o3d.geometry.KDTreeSearchParamHybrid(radius=float(r), max_nn=max_nn))
-        normals[sel] = np.asarray(pcd.normals)[pick]
+        normals[sel] = hybrid_normals(cloud, float(r), max_nn)[pick]
     cams = np.asarray(camera_origins, dtype=np.float64).reshape(-1, 3)
     nearest = (
         cKDTree(cams).query(points, workers=-1)[1] if len(cams) > 1 else np.zeros(n, dtype=np.intp)
