@@ -81,7 +81,7 @@ cdef void _eigenvector1(const double *A, const double *e0, double eval1,
     cdef double V[3]
     cdef double AU[3]
     cdef double AV[3]
-    cdef double inv_length, m00, m01, m11, absM00, absM01, absM11, max_abs_comp
+    cdef double inv_length, m00, m01, m11, absM00, absM11
     cdef int i
     if fabs(e0[0]) > fabs(e0[1]):
         inv_length = 1 / sqrt(e0[0] * e0[0] + e0[2] * e0[2])
@@ -104,40 +104,35 @@ cdef void _eigenvector1(const double *A, const double *e0, double eval1,
     m01 = U[0] * AV[0] + U[1] * AV[1] + U[2] * AV[2]
     m11 = V[0] * AV[0] + V[1] * AV[1] + V[2] * AV[2] - eval1
     absM00 = fabs(m00)
-    absM01 = fabs(m01)
     absM11 = fabs(m11)
     if absM00 >= absM11:
-        max_abs_comp = absM00 if absM00 >= absM01 else absM01
-        if max_abs_comp > 0:
-            if absM00 >= absM01:
-                m01 /= m00
-                m00 = 1 / sqrt(1 + m01 * m01)
-                m01 *= m00
-            else:
-                m00 /= m01
-                m01 = 1 / sqrt(1 + m00 * m00)
-                m00 *= m01
+        if _unit_pair(&m00, &m01):
             for i in range(3):
                 out[i] = m01 * U[i] - m00 * V[i]
-        else:
-            for i in range(3):
-                out[i] = U[i]
+            return
+    elif _unit_pair(&m11, &m01):
+        for i in range(3):
+            out[i] = m11 * U[i] - m01 * V[i]
+        return
+    for i in range(3):
+        out[i] = U[i]
+
+
+cdef inline bint _unit_pair(double *p, double *m01) noexcept nogil:
+    """The 2×2 step of ``ComputeEigenvector1``: (``p``, ``m01``) scaled in place to a unit
+    pair, dividing by the larger of the two as open3d does; False when both are 0."""
+    cdef double ap = fabs(p[0]), am = fabs(m01[0])
+    if (ap if ap >= am else am) <= 0:
+        return False
+    if ap >= am:
+        m01[0] /= p[0]
+        p[0] = 1 / sqrt(1 + m01[0] * m01[0])
+        m01[0] *= p[0]
     else:
-        max_abs_comp = absM11 if absM11 >= absM01 else absM01
-        if max_abs_comp > 0:
-            if absM11 >= absM01:
-                m01 /= m11
-                m11 = 1 / sqrt(1 + m01 * m01)
-                m01 *= m11
-            else:
-                m11 /= m01
-                m01 = 1 / sqrt(1 + m11 * m11)
-                m11 *= m01
-            for i in range(3):
-                out[i] = m11 * U[i] - m01 * V[i]
-        else:
-            for i in range(3):
-                out[i] = U[i]
+        p[0] /= m01[0]
+        m01[0] = 1 / sqrt(1 + p[0] * p[0])
+        p[0] *= m01[0]
+    return True
 
 
 cdef void _smallest_eigenvector(double *A, double *out) noexcept nogil:
