@@ -30,7 +30,7 @@ from ..fit import plane as plane_fit
 from ..voxel import group_keys
 from ._fits import _at_most, _distance_to, _Found, _labels_of, _same_layer_group, _set_raw
 from .fence import split_fence
-from .merge import _bounds, _bounds_gap, _merge_similar
+from .merge import _bounds, _bounds_gap, _bounds_of, _merge_similar
 from .params import ExtractParams
 from .terraces import merge_terraces
 
@@ -222,7 +222,7 @@ def _absorb(
             if j == i or _same_layer_group(found[i], found[j]):
                 continue
             if j not in boxes:
-                boxes[j] = _bounds(raw[found[j].raw])
+                boxes[j] = _bounds_of(raw, found[j].raw)
             # no probe point is nearer fit j's points than their boxes are: farther apart than
             # the tolerance, the gap test below fails (the draw of `back` is kept, for the
             # random stream)
@@ -252,7 +252,9 @@ def _absorb(
             sizes[j] += int(ok.sum())
             sizes[i] = 0
             trees.pop(j, None)
-            boxes.pop(j, None)
+            if j in boxes and ok.any():  # the box of the union: the same corners, exactly
+                add = _bounds_of(raw, own[ok])
+                boxes[j] = (np.minimum(boxes[j][0], add[0]), np.maximum(boxes[j][1], add[1]))
             break
     return out
 

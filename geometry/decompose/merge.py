@@ -8,6 +8,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from ..fit import ransac
+from ..voxel import column_max, column_min
 from ._fits import _at_most, _distance_to, _Found, _radii, _same_layer_group
 from .params import ExtractParams
 
@@ -43,8 +44,16 @@ def _box_gap(a: np.ndarray, b: np.ndarray) -> float:
 
 
 def _bounds(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Lower and upper corners of the axis-aligned bounding box of the (N, 3) points ``a``."""
-    return a.min(axis=0), a.max(axis=0)
+    """Lower and upper corners of the axis-aligned bounding box of the (N, 3) points ``a``
+    (column by column: numpy's reduction over the long axis of a C array was 4× slower, and
+    these boxes of fits of up to 0.8 M raw points were half of the 1.5 M bare cloud's
+    consolidation)."""
+    return column_min(a), column_max(a)
+
+
+def _bounds_of(pts: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """`_bounds` of ``pts[idx]`` (``take`` gathers faster than fancy indexing)."""
+    return _bounds(pts.take(idx, axis=0))
 
 
 def _bounds_gap(a: tuple[np.ndarray, np.ndarray], b: tuple[np.ndarray, np.ndarray]) -> float:
@@ -86,7 +95,7 @@ def _merge_similar(
     # each group's whole box: a sample's box lies inside it, so whole boxes farther apart than
     # the reach settle a pair before its samples are gathered (the samples are still drawn, to
     # keep the random stream)
-    boxes = [_bounds(pts[getattr(f, on)]) if len(getattr(f, on)) else None for f in groups]
+    boxes = [_bounds_of(pts, getattr(f, on)) if len(getattr(f, on)) else None for f in groups]
     changed = True
     while changed:
         changed = False
@@ -135,7 +144,7 @@ def _merge_similar(
                     boxes[i] = (np.minimum(boxes[i][0], boxes[j][0]),
                                 np.maximum(boxes[i][1], boxes[j][1]))  # fmt: skip
                 else:
-                    boxes[i] = _bounds(pts[union])
+                    boxes[i] = _bounds_of(pts, union)
                 del groups[j], own[j], boxes[j]
                 changed = True
                 break
