@@ -107,10 +107,9 @@ def refit_full_wall(
     centre, radius = centre[ok], radius[ok]
     score = np.zeros(len(radius), dtype=np.int64)
     for k in range(0, len(radius), 50):  # 50 circles at a time: (50, SCORED) distances
-        dist = np.hypot(
-            sub[None, :, 0] - centre[k : k + 50, 0:1], sub[None, :, 1] - centre[k : k + 50, 1:2]
-        )
-        score[k : k + 50] = (np.abs(dist - radius[k : k + 50, None]) <= band_m).sum(axis=1)
+        dx = sub[None, :, 0] - centre[k : k + 50, 0:1]
+        dy = sub[None, :, 1] - centre[k : k + 50, 1:2]
+        score[k : k + 50] = _in_band(dx, dy, radius[k : k + 50, None], band_m).sum(axis=1)
     best = int(np.argmax(score))
     fit = {
         "axis": np.asarray(params["axis"], dtype=np.float64),
@@ -129,6 +128,27 @@ def refit_full_wall(
     if _sectors(fit, pts[inl]) < _sectors(params, pts[arc]) + FULL_WALL_MORE_SECTORS:
         return None
     return fit
+
+
+def _in_band(dx: np.ndarray, dy: np.ndarray, radius: np.ndarray, band_m: float) -> np.ndarray:
+    """``|hypot(dx, dy) - radius| <= band_m``, with ``hypot`` (libm's, 8x slower than a square
+    root here) evaluated only where ``sqrt(dx² + dy²)`` puts the point within 1e-12 of the
+    band's edge relative to the radii: both are within a few ulp of the true distance, so
+    elsewhere they decide alike and the test is the same, to the bit, as on ``hypot``
+    everywhere."""
+    off = dx * dx
+    tmp = dy * dy
+    off += tmp
+    np.sqrt(off, out=off)
+    off -= radius
+    np.abs(off, out=off)
+    np.subtract(off, band_m, out=tmp)
+    np.abs(tmp, out=tmp)
+    edge = tmp <= 2e-12 * (float(np.max(radius)) + band_m)  # near the edge, dist ~ r ± band
+    if edge.any():
+        exact = np.broadcast_to(radius, off.shape)[edge]
+        off[edge] = np.abs(np.hypot(dx[edge], dy[edge]) - exact)
+    return off <= band_m
 
 
 def _sectors(params: dict, points: np.ndarray) -> int:

@@ -52,3 +52,26 @@ def test_noise_wider_than_the_band_leaves_the_fit_alone():
     free = rng.uniform(-0.1, 0.1, (2000, 3))
     arc = _arc_fit(far)
     assert refit_full_wall(far, free, arc) is None
+
+
+def test_band_test_is_the_hypot_test_to_the_bit():
+    """`_in_band` decides as ``|hypot(dx, dy) - r| <= band`` everywhere, on random circles
+    and on points placed on the band's edges (where only libm's hypot can decide)."""
+    from afford.geometry.fit.full_wall import _in_band
+
+    rng = np.random.default_rng(5)
+    for _ in range(40):
+        sub = rng.normal(size=(2000, 2)) * rng.uniform(0.01, 3)
+        centre, radius = rng.normal(size=(20, 2)) * 0.1, rng.uniform(0.01, 3, (20, 1))
+        band = float(rng.uniform(1e-4, 0.05))
+        dx, dy = sub[None, :, 0] - centre[:, 0:1], sub[None, :, 1] - centre[:, 1:2]
+        ref = np.abs(np.hypot(dx, dy) - radius) <= band
+        assert np.array_equal(_in_band(dx, dy, radius, band), ref)
+    for band in (0.3, 0.1, 0.05, 0.02):
+        ring = rng.normal(size=(3000, 2))
+        ring /= np.linalg.norm(ring, axis=1, keepdims=True)
+        for r_edge in (0.7 + band, 0.7 - band):
+            dx, dy = (ring * r_edge)[None, :, 0], (ring * r_edge)[None, :, 1]
+            ref = np.abs(np.hypot(dx, dy) - 0.7) <= band
+            assert 0 < ref.sum() < ref.size  # rounding puts some just inside, some outside
+            assert np.array_equal(_in_band(dx, dy, np.full((1, 1), 0.7), band), ref)
