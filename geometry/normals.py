@@ -8,18 +8,21 @@ from scipy.spatial import cKDTree
 from ._compiled import kernel, kernel_threads
 from ._types import Normals, Points
 
+#: Points from which `hybrid_normals` shares its work among threads (below it the threads
+#: cost more CPU than they save wall time: 4 400 voxels, 0.02 s on one thread).
+PARALLEL_POINTS = 20_000
+
 
 def hybrid_normals(points: Points, radius_m: float, max_nn: int) -> Normals:
     """Unoriented unit normals of ``points`` from each one's ``max_nn`` nearest points closer
     than ``radius_m``: what open3d's ``estimate_normals(KDTreeSearchParamHybrid(radius_m,
     max_nn))`` returns, bit for bit, computed by :mod:`afford.geometry._normal_kernels` (the
     same KD-tree, covariance and eigensolver) without importing open3d, on every core the
-    process may use (`kernel_threads`, as open3d's OpenMP loop)."""
+    process may use (`kernel_threads`, as open3d's OpenMP loop) from `PARALLEL_POINTS` points."""
     cloud = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 3)
     out = np.empty_like(cloud)
-    kernel("_normal_kernels").hybrid_normals(
-        cloud, float(radius_m), int(max_nn), out, kernel_threads()
-    )
+    threads = kernel_threads() if len(cloud) >= PARALLEL_POINTS else 1
+    kernel("_normal_kernels").hybrid_normals(cloud, float(radius_m), int(max_nn), out, threads)
     return out
 
 

@@ -20,6 +20,7 @@ agrees with ``least_squares`` within those tolerances, not to the bit.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -39,6 +40,12 @@ class Solution:
     nfev: int
 
 
+def _norm(v: np.ndarray) -> float:
+    """``float(np.linalg.norm(v))`` of a 1-D float64 vector, as numpy computes it (the square
+    root of ``v.dot(v)``) without its argument handling: these solves are mostly call overhead."""
+    return math.sqrt(float(v.dot(v)))
+
+
 def _loss(f: np.ndarray, loss: str, scale: float) -> tuple[float, np.ndarray, np.ndarray]:
     """Cost ½ Σ C² rho(z), and the row factors of the residuals and the Jacobian (z = (f/C)²)."""
     if loss == "linear":
@@ -46,8 +53,9 @@ def _loss(f: np.ndarray, loss: str, scale: float) -> tuple[float, np.ndarray, np
     z = (f / scale) ** 2
     if loss == "soft_l1":
         t = 1.0 + z
-        rho0 = 2.0 * (np.sqrt(t) - 1.0)
-        rho1 = 1.0 / np.sqrt(t)
+        root = np.sqrt(t)  # once for rho0 and rho1: the same values
+        rho0 = 2.0 * (root - 1.0)
+        rho1 = 1.0 / root
         rho2 = -0.5 * t**-1.5
     elif loss == "cauchy":
         rho0 = np.log1p(z)
@@ -78,7 +86,7 @@ def solve(
     nfev = 1
     cost, f_row, j_row = _loss(f, loss, f_scale)
     lam = 1e-6  # damping, relative to the diagonal of JᵀJ
-    radius = float(np.linalg.norm(x)) or 1.0  # trust radius of a step, as least_squares starts
+    radius = _norm(x) or 1.0  # trust radius of a step, as least_squares starts
     while nfev < max_nfev:
         jw = jac(x) * j_row[:, None]
         g = jw.T @ (f * f_row)
@@ -93,7 +101,7 @@ def solve(
             except np.linalg.LinAlgError:
                 lam = max(lam * 10.0, 1e-6)
                 continue
-            length = float(np.linalg.norm(step))
+            length = _norm(step)
             if length > radius:  # a Gauss-Newton step far outside where the model holds
                 step *= radius / length
                 length = radius
@@ -113,7 +121,7 @@ def solve(
                 radius = max(radius, 2.0 * length)
                 lam = lam / 10.0
             if cost_new < cost:
-                small_step = length < xtol * (xtol + float(np.linalg.norm(x)))
+                small_step = length < xtol * (xtol + _norm(x))
                 small_fall = cost - cost_new < ftol * cost
                 x, f, cost, f_row, j_row = x_new, f_new, cost_new, f_row_new, j_row_new
                 done = small_step or small_fall

@@ -84,3 +84,15 @@ def test_estimate_normals_oriented_and_without_open3d():
     ref[np.einsum("ij,ij->i", ref, cam - pts) < 0] *= -1
     got = estimate_normals(pts, radius_m=0.06, camera_origins=cam[None])
     assert np.array_equal(got, ref)
+
+
+def test_threads_do_not_change_the_normals():
+    from afford.geometry._compiled import kernel
+
+    pts = _noisy_room(np.random.default_rng(4), 30_000)
+    runs = []
+    for threads in (1, 2, 3):
+        out = np.empty_like(pts)
+        kernel("_normal_kernels").hybrid_normals(pts, 0.06, 40, out, threads)
+        runs.append(out)
+    assert np.array_equal(runs[0], runs[1]) and np.array_equal(runs[0], runs[2])
