@@ -9,9 +9,9 @@ from __future__ import annotations
 
 import numpy as np
 import numpy.typing as npt
-from scipy.spatial import cKDTree
 
 from ._compiled import kernel
+from ._kdtree import cKDTree
 from ._types import Points
 from .components import connected_components
 from .voxel import group_keys, voxel_keys

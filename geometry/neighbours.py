@@ -9,7 +9,7 @@ candidate. It serves the attachment step (contacts, parts of a primitive, local 
 organised-frame path without importing scipy.spatial (cKDTree; ~0.4 s of a fresh process), at
 any size: on pcl_office1's 48 000 samples 2 cm apart its queries are faster than the tree's
 (session 7; the numpy grid before it lost 5-8× there and handed such sizes to the tree).
-Departure: once scipy.spatial is imported (the points path) a KD-tree answers, as it always did
+Departure: once scipy's KD-tree is loaded (the points path) a KD-tree answers, as it always did
 there; below `BRUTE_PAIRS` pairs every distance is computed. All three give the same neighbours
 (distances equal to rounding, ~1e-16 relative)."""
 
@@ -33,10 +33,11 @@ TREE_PAIRS = float("inf")
 
 def tree_pays(n_points: int) -> bool:
     """Whether KD-trees should answer the queries of a problem of ``n_points`` points: when
-    scipy.spatial is imported already (the points path, whose outputs stay those of the tree),
-    its import cost sunk. ``n_points`` is kept for the callers (any size takes the grid)."""
+    scipy's KD-tree is loaded already (the points path, through `afford.geometry._kdtree`,
+    whose outputs stay those of the tree), its import cost sunk. ``n_points`` is kept for the
+    callers (any size takes the grid)."""
     del n_points
-    return "scipy.spatial" in sys.modules
+    return "scipy.spatial._ckdtree" in sys.modules  # by scipy.spatial or `_kdtree`
 
 
 def _use_tree(n_queries: int, n_points: int, tree: bool | None) -> bool:
@@ -47,7 +48,7 @@ def _use_tree(n_queries: int, n_points: int, tree: bool | None) -> bool:
 
 def _tree(points: np.ndarray):
     """KD-tree of ``points`` built for one use: a sliding-midpoint tree builds faster."""
-    from scipy.spatial import cKDTree
+    from ._kdtree import cKDTree
 
     return cKDTree(points, balanced_tree=False, compact_nodes=False)
 

@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from ._compiled import kernel, kernel_threads
+from ._kdtree import cKDTree
 from ._types import Normals, Points
 
 #: Points from which `hybrid_normals` shares its work among threads (below it the threads

@@ -20,8 +20,8 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial import cKDTree
 
+from .._kdtree import cKDTree
 from ..cluster import euclidean_clusters, grid_components
 from ..fit import ransac
 from ._fits import _at_most, _Found, _knn, _radii, _seed_for

@@ -8,8 +8,8 @@ threshold of that fit's surface.
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial import cKDTree
 
+from .._kdtree import cKDTree
 from ._fits import _distance_to, _Found, _members
 
 

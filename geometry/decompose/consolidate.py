@@ -21,10 +21,9 @@ from dataclasses import replace
 
 import numpy as np
 import numpy.typing as npt
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
-from scipy.spatial import cKDTree
 
+from .._kdtree import cKDTree
+from ..components import connected_components
 from ..fit import cylinder as cylinder_fit
 from ..fit import plane as plane_fit
 from ..voxel import group_keys
@@ -342,8 +341,7 @@ def split_steps(
         dst.append(b[agree])
     src, dst = np.concatenate(src), np.concatenate(dst)
     m = len(keys)
-    graph = coo_matrix((np.ones(len(src)), (src, dst)), shape=(m, m))
-    _, comp = connected_components(graph, directed=False)
+    comp = connected_components(m, src, dst).astype(np.int32)  # scipy.sparse.csgraph's labels
     comp = np.where(solid, comp, -1)
     pts_per = np.bincount(comp[comp >= 0], weights=count[comp >= 0])
     big = np.flatnonzero(pts_per >= max(min_points, min_fraction * len(p)))
@@ -385,8 +383,9 @@ def split_steps(
 def _eroded_pieces(mask: np.ndarray) -> tuple[np.ndarray, int]:
     """The 4-connected pieces of ``mask`` eroded by a full 3×3 square (outside the grid empty),
     numbered 1.. in raster order of their first cell, 0 elsewhere: ``scipy.ndimage.label(
-    scipy.ndimage.binary_erosion(mask, structure=np.ones((3, 3))))`` in numpy and csgraph, so
-    that a frame with a step edge does not import scipy.ndimage (0.3-0.4 s of start-up)."""
+    scipy.ndimage.binary_erosion(mask, structure=np.ones((3, 3))))`` in numpy and the compiled
+    union-find (`afford.geometry.components`), so that a frame with a step edge does not import
+    scipy.ndimage (0.3-0.4 s of start-up)."""
     h, w = mask.shape
     pad = np.pad(mask, 1)
     eroded = np.logical_and.reduce([pad[i : i + h, j : j + w] for i in range(3) for j in range(3)])
@@ -402,9 +401,8 @@ def _eroded_pieces(mask: np.ndarray) -> tuple[np.ndarray, int]:
     src = np.r_[index[right], index[below]]
     dst = np.r_[index[right + 1], index[below + w]]
     m = len(cells)
-    n, comp = connected_components(
-        coo_matrix((np.ones(len(src)), (src, dst)), shape=(m, m)), directed=False
-    )
+    comp = connected_components(m, src, dst).astype(np.int32)  # scipy.sparse.csgraph's labels
+    n = int(comp.max()) + 1 if m else 0
     first = np.full(n, m, dtype=np.int64)  # number the pieces by their first cell
     np.minimum.at(first, comp, np.arange(m))
     rank = np.empty(n, dtype=np.int32)

@@ -5,8 +5,8 @@ from __future__ import annotations
 from dataclasses import replace
 
 import numpy as np
-from scipy.spatial import cKDTree
 
+from .._kdtree import cKDTree
 from ..fit import ransac
 from ..voxel import column_max, column_min
 from ._fits import _at_most, _distance_to, _Found, _radii, _same_layer_group

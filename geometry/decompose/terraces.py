@@ -18,10 +18,9 @@ positions are unknown (with them, the thresholds already span the step).
 from __future__ import annotations
 
 import numpy as np
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
-from scipy.spatial import cKDTree
 
+from .._kdtree import cKDTree
+from ..components import connected_components
 from ..fit import plane as plane_fit
 from ..noise import NOISE_MODELS
 from ._fits import _at_most, _Found
@@ -72,9 +71,8 @@ def _groups(found: list[_Found], planes: list[int], raw, tol_m: float) -> np.nda
             if trees[a].query(samples[b][::4], k=1, distance_upper_bound=tol_m)[0].min() <= tol_m:
                 src.append(a)
                 dst.append(b)
-    m = len(planes)
-    graph = coo_matrix((np.ones(len(src)), (src, dst)), shape=(m, m))
-    return connected_components(graph, directed=False)[1]
+    # labels as scipy.sparse.csgraph.connected_components(directed=False) numbers them
+    return connected_components(len(planes), src, dst).astype(np.int32)
 
 
 def merge_terraces(found: list[_Found], raw: np.ndarray, params: ExtractParams) -> list[_Found]:

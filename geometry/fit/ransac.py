@@ -229,8 +229,7 @@ def fit_shape(
     ShapeFit or FitFailure
         ``FitFailure`` is falsy and says why (unknown shape, too few points, no consensus).
     """
-    from scipy.spatial import cKDTree
-
+    from .._kdtree import cKDTree
     from ._failure import FitFailure
 
     if shape not in SHAPES:
