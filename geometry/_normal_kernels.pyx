@@ -139,7 +139,7 @@ cdef void _smallest_eigenvector(double *A, double *out) noexcept nogil:
     """open3d's ``FastEigen3x3`` of the symmetric 3×3 ``A`` (row-major, scaled in place by its
     largest entry): the unit eigenvector of the smallest eigenvalue, (0, 0, 0) for A = 0."""
     cdef double max_coeff = A[0], norm, q, b00, b11, b22, p, c00, c01, c02, det, half_det
-    cdef double angle, beta0, beta1, beta2, ev0, ev1, ev2
+    cdef double angle, beta0, beta1, beta2, ev0, ev1, ev2, first, other
     cdef double two_thirds_pi = 2.09439510239319549
     cdef double e_a[3]
     cdef double e_b[3]
@@ -177,33 +177,24 @@ cdef void _smallest_eigenvector(double *A, double *out) noexcept nogil:
         ev0 = q + p * beta0
         ev1 = q + p * beta1
         ev2 = q + p * beta2
+        # half_det >= 0: the largest eigenvalue ev2 is the best separated, its vector first;
+        # else the smallest, ev0
+        first, other = (ev2, ev0) if half_det >= 0 else (ev0, ev2)
+        _eigenvector0(A, first, e_a)
+        if first < other and first < ev1:
+            out[0] = e_a[0]
+            out[1] = e_a[1]
+            out[2] = e_a[2]
+            return
+        _eigenvector1(A, e_a, ev1, e_b)  # evec1
+        if ev1 < ev0 and ev1 < ev2:
+            out[0] = e_b[0]
+            out[1] = e_b[1]
+            out[2] = e_b[2]
+            return
         if half_det >= 0:
-            _eigenvector0(A, ev2, e_a)  # evec2
-            if ev2 < ev0 and ev2 < ev1:
-                out[0] = e_a[0]
-                out[1] = e_a[1]
-                out[2] = e_a[2]
-                return
-            _eigenvector1(A, e_a, ev1, e_b)  # evec1
-            if ev1 < ev0 and ev1 < ev2:
-                out[0] = e_b[0]
-                out[1] = e_b[1]
-                out[2] = e_b[2]
-                return
             _cross(e_b[0], e_b[1], e_b[2], e_a[0], e_a[1], e_a[2], out)  # evec1 × evec2
         else:
-            _eigenvector0(A, ev0, e_a)  # evec0
-            if ev0 < ev1 and ev0 < ev2:
-                out[0] = e_a[0]
-                out[1] = e_a[1]
-                out[2] = e_a[2]
-                return
-            _eigenvector1(A, e_a, ev1, e_b)  # evec1
-            if ev1 < ev0 and ev1 < ev2:
-                out[0] = e_b[0]
-                out[1] = e_b[1]
-                out[2] = e_b[2]
-                return
             _cross(e_a[0], e_a[1], e_a[2], e_b[0], e_b[1], e_b[2], out)  # evec0 × evec1
     else:
         out[0] = 0
@@ -232,40 +223,44 @@ cdef struct Tree:
     Py_ssize_t leaf_max
 
 
+cdef inline bint _before(double x, double cutval, bint strict) noexcept nogil:
+    """Whether a coordinate ``x`` belongs before the cut: below it (``strict``) or not above."""
+    return x < cutval if strict else x <= cutval
+
+
+cdef inline bint _after(double x, double cutval, bint strict) noexcept nogil:
+    """Whether ``x`` belongs after the cut: not below it (``strict``) or above."""
+    return x >= cutval if strict else x > cutval
+
+
+cdef Py_ssize_t _partition(Tree *t, Py_ssize_t *v, Py_ssize_t left, Py_ssize_t count,
+                           int cutfeat, double cutval, bint strict) noexcept nogil:
+    """One pass of nanoflann's ``planeSplit`` over slots ``v[left..count-1]``: the points
+    before the cut swapped to the front, as its loop swaps them; returns the first slot after."""
+    cdef Py_ssize_t right = count - 1, tmp
+    while True:
+        while left <= right and _before(t.pts[3 * v[left] + cutfeat], cutval, strict):
+            left += 1
+        while right and left <= right and _after(t.pts[3 * v[right] + cutfeat], cutval, strict):
+            right -= 1
+        if left > right or not right:
+            break
+        tmp = v[left]
+        v[left] = v[right]
+        v[right] = tmp
+        left += 1
+        right -= 1
+    return left
+
+
 cdef void _plane_split(Tree *t, Py_ssize_t ind, Py_ssize_t count, int cutfeat, double cutval,
                        Py_ssize_t *lim1, Py_ssize_t *lim2) noexcept nogil:
     """nanoflann's ``planeSplit``: slots ``ind..ind+count-1`` reordered into the points below
     ``cutval`` along ``cutfeat`` (``lim1`` of them), those equal, and those above (from
-    ``lim2``), by the same swaps."""
-    cdef Py_ssize_t left = 0, right = count - 1, tmp
+    ``lim2``), by the same swaps (its second pass starts where the first stopped)."""
     cdef Py_ssize_t *v = t.vacc + ind
-    while True:
-        while left <= right and t.pts[3 * v[left] + cutfeat] < cutval:
-            left += 1
-        while right and left <= right and t.pts[3 * v[right] + cutfeat] >= cutval:
-            right -= 1
-        if left > right or not right:
-            break
-        tmp = v[left]
-        v[left] = v[right]
-        v[right] = tmp
-        left += 1
-        right -= 1
-    lim1[0] = left
-    right = count - 1
-    while True:
-        while left <= right and t.pts[3 * v[left] + cutfeat] <= cutval:
-            left += 1
-        while right and left <= right and t.pts[3 * v[right] + cutfeat] > cutval:
-            right -= 1
-        if left > right or not right:
-            break
-        tmp = v[left]
-        v[left] = v[right]
-        v[right] = tmp
-        left += 1
-        right -= 1
-    lim2[0] = left
+    lim1[0] = _partition(t, v, 0, count, cutfeat, cutval, True)
+    lim2[0] = _partition(t, v, lim1[0], count, cutfeat, cutval, False)
 
 
 cdef Py_ssize_t _divide(Tree *t, Py_ssize_t left, Py_ssize_t right, double *bbox) noexcept nogil:

@@ -10,6 +10,12 @@ from afford.geometry.normals import estimate_normals, hybrid_normals
 from afford.geometry.voxel import voxel_downsample
 
 
+def _same_bits(a: np.ndarray, b: np.ndarray) -> bool:
+    """Equal to the bit (np.array_equal would let -0.0 pass for 0.0)."""
+    a, b = np.ascontiguousarray(a, np.float64), np.ascontiguousarray(b, np.float64)
+    return a.shape == b.shape and bool(np.array_equal(a.view(np.uint64), b.view(np.uint64)))
+
+
 def _open3d_normals(points: np.ndarray, radius: float, max_nn: int) -> np.ndarray:
     o3d = import_open3d()
     pcd = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points))
@@ -43,14 +49,14 @@ def _lattice(step: float, n: int) -> np.ndarray:
 @pytest.mark.parametrize("radius,max_nn", [(0.035, 40), (0.06, 40), (0.1, 40), (0.1, 7)])
 def test_noisy_cloud_bit_identical_to_open3d(radius, max_nn):
     pts = _noisy_room(np.random.default_rng(3), 60_000)
-    assert np.array_equal(hybrid_normals(pts, radius, max_nn), _open3d_normals(pts, radius, max_nn))
+    assert _same_bits(hybrid_normals(pts, radius, max_nn), _open3d_normals(pts, radius, max_nn))
 
 
 @pytest.mark.parametrize("radius,max_nn", [(0.05, 40), (0.1, 40), (0.031, 12)])
 def test_lattice_ties_bit_identical_to_open3d(radius, max_nn):
     pts = _lattice(0.01, 80)
     got = hybrid_normals(pts, radius, max_nn)
-    assert np.array_equal(got, _open3d_normals(pts, radius, max_nn))
+    assert _same_bits(got, _open3d_normals(pts, radius, max_nn))
     # the step edge's neighbourhoods are where the choice among ties shows
     assert np.abs(got[:, 2]).min() < 0.999
 
@@ -58,7 +64,7 @@ def test_lattice_ties_bit_identical_to_open3d(radius, max_nn):
 def test_few_neighbours_and_duplicates():
     pts = np.array([[0, 0, 0], [1, 0, 0], [1, 0.01, 0], [5, 5, 5], [5, 5, 5], [5, 5, 5.0]])
     got = hybrid_normals(pts, 0.1, 40)
-    assert np.array_equal(got, _open3d_normals(pts, 0.1, 40))
+    assert _same_bits(got, _open3d_normals(pts, 0.1, 40))
     assert np.array_equal(got[0], [0, 0, 1])  # alone: open3d's (0, 0, 1)
     assert hybrid_normals(np.zeros((0, 3)), 0.1, 40).shape == (0, 3)
 
@@ -83,7 +89,7 @@ def test_estimate_normals_oriented_and_without_open3d():
     ref = _open3d_normals(pts, 0.06, 40)
     ref[np.einsum("ij,ij->i", ref, cam - pts) < 0] *= -1
     got = estimate_normals(pts, radius_m=0.06, camera_origins=cam[None])
-    assert np.array_equal(got, ref)
+    assert _same_bits(got, ref)
 
 
 def test_threads_do_not_change_the_normals():
@@ -95,4 +101,4 @@ def test_threads_do_not_change_the_normals():
         out = np.empty_like(pts)
         kernel("_normal_kernels").hybrid_normals(pts, 0.06, 40, out, threads)
         runs.append(out)
-    assert np.array_equal(runs[0], runs[1]) and np.array_equal(runs[0], runs[2])
+    assert _same_bits(runs[0], runs[1]) and _same_bits(runs[0], runs[2])
