@@ -10,6 +10,8 @@ import importlib
 import os
 from types import ModuleType
 
+from ..errors import AffordError
+
 
 def kernel(name: str) -> ModuleType:
     """The extension module ``afford.geometry.<name>`` (e.g. ``"fit._ransac_kernels"``)."""
@@ -28,7 +30,12 @@ def kernel_threads() -> int:
     this process may run on (as open3d's ``EstimateMaxThreads``), at most 8;
     ``AFFORD_THREADS`` overrides it (1: single-threaded). Their results do not depend on it."""
     wanted = os.environ.get("AFFORD_THREADS", "").strip()
-    if wanted.isdigit() and int(wanted) > 0:
+    if wanted:
+        if not (wanted.isdigit() and int(wanted) > 0):
+            raise AffordError(
+                f"AFFORD_THREADS={wanted!r}: expected a positive whole number of threads "
+                "(1: single-threaded), or unset it to use every usable core"
+            )
         return int(wanted)
     usable = os.sched_getaffinity(0) if hasattr(os, "sched_getaffinity") else None
     return max(1, min(len(usable) if usable else (os.cpu_count() or 1), 8))

@@ -19,6 +19,8 @@ computes (open3d 0.18-0.20), without importing open3d (~0.3 s of a fresh process
   Geometric Tools, 2014) in the same order of operations. Fewer than 3 neighbours, or a zero
   covariance, give (0, 0, 1), as in open3d; signs are left as the solver returns them.
 
+Notices of both libraries: THIRD_PARTY_NOTICES.md.
+
 Built with ``-ffp-contract=off`` (no fused multiply-adds), the normals are open3d's to the bit
 (tests/geometry/test_normal_kernels.py). The search runs on ``n_threads`` threads (OpenMP),
 as open3d's does; each point's normal does not depend on the split.

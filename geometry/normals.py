@@ -21,7 +21,8 @@ def hybrid_normals(points: Points, radius_m: float, max_nn: int) -> Normals:
     process may use (`kernel_threads`, as open3d's OpenMP loop) from `PARALLEL_POINTS` points."""
     cloud = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 3)
     out = np.empty_like(cloud)
-    threads = kernel_threads() if len(cloud) >= PARALLEL_POINTS else 1
+    threads = kernel_threads()  # checked on every call: a bad AFFORD_THREADS is an error
+    threads = threads if len(cloud) >= PARALLEL_POINTS else 1
     kernel("_normal_kernels").hybrid_normals(cloud, float(radius_m), int(max_nn), out, threads)
     return out
 

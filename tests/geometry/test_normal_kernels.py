@@ -102,3 +102,17 @@ def test_threads_do_not_change_the_normals():
         kernel("_normal_kernels").hybrid_normals(pts, 0.06, 40, out, threads)
         runs.append(out)
     assert _same_bits(runs[0], runs[1]) and _same_bits(runs[0], runs[2])
+
+
+def test_afford_threads_must_be_a_positive_whole_number(monkeypatch):
+    from afford.errors import AffordError
+    from afford.geometry._compiled import kernel_threads
+
+    monkeypatch.setenv("AFFORD_THREADS", "3")
+    assert kernel_threads() == 3
+    monkeypatch.delenv("AFFORD_THREADS")
+    assert kernel_threads() >= 1
+    for bad in ("two", "0", "-1", "1.5"):
+        monkeypatch.setenv("AFFORD_THREADS", bad)
+        with pytest.raises(AffordError, match="AFFORD_THREADS"):
+            kernel_threads()
