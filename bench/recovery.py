@@ -10,10 +10,15 @@ Thresholds were tuned on seeds 0-1; seeds 2-3 are the held-out check.
 ``--bare`` scores each scene and seed twice: with its sensor rays, and fused into one bare
 world-frame cloud (x y z only, no sensor positions: ``make_scene(..., bare=True)``, as a SLAM
 system writes it; ``--fuse-voxel`` voxel-fuses it too); each line then carries both F1 and
-their difference. The bare-cloud noise estimate was tuned on seeds 0-1.
+their difference. The bare cloud is scored as users hand it over, its points rounded to
+float32 (``afford demo --bare`` writes ``cloud.ply`` as x y z float32): ``bare_f1``,
+``bare_precision``, ``bare_recall``, ``bare_seconds`` are the float32 cloud's, and
+``bare_f1_float64`` the in-memory float64 cloud's (issue 14: a sub-micrometre rounding once cost
+0.1 F1). The bare-cloud noise estimate was tuned on seeds 0-1.
 """
 
 import argparse
+import dataclasses
 import json
 import time
 
@@ -32,20 +37,29 @@ def main() -> None:
     ap.add_argument("--fuse-voxel", type=float, default=None, help="with --bare: SLAM voxel, m")
     ap.add_argument("--scenes", default=",".join(SCENES), help="comma-separated scene names")
     args = ap.parse_args()
-    f1s, bare_f1s = [], []
+    f1s, bare_f1s, bare_f1s_64 = [], [], []
     for name in args.scenes.split(","):
         for seed in (int(s) for s in args.seeds.split(",")):
             if args.bare:
                 bare = make_scene(name, n_views=args.views, seed=seed, bare=True,
                                   fuse_voxel_m=args.fuse_voxel)  # fmt: skip
+                as_ply = dataclasses.replace(
+                    bare.scene, points=bare.scene.points.astype(np.float32).astype(np.float64)
+                )  # what a float32 PLY of the cloud holds
                 t0 = time.perf_counter()
-                ex = extract_primitives(bare.scene, seed=seed)
+                ex = extract_primitives(as_ply, seed=seed)
                 bare_seconds = time.perf_counter() - t0
                 bare_rec = primitive_recovery(
                     ex.labels, [p.type for p in ex.primitives], bare.labels,
                     [p.type for p in bare.primitives], gt_min_points=200,
                 )  # fmt: skip
                 bare_f1s.append(bare_rec.f1)
+                ex = extract_primitives(bare.scene, seed=seed)
+                bare_f1_64 = primitive_recovery(
+                    ex.labels, [p.type for p in ex.primitives], bare.labels,
+                    [p.type for p in bare.primitives], gt_min_points=200,
+                ).f1  # fmt: skip
+                bare_f1s_64.append(bare_f1_64)
             synth = make_scene(name, n_views=args.views, seed=seed)
             segments = None
             if args.segmentation == "lccp":
@@ -80,6 +94,7 @@ def main() -> None:
                     "missed": missed, "errors": errors}  # fmt: skip
             if args.bare:
                 line.update({"bare_f1": round(bare_rec.f1, 3),
+                             "bare_f1_float64": round(bare_f1_64, 3),
                              "bare_minus_rays": round(bare_rec.f1 - rec.f1, 3),
                              "bare_precision": round(bare_rec.precision, 3),
                              "bare_recall": round(bare_rec.recall, 3),
@@ -89,6 +104,7 @@ def main() -> None:
     summary = {"bench": "recovery", "seeds": args.seeds, "mean_f1": round(np.mean(f1s), 3)}
     if args.bare:
         summary["mean_bare_f1"] = round(float(np.mean(bare_f1s)), 3)
+        summary["mean_bare_f1_float64"] = round(float(np.mean(bare_f1s_64)), 3)
     print(json.dumps(summary))
 
 

@@ -131,5 +131,14 @@ def _set_raw(found: list[_Found], raw_label: np.ndarray) -> None:
 
 
 def _same_layer_group(a: _Found, b: _Found) -> bool:
-    """Were ``a`` and ``b`` split apart at a step edge (and so must stay apart)?"""
+    """Were ``a`` and ``b`` split apart at a step edge (and so must stay apart)?
+
+    Only while both are still planes: the layers of a step edge are plane layers, and a layer
+    that a later step found to be a cylinder (the top of a pipe that RANSAC took for a plane
+    and `split_steps` cut into strips) is a curved surface that its sibling strips may belong
+    to. Which of the two fits a merge keeps, and so whether a merged cylinder kept the group,
+    hung on a tie that float32 rounding of the cloud flipped (issue 14).
+    """
+    if a.shape != "plane" or b.shape != "plane":
+        return False
     return a.layer_group >= 0 and a.layer_group == b.layer_group

@@ -66,7 +66,18 @@ def _consolidate(found: list[_Found], raw, raw_label, eps_raw, cams, params: Ext
     _grow_along_axis(found, raw, raw_label, eps_raw, params.cluster_tolerance_m)
     found = _merge_similar(found, raw, eps_raw, params, on="raw")
     raw_label = _labels_of(found, len(raw))
-    return found, _absorb(found, raw, raw_label, eps_raw, params)
+    # absorbed until nothing changes: a fit absorbed late (a strip of a pipe's top joining its
+    # cylinder) extends the bigger fit, and a strip beyond the old end now touches it
+    for _ in range(_ABSORB_ROUNDS):
+        new_label = _absorb(found, raw, raw_label, eps_raw, params)
+        if np.array_equal(new_label, raw_label):
+            break
+        raw_label = new_label
+    return found, raw_label
+
+
+#: At most this many rounds of the last `_absorb` (one or two change anything on the scenes).
+_ABSORB_ROUNDS = 4
 
 
 def _veil(f: _Found, raw, cams, max_incidence_deg: float) -> bool:
@@ -234,7 +245,12 @@ def _absorb(
                 continue
             if as_big:  # about as big: absorb only what explains less
                 back = _at_most(found[j].raw, 2000, rng)
-                if far or np.mean(_distance_to(found[i], raw[back]) <= eps_raw[back]) >= 0.5:
+                back_frac = float(np.mean(_distance_to(found[i], raw[back]) <= eps_raw[back]))
+                # two cylinders (spheres) that each explain the other's points are one surface
+                # (a chair leg as two stubs of one segment, one with a radius the leg's near
+                # side cannot pin down): the one that explains the other better keeps both
+                mutual = found[i].shape == found[j].shape != "plane"
+                if far or (back_frac >= 0.5 and not (mutual and back_frac < near.mean())):
                     continue
             if j not in trees:
                 theirs = found[j].raw
