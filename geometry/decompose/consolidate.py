@@ -39,9 +39,9 @@ def _consolidate(found: list[_Found], raw, raw_label, eps_raw, cams, params: Ext
 
     Fits of one shape with similar parameters merge (`_merge_similar` on the raw points: a rail
     or a leg found in two stubs, one by each pass), then small fits are absorbed by bigger ones
-    that explain them (`_absorb`). Without sensor positions (``cams`` None), sets of
-    quantisation terraces are first merged into the plane they sample (`merge_terraces`).
-    Returns the fits and the raw labels.
+    that explain them (`_absorb`, repeated at the end until nothing moves). Without sensor
+    positions (``cams`` None), sets of quantisation terraces are first merged into the plane
+    they sample (`merge_terraces`). Returns the fits and the raw labels.
     """
     _set_raw(found, raw_label)
     if cams is not None:
@@ -76,7 +76,8 @@ def _consolidate(found: list[_Found], raw, raw_label, eps_raw, cams, params: Ext
     return found, raw_label
 
 
-#: At most this many rounds of the last `_absorb` (one or two change anything on the scenes).
+#: At most this many rounds of the last `_absorb` (a bound on its work; each round only moves
+#: points from a fit into a bigger one).
 _ABSORB_ROUNDS = 4
 
 
@@ -210,8 +211,11 @@ def _absorb(
     determined (a 7 cm strip along the top of a wall is fitted with a horizontal normal), so
     comparing parameters cannot join it; the bigger fit's model can. A fit is absorbed when a
     fit with at least twice its points, of any shape, has ``explained`` of its points within the
-    distance threshold and touches it (closer than the clustering tolerance). Its points that
-    the bigger model explains join it; the rest become unassigned. Returns the new labels.
+    distance threshold and touches it (closer than the clustering tolerance); a fit less than
+    twice its size only when that one's own points are not explained by the smaller fit (half
+    of them or more), except that of two cylinders (spheres) the one that explains the other's
+    points better takes them. Its points that the bigger model explains join it; the rest
+    become unassigned. Returns the new labels.
     """
     _set_raw(found, raw_label)
     rng = np.random.default_rng(0)
