@@ -39,9 +39,9 @@ def _consolidate(found: list[_Found], raw, raw_label, eps_raw, cams, params: Ext
 
     Fits of one shape with similar parameters merge (`_merge_similar` on the raw points: a rail
     or a leg found in two stubs, one by each pass), then small fits are absorbed by bigger ones
-    that explain them (`_absorb`). Without sensor positions (``cams`` None), sets of
-    quantisation terraces are first merged into the plane they sample (`merge_terraces`).
-    Returns the fits and the raw labels.
+    that explain them (`_absorb`, repeated at the end until nothing moves). Without sensor
+    positions (``cams`` None), sets of quantisation terraces are first merged into the plane
+    they sample (`merge_terraces`). Returns the fits and the raw labels.
     """
     _set_raw(found, raw_label)
     if cams is not None:
@@ -66,7 +66,19 @@ def _consolidate(found: list[_Found], raw, raw_label, eps_raw, cams, params: Ext
     _grow_along_axis(found, raw, raw_label, eps_raw, params.cluster_tolerance_m)
     found = _merge_similar(found, raw, eps_raw, params, on="raw")
     raw_label = _labels_of(found, len(raw))
-    return found, _absorb(found, raw, raw_label, eps_raw, params)
+    # absorbed until nothing changes: a fit absorbed late (a strip of a pipe's top joining its
+    # cylinder) extends the bigger fit, and a strip beyond the old end now touches it
+    for _ in range(_ABSORB_ROUNDS):
+        new_label = _absorb(found, raw, raw_label, eps_raw, params)
+        if np.array_equal(new_label, raw_label):
+            break
+        raw_label = new_label
+    return found, raw_label
+
+
+#: At most this many rounds of the last `_absorb` (a bound on its work; each round only moves
+#: points from a fit into a bigger one).
+_ABSORB_ROUNDS = 4
 
 
 def _veil(f: _Found, raw, cams, max_incidence_deg: float) -> bool:
@@ -199,8 +211,11 @@ def _absorb(
     determined (a 7 cm strip along the top of a wall is fitted with a horizontal normal), so
     comparing parameters cannot join it; the bigger fit's model can. A fit is absorbed when a
     fit with at least twice its points, of any shape, has ``explained`` of its points within the
-    distance threshold and touches it (closer than the clustering tolerance). Its points that
-    the bigger model explains join it; the rest become unassigned. Returns the new labels.
+    distance threshold and touches it (closer than the clustering tolerance); a fit less than
+    twice its size only when that one's own points are not explained by the smaller fit (half
+    of them or more), except that of two cylinders (spheres) the one that explains the other's
+    points better takes them. Its points that the bigger model explains join it; the rest
+    become unassigned. Returns the new labels.
     """
     _set_raw(found, raw_label)
     rng = np.random.default_rng(0)
@@ -234,7 +249,12 @@ def _absorb(
                 continue
             if as_big:  # about as big: absorb only what explains less
                 back = _at_most(found[j].raw, 2000, rng)
-                if far or np.mean(_distance_to(found[i], raw[back]) <= eps_raw[back]) >= 0.5:
+                back_frac = float(np.mean(_distance_to(found[i], raw[back]) <= eps_raw[back]))
+                # two cylinders (spheres) that each explain the other's points are one surface
+                # (a chair leg as two stubs of one segment, one with a radius the leg's near
+                # side cannot pin down): the one that explains the other better keeps both
+                mutual = found[i].shape == found[j].shape != "plane"
+                if far or (back_frac >= 0.5 and not (mutual and back_frac < near.mean())):
                     continue
             if j not in trees:
                 theirs = found[j].raw
