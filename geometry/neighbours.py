@@ -102,18 +102,27 @@ def _cell_grid(queries: np.ndarray, points: np.ndarray, side: float):
     return codes[len(points) :], kp[order], order, int(dims[1]) * step_y, step_y
 
 
+def squeeze_empty_cells(ijk: np.ndarray, pad: int, gap: int) -> list[int]:
+    """Renumber the integer cells ``ijk`` (N, 3) in place, axis by axis, so that each run of
+    more than ``gap`` empty cells between occupied ones shrinks to ``gap`` (the order of cells,
+    and which are neighbours up to ``gap`` cells apart, kept), with ``pad`` empty cells below the
+    first occupied and ``gap`` above the last; the dimensions of the squeezed grid."""
+    dims = []
+    for axis in range(3):
+        occupied, inverse = np.unique(ijk[:, axis], return_inverse=True)
+        step = np.minimum(np.diff(occupied, prepend=occupied[0]), gap + 1)
+        ijk[:, axis] = pad + np.cumsum(step)[inverse]
+        dims.append(int(ijk[:, axis].max()) + 1 + gap)
+    return dims
+
+
 def _gapless_keys(points: np.ndarray, side: float, pad: int = 1):
     """Cell codes of ``points`` on a grid of ``side`` whose runs of more than ``pad`` empty
     cells along each axis shrink to ``pad`` (the cells up to ``pad`` away and their order
     kept), ``pad`` padding cells, and the grid dimensions; None when even that grid is too
     large to number in 63 bits."""
     ijk = np.floor((points - points.min(axis=0)) / side).astype(np.int64)
-    dims = []
-    for axis in range(3):
-        occupied, inverse = np.unique(ijk[:, axis], return_inverse=True)
-        step = np.minimum(np.diff(occupied, prepend=occupied[0]), pad + 1)
-        ijk[:, axis] = pad + np.cumsum(step)[inverse]
-        dims.append(int(ijk[:, axis].max()) + 1 + pad)
+    dims = squeeze_empty_cells(ijk, pad, pad)
     if float(dims[0]) * dims[1] * dims[2] > 2.0**62:
         return None
     return (ijk[:, 0] * dims[1] + ijk[:, 1]) * dims[2] + ijk[:, 2], np.array(dims)

@@ -10,7 +10,7 @@ import numpy as np
 
 from .._compiled import kernel
 from .._types import unit
-from ..neighbours import k_nearest, tree_pays
+from ..neighbours import k_nearest, squeeze_empty_cells, tree_pays
 from ..noise import NOISE_MODELS, nearest_sensor_distance
 from ..primitives import Cylinder, Plane, Sphere
 from ..voxel import column_min, voxel_keys
@@ -171,12 +171,7 @@ def _gapless_code(p, o, low, cell_m, pad=0):
     Also the dimensions."""
     gap = max(pad, 1)
     ijk = ((p - low) / cell_m).astype(np.int64)
-    dims = []
-    for axis in range(3):
-        occupied, inverse = np.unique(ijk[:, axis], return_inverse=True)
-        steps = np.minimum(np.diff(occupied, prepend=occupied[0]), gap + 1)
-        ijk[:, axis] = pad + np.cumsum(steps)[inverse]
-        dims.append(int(ijk[:, axis].max()) + 1 + gap)
+    dims = squeeze_empty_cells(ijk, pad, gap)
     if float(dims[0]) * dims[1] * dims[2] * (int(o.max()) + 1) >= 2.0**62:
         raise AttachmentInputError(
             f"points: too many occupied {cell_m} m sample cells to number "

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from _generated_parts import part_of
 from afford.geometry.decompose import ExtractParams
 from afford.geometry.organised import GridParams, extract_organised
 from afford.geometry.organised.clutter import arc_deg, clutter_pass, residual_components
@@ -51,20 +52,13 @@ def test_clutter_pass_finds_nothing_on_too_few_pixels():
     assert got == []
 
 
-def _part_of(synth, ex, p) -> tuple[str, float]:
-    lab = synth.labels[ex.labels == p.id]
-    lab = lab[lab >= 0]
-    counts = np.bincount(lab, minlength=len(synth.parts))
-    return synth.parts[int(counts.argmax())], float(counts.max() / max(len(lab), 1))
-
-
 def test_generated_kitchen_mug_and_ball_by_components():
     synth = synthetic.make_scene("kitchen", n_views=1, seed=0)
     params = ExtractParams(attachment=False, grid_clutter=True)
     ex = extract_organised(synth.scene, params=params, grid=GridParams(residual_pass=True))
     assert ex.stats["clutter"] == "components"
     assert "thin" not in ex.timings_s
-    parts = {p.id: _part_of(synth, ex, p) for p in ex.primitives}
+    parts = {p.id: part_of(synth, ex, p) for p in ex.primitives}
     mugs = [p for p in ex.primitives if isinstance(p, Cylinder) and parts[p.id][0] == "mug"]
     balls = [p for p in ex.primitives if isinstance(p, Sphere) and parts[p.id][0] == "ball"]
     assert mugs and abs(mugs[0].radius - 0.04) < 0.005

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _generated_parts import part_of
 from afford.geometry.decompose import ExtractParams
 from afford.geometry.organised import GridParams, extract_organised
 from afford.geometry.organised.residual import block_normals, residual_pass
@@ -17,13 +18,6 @@ SCENES = Path(__file__).resolve().parents[3].parent / "shared" / "scenes"
 NO_ATT = ExtractParams(attachment=False)
 CLUTTER = ExtractParams(attachment=False, grid_clutter=True)
 GRID_ONLY = GridParams(residual_pass=False, thin_pass=False, join_rims=False)
-
-
-def _part_share(synth, ex, p) -> tuple[str, float]:
-    lab = synth.labels[ex.labels == p.id]
-    lab = lab[lab >= 0]
-    counts = np.bincount(lab, minlength=len(synth.parts))
-    return synth.parts[int(counts.argmax())], float(counts.max() / max(len(lab), 1))
 
 
 def test_block_normals_of_a_plane_and_a_sphere_face_the_sensor():
@@ -62,7 +56,7 @@ def test_generated_ball_is_found_only_with_the_residual_stages(name, part, radiu
     balls = [p for p in ex.primitives if isinstance(p, Sphere)]
     assert balls
     ball = max(balls, key=lambda p: p.n_points)
-    assert _part_share(synth, ex, ball)[0] == part
+    assert part_of(synth, ex, ball)[0] == part
     assert abs(ball.radius - radius_m) < 0.15 * radius_m
     valid = synth.scene.valid
     assert (ex.labels[valid] >= 0).mean() > (before.labels[valid] >= 0).mean() + 0.03
@@ -72,9 +66,7 @@ def test_generated_mug_is_a_cylinder_of_its_radius():
     synth = synthetic.make_scene("kitchen", n_views=1, seed=0)
     ex = extract_organised(synth.scene, params=CLUTTER)
     mugs = [
-        p
-        for p in ex.primitives
-        if isinstance(p, Cylinder) and _part_share(synth, ex, p)[0] == "mug"
+        p for p in ex.primitives if isinstance(p, Cylinder) and part_of(synth, ex, p)[0] == "mug"
     ]
     assert mugs and abs(mugs[0].radius - 0.04) < 0.005
 

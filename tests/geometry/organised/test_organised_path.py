@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _generated_parts import part_of
 from afford.errors import AffordError
 from afford.extract import TOP_LEVEL_KEYS, run_extract
 from afford.geometry.decompose import ExtractParams, extract_primitives
@@ -38,14 +39,6 @@ def _angle_deg(a, b) -> float:
     return float(np.rad2deg(np.arccos(min(1.0, abs(float(np.dot(a, b)))))))
 
 
-def _part_of(synth, ex, p) -> tuple[str, float]:
-    """The generated part most of ``p``'s points lie on, and that share."""
-    lab = synth.labels[ex.labels == p.id]
-    lab = lab[lab >= 0]
-    counts = np.bincount(lab, minlength=len(synth.parts))
-    return synth.parts[int(counts.argmax())], float(counts.max() / max(len(lab), 1))
-
-
 def test_kitchen_frame_labels_every_point_and_finds_its_surfaces(kitchen):
     synth, ex = kitchen
     scene = synth.scene
@@ -59,7 +52,7 @@ def test_kitchen_frame_labels_every_point_and_finds_its_surfaces(kitchen):
     up = scene.up
     found = {}
     for p in ex.primitives:
-        part, share = _part_of(synth, ex, p)
+        part, share = part_of(synth, ex, p)
         if share >= 0.9 and isinstance(p, Plane):
             found.setdefault(part, []).append(p)
     floor = max(found["floor"], key=lambda p: p.n_points)
@@ -86,8 +79,8 @@ def test_kitchen_counter_top_is_a_support_at_its_height(kitchen):
     synth, ex = kitchen
     # measured 0.79 counter top: the pixels of the wall just above its back edge have normals
     # that span the crease and lie within the counter plane's distance threshold
-    tops = [p for p in ex.primitives if isinstance(p, Plane) and _part_of(synth, ex, p)[0]
-            == "counter_top" and _part_of(synth, ex, p)[1] >= 0.75]  # fmt: skip
+    tops = [p for p in ex.primitives if isinstance(p, Plane) and part_of(synth, ex, p)[0]
+            == "counter_top" and part_of(synth, ex, p)[1] >= 0.75]  # fmt: skip
     assert tops, "no plane on the counter top"
     top = max(tops, key=lambda p: p.n_points)
     assert _angle_deg(top.normal, synth.scene.up) < 2.0
