@@ -116,3 +116,16 @@ def test_afford_threads_must_be_a_positive_whole_number(monkeypatch):
         monkeypatch.setenv("AFFORD_THREADS", bad)
         with pytest.raises(AffordError, match="AFFORD_THREADS"):
             kernel_threads()
+
+
+@pytest.mark.parametrize("scene_id", ["pcl_table_scene_mug", "cape_tunnel"])
+def test_recorded_frame_bit_identical_to_open3d(scene_path, scene_id):
+    # a recorded frame's voxel cloud (quantised depths: many equidistant neighbours), as the
+    # points path hands it to the normals, at two of its radius levels
+    from afford.geometry.io import load_scene
+
+    scene = load_scene(scene_path(scene_id))
+    pts = voxel_downsample(np.asarray(scene.points)[scene.valid], 0.01)[0]
+    for radius, max_nn in ((0.035, 30), (0.07, 40)):
+        got = hybrid_normals(pts, radius, max_nn)
+        assert _same_bits(got, _open3d_normals(pts, radius, max_nn)), (scene_id, radius)
