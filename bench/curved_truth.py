@@ -15,7 +15,10 @@ path in a fresh process and scores every cylinder and sphere it returns:
   300 valid depth pixels in their box are ``unseen`` and left out of recall.
 
 One JSON line per frame and path (``true``, ``false``, ``pieces`` = true fits beyond the first
-per object, ``found`` / ``objects``, and every fit's verdict), then a summary line per path.
+per object, ``found`` / ``objects``, and every fit's verdict), then a summary line per path and
+split: ``held_out`` frames (the file's ``held_out`` list) were annotated after the tuning they
+check, ``dev`` the others. A name in the file's ``sources`` is one cloud file of a scene handed
+over alone (copied into a folder without its manifest, so that up is estimated).
 Planes are not judged here (the mOSD frames' per-point ground truth judges them:
 ``bench/organised.py``). Run:
 ``.venv/bin/python bench/curved_truth.py [--paths "points;grid --clutter"] [--frames a,b]
@@ -27,6 +30,7 @@ from __future__ import annotations
 import argparse
 import json
 import shlex
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -42,9 +46,14 @@ SHARE = 0.6
 MIN_VALID = 300
 
 
-def frame_folder(name: str, tmp: Path) -> Path:
+def frame_folder(name: str, tmp: Path, sources: dict[str, str]) -> Path:
     """The scene folder of a frame name; ``seven_NNNNNN`` is one 7-Scenes frame linked into a
-    folder of its own (depth, colour, pose and intrinsics) so that it loads as one frame."""
+    folder of its own (depth, colour, pose and intrinsics) so that it loads as one frame; a
+    name in ``sources`` is that file of a scene, copied alone into a folder (no manifest)."""
+    if name in sources:
+        out = tmp / name
+        out.mkdir(exist_ok=True)
+        return Path(shutil.copy(SCENES / sources[name], out))
     if not name.startswith("seven_"):
         return SCENES / name
     idx = name.split("_", 1)[1]
@@ -145,16 +154,18 @@ def main() -> int:
     frames = truth["frames"]
     names = args.frames.split(",") if args.frames else list(frames)
     flag_sets = [s.strip() for s in args.paths.split(";") if s.strip()]
+    held_out = set(truth.get("held_out") or ())
     totals = {
-        f: {"true": 0, "false": 0, "ignored": 0, "pieces": 0, "found": 0, "objects": 0}
+        (f, split): {"true": 0, "false": 0, "ignored": 0, "pieces": 0, "found": 0, "objects": 0}
         for f in flag_sets
+        for split in ("dev", "held_out")
     }
     out = open(args.out, "a") if args.out else None
     with tempfile.TemporaryDirectory() as tmpdir:
         tmp = Path(tmpdir)
         for name in names:
-            folder = frame_folder(name, tmp)
-            if not folder.is_dir():
+            folder = frame_folder(name, tmp, truth.get("sources") or {})
+            if not folder.exists():
                 print(json.dumps({"frame": name, "skipped": "not found"}))
                 continue
             for flags in flag_sets:
@@ -179,20 +190,25 @@ def main() -> int:
                     labels = np.load(lab)
                     doc = json.loads(js.read_text())
                     valid = _valid_pixels(folder)
+                    split = "held_out" if name in held_out else "dev"
                     line = {
                         "bench": "curved_truth",
                         "frame": name,
+                        "split": split,
                         "flags": flags,
                         **score(doc, labels, valid, frames[name] or []),
                     }
-                    for k in totals[flags]:
-                        totals[flags][k] += line[k]
+                    for k in totals[flags, split]:
+                        totals[flags, split][k] += line[k]
                 text = json.dumps(line)
                 print(text, flush=True)
                 if out:
                     out.write(text + "\n")
-        for flags, t in totals.items():
-            text = json.dumps({"bench": "curved_truth", "summary": True, "flags": flags, **t})
+        for (flags, split), t in totals.items():
+            if not t["objects"] and not t["true"] + t["false"] + t["ignored"]:
+                continue  # no frame of this split ran
+            summary = {"bench": "curved_truth", "summary": True, "flags": flags, "split": split}
+            text = json.dumps({**summary, **t})
             print(text)
             if out:
                 out.write(text + "\n")

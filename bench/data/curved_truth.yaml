@@ -14,6 +14,12 @@
 # and slats): a curved fit there is false.
 # bench/curved_truth.py scores a run against this file; read its docstring for the rule.
 schema: afford.curved_truth/1
+# Frames that are one file of a scene, handed over alone (no manifest beside it: up estimated).
+sources:
+  grabber_0: pcl_grabber_sequence/pcd/frame_20121214T142255.814212.pcd
+# Annotated after the session-9 tuning of the grid path's clutter pass (helper gridcurved set
+# FACETS_MARGIN on the 12 frames above them): a check on frames nobody tuned on.
+held_out: [seven_000040, seven_000100, seven_000300, seven_000490, grabber_0]
 frames:
   pcl_office1:
     - {name: rolled paper by the cabinets, kind: cylinder, box: [465, 280, 530, 400], radius_m: [0.03, 0.12]}
@@ -69,3 +75,21 @@ frames:
     - {name: cup on the table (barrel-shaped), kind: curved, box: [45, 140, 125, 215], radius_m: [0.03, 0.07]}
     - {name: plastic box, rounded edges and chopsticks on it, kind: ambiguous, box: [180, 140, 340, 290]}
     - {name: game controller, kind: ambiguous, box: [255, 240, 395, 350]}
+  # held out (see held_out above); cabinet handles and rails under 2 cm thick are not listed
+  seven_000040:
+    - {name: mug on the table, kind: cylinder, box: [415, 135, 490, 205], radius_m: [0.03, 0.06]}
+    - {name: pen cup or photo frame on the counter (unclear at 3 m), kind: ambiguous, box: [360, 0, 450, 60]}
+  seven_000100:
+    - {name: chair's leather seat cushion, kind: ambiguous, box: [430, 290, 610, 450]}
+  seven_000300:
+    - {name: white mug on the table, kind: cylinder, box: [35, 195, 115, 275], radius_m: [0.03, 0.06]}
+    - {name: cup on the table (barrel-shaped), kind: curved, box: [470, 270, 575, 360], radius_m: [0.03, 0.07]}
+    - {name: pen cup on the counter, kind: cylinder, box: [150, 55, 210, 115], radius_m: [0.02, 0.06]}
+    - {name: plastic box (rounded edges), kind: ambiguous, box: [580, 260, 639, 390]}
+  seven_000490:
+    - {name: white mug on the table, kind: cylinder, box: [105, 255, 175, 325], radius_m: [0.03, 0.06]}
+    - {name: cup on the table (barrel-shaped), kind: curved, box: [440, 405, 545, 479], radius_m: [0.03, 0.07]}
+    - {name: tap and pen cup on the counter, kind: ambiguous, box: [240, 70, 340, 160]}
+  grabber_0:
+    - {name: chrome tube frame at the back, kind: cylinder, box: [215, 0, 380, 60], radius_m: [0.008, 0.04]}
+    - {name: chair caster on the right, kind: cylinder, box: [555, 235, 610, 300], radius_m: [0.01, 0.05]}
