@@ -14,8 +14,11 @@ writes the modules' bytecode (the children run without PYTHONDONTWRITEBYTECODE, 
 before/after comparison under the same load; ratios ``wall_s``/``cpu_s`` against the first are
 printed in a summary line per installation.
 ``--path grid,points`` times the organised-frame path against the points path likewise.
+``--as-user`` times the frames as a user hands them over instead: each cloud file copied alone
+into a temporary folder (no manifest beside it, so up is estimated from the cloud), and three
+single 7-Scenes RGB-D frames (depth, colour, pose and intrinsics linked into a folder each).
 Run: ``.venv/bin/python bench/frame_speed.py [--frames a,b] [--afford .venv/bin/afford,...]
-[--path grid,points]``.
+[--path grid,points] [--as-user]``.
 """
 
 from __future__ import annotations
@@ -24,10 +27,14 @@ import argparse
 import json
 import os
 import resource
+import shutil
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
+
+import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENES = ROOT.parent / "shared" / "scenes"
@@ -35,6 +42,7 @@ FRAMES = (
     "pcl_office1", "cape_tunnel", "pcl_table_scene_mug", "mosd_learn0", "mosd_learn33",
     "mosd_test24", "mosd_test55", "pcl_milk_cartoon_clorox", "pcl_region_growing_rgb",
 )  # fmt: skip
+SEVEN_FRAMES = ("000000", "000200", "000400")  # the frames bench/curved_truth.py annotates
 
 
 #: The children's environment: bytecode written and read as on an installed machine. With
@@ -59,8 +67,8 @@ def run_frame(afford: str, frame: Path, rules: Path, path: str | None = None) ->
     extra = [] if path is None else ["--path", path]
     cmd = [afford, "extract", str(frame), "--rules", str(rules), "--json", "-", *extra]
     wall, cpu, proc = timed(cmd)
-    row: dict = {"frame": frame.name, "afford": afford, "wall_s": round(wall, 3),
-                 "cpu_s": round(cpu, 3)}  # fmt: skip
+    name = frame.name if frame.is_dir() else frame.parent.name  # a file: its folder's name
+    row: dict = {"frame": name, "afford": afford, "wall_s": round(wall, 3), "cpu_s": round(cpu, 3)}
     if path is not None:
         row["path"] = path
     if proc.returncode != 0:
@@ -76,6 +84,29 @@ def run_frame(afford: str, frame: Path, rules: Path, path: str | None = None) ->
     return row
 
 
+def user_shaped(frames: list[Path], tmp: Path) -> list[Path]:
+    """Each manifest frame's cloud file copied alone into a folder of ``tmp`` (the loader then
+    finds no manifest: no up, no frame name), then single 7-Scenes frames (every file of one
+    frame linked into a folder)."""
+    out = []
+    for frame in frames:
+        manifest = yaml.safe_load((frame / "scene.yaml").read_text())
+        cloud = next((f["path"] for f in manifest["files"] if f["role"] == "cloud"), None)
+        if cloud is None:
+            continue
+        folder = tmp / frame.name
+        folder.mkdir()
+        out.append(Path(shutil.copy(frame / cloud, folder)))
+    seven = SCENES / "sevenscenes_redkitchen"
+    for idx in SEVEN_FRAMES if seven.is_dir() else ():
+        folder = tmp / f"sevenscenes_{idx}"
+        folder.mkdir()
+        for f in [*seven.glob(f"frame-{idx}.*"), seven / "camera-intrinsics.txt"]:
+            (folder / f.name).symlink_to(f)
+        out.append(folder)
+    return out
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--frames", default=",".join(FRAMES))
@@ -87,11 +118,16 @@ def main() -> int:
                         help="comma-separated afford extract --path values (grid, points, auto), "
                         "each timed with every executable, interleaved; default: the command's "
                         "own default")  # fmt: skip
+    parser.add_argument("--as-user", action="store_true",
+                        help="the frames as users hand them: cloud files without their manifest, "
+                        "and single 7-Scenes RGB-D frames")  # fmt: skip
     args = parser.parse_args()
     paths = [None] if args.path is None else args.path.split(",")
     variants = [(a, p) for a in args.afford.split(",") for p in paths]
     affords = [a if p is None else f"{a} --path {p}" for a, p in variants]
     frames = [SCENES / f for f in args.frames.split(",") if (SCENES / f).is_dir()]
+    if frames and args.as_user:
+        frames = user_shaped(frames, Path(tempfile.mkdtemp(prefix="frame_speed-")))
     if not frames:
         print(json.dumps({"skipped": f"no frames under {SCENES}"}))
         return 0

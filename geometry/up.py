@@ -14,7 +14,7 @@ import numpy as np
 import numpy.typing as npt
 
 from ._types import Vec3, unit
-from .voxel import group_keys, voxel_keys
+from .voxel import voxel_keys
 
 __all__ = ["estimate_up", "frame_prior", "pose_up", "resolve_up", "resolve_up_info"]
 
@@ -48,23 +48,42 @@ def pose_up(camera_poses: npt.ArrayLike) -> Vec3:
 
 
 def _voxel_down(points: np.ndarray, voxel_m: float) -> np.ndarray:
-    """One point (the first) per occupied voxel."""
+    """One point (the first) per occupied voxel, in input order."""
     flat, _ = voxel_keys(points, voxel_m)
-    _, inverse, _ = group_keys(flat)
-    first = np.full(int(inverse.max()) + 1, len(points), dtype=np.intp)
-    np.minimum.at(first, inverse, np.arange(len(points)))
-    return points[np.sort(first)]
+    order = np.argsort(flat, kind="stable")  # equal keys keep input order: the first leads
+    sk = flat[order]
+    head = np.ones(len(sk), dtype=bool)
+    head[1:] = sk[1:] != sk[:-1]
+    return points[np.sort(order[head])]
+
+
+_MAX_INPUT = 100_000
+
+
+def _thinned(pts: np.ndarray) -> np.ndarray:
+    """The finite rows of every k-th point, at most ~2 `_MAX_INPUT` of them.
+
+    A support plane's normal needs no more: every k-th point keeps the voxel occupancy (Kinect
+    pixels are 2-8 mm apart at 1-4 m, the voxel of `estimate_up` is 1-5 cm).
+    """
+    pts = pts[:: max(1, pts.shape[0] // _MAX_INPUT)]
+    return pts[np.isfinite(pts @ np.ones(3))]  # a sum is finite only if every term is
 
 
 def _count_inliers(pts: np.ndarray, N: np.ndarray, D: np.ndarray, thr: float) -> np.ndarray:
-    """Inlier count of each plane ``n . x = d`` (chunked over planes to bound memory)."""
+    """Inlier count of each plane ``n . x = d`` (chunked over planes to bound memory).
+
+    In float32, planes by rows: the points are centred (metres from their mean), so rounding
+    is below 1e-6 m against thresholds of 1.5-7.5 cm.
+    """
     counts = np.zeros(N.shape[0], dtype=np.int64)
-    chunk = max(1, 2_000_000 // max(pts.shape[0], 1))
+    cols = np.ascontiguousarray(pts.T, dtype=np.float32)
+    chunk = max(1, 4_000_000 // max(pts.shape[0], 1))
     for s in range(0, N.shape[0], chunk):
-        r = pts @ N[s : s + chunk].T
-        r -= D[s : s + chunk]
+        r = N[s : s + chunk].astype(np.float32) @ cols
+        r -= D[s : s + chunk, None].astype(np.float32)
         np.abs(r, out=r)
-        counts[s : s + chunk] = np.count_nonzero(r < thr, axis=0)
+        counts[s : s + chunk] = np.count_nonzero(r < thr, axis=1)
     return counts
 
 
@@ -76,30 +95,38 @@ def _plane_ransac(
     cos_tilt: float,
     rng: np.random.Generator,
     n_hypotheses: int,
+    cell_m: float,
+    n_sample: int = 4000,
 ) -> tuple[np.ndarray, float, np.ndarray] | None:
     """Best plane (normal, d with n.x = d, inlier mask) among hypotheses within the tilt cone."""
     m = pts.shape[0]
     if m < 3:
         return None
-    from scipy.spatial import cKDTree
-
-    tree = cKDTree(pts)
-    k_nn = int(min(m, 100))
+    # Hypotheses come from a sample of at most `n_sample` points; the best are then scored
+    # and refitted on all. Local triples take their two other points from the anchor's cell of
+    # a coarse grid (`cell_m`): a small plane's inlier ratio is high there.
+    n_samp = min(m, n_sample)
+    samp = pts if n_samp == m else pts[np.sort(rng.choice(m, n_samp, replace=False))]
+    keys, _ = voxel_keys(samp, cell_m)
+    order = np.argsort(keys, kind="stable")
+    sk = keys[order]
+    head = np.flatnonzero(np.r_[True, sk[1:] != sk[:-1]])
+    size = np.diff(np.r_[head, n_samp])
+    cell_of = np.empty(n_samp, dtype=np.intp)
+    cell_of[order] = np.repeat(np.arange(len(head)), size)
     normals: list[np.ndarray] = []
     offsets: list[np.ndarray] = []
     have = 0
     for _ in range(40):  # draw until enough hypotheses pass the tilt test
-        # Half the triples are local (two points among the anchor's 100 nearest neighbours: a
-        # small plane's inlier ratio is high there), half uniform over the cloud.
+        # Half the triples are local (the anchor's coarse cell), half uniform over the cloud.
         n_draw = 2 * n_hypotheses
-        anchors = rng.integers(0, m, size=n_draw)
-        _, nn = tree.query(pts[anchors], k=k_nn)
-        nn = nn.reshape(n_draw, k_nn)
-        cols = rng.integers(1 if k_nn > 1 else 0, k_nn, size=(n_draw, 2))
-        idx = np.column_stack([anchors, np.take_along_axis(nn, cols, axis=1)])
+        anchors = rng.integers(0, n_samp, size=n_draw)
+        cell = cell_of[anchors]
+        pick = (rng.random((n_draw, 2)) * size[cell, None]).astype(np.intp)
+        idx = np.column_stack([anchors, order[head[cell, None] + pick]])
         half = n_draw // 2
-        idx[half:, 1:] = rng.integers(0, m, size=(n_draw - half, 2))
-        a, b, c = pts[idx[:, 0]], pts[idx[:, 1]], pts[idx[:, 2]]
+        idx[half:, 1:] = rng.integers(0, n_samp, size=(n_draw - half, 2))
+        a, b, c = samp[idx[:, 0]], samp[idx[:, 1]], samp[idx[:, 2]]
         n = np.cross(b - a, c - a)
         norm = np.linalg.norm(n, axis=1)
         ok = norm > 1e-12
@@ -118,7 +145,7 @@ def _plane_ransac(
     N = np.concatenate(normals)[:n_hypotheses]
     D = np.concatenate(offsets)[:n_hypotheses]
     # Preemptive scoring: every hypothesis on a random subset, the 16 best on all points.
-    sub = pts if m <= 4000 else pts[rng.choice(m, 4000, replace=False)]
+    sub = samp if n_samp <= 2000 else samp[rng.choice(n_samp, 2000, replace=False)]
     rough = _count_inliers(sub, N, D, threshold_m)
     top = np.argsort(-rough, kind="stable")[:16]
     best = int(top[np.argmax(_count_inliers(pts, N[top], D[top], threshold_m))])
@@ -129,7 +156,8 @@ def _plane_ransac(
             break
         q = pts[inl]
         centre = q.mean(axis=0)
-        normal_new = np.linalg.svd(q - centre, full_matrices=False)[2][-1]
+        q = q - centre
+        normal_new = np.linalg.eigh(q.T @ q)[1][:, 0]  # least-variance direction
         if prior is not None and abs(normal_new @ prior) < cos_tilt:
             break
         normal, d = normal_new, float(normal_new @ centre)
@@ -148,6 +176,7 @@ def estimate_up(
     n_hypotheses: int = 600,
     min_inlier_fraction: float = 0.05,
     n_planes: int = 3,
+    max_points: int = 20_000,
 ) -> tuple[Vec3 | None, dict[str, Any]]:
     """Estimate up as the normal of the dominant horizontal support plane.
 
@@ -175,6 +204,9 @@ def estimate_up(
     n_planes : int
         With a prior, up to this many planes are extracted in turn (inliers removed) and the
         one with the largest ``n_inliers * cos(tilt)**2`` wins.
+    max_points : int
+        The voxel-downsampled cloud is cut to this many random points (hypotheses are drawn
+        from a sample of 4000 of them, their 16 best scored and refitted on all of them).
 
     Returns
     -------
@@ -185,8 +217,7 @@ def estimate_up(
         ``n_points_used``, ``voxel_m``, ``threshold_m``, ``tilt_from_prior_deg``, ``method``.
     """
     gen = np.random.default_rng(rng)
-    pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
-    pts = pts[np.isfinite(pts).all(axis=1)]
+    pts = _thinned(np.asarray(points, dtype=np.float64).reshape(-1, 3))
     pr = None if prior is None else unit(prior, name="prior")
     info: dict[str, Any] = {"method": "RANSAC support plane", "prior": None if pr is None else
                             pr.tolist(), "max_tilt_deg": max_tilt_deg}  # fmt: skip
@@ -197,10 +228,12 @@ def estimate_up(
     diag = float(np.linalg.norm(hi - lo))
     vox = float(np.clip(diag / 250.0, 0.01, 0.05)) if voxel_m is None else float(voxel_m)
     thr = 1.5 * vox if threshold_m is None else float(threshold_m)
-    inside = (pts >= lo - 0.1 * diag).all(axis=1) & (pts <= hi + 0.1 * diag).all(axis=1)
+    inside = np.ones(pts.shape[0], dtype=bool)
+    for j in range(3):  # column by column: numpy's all(axis=1) over 3 columns is slow
+        inside &= (pts[:, j] >= lo[j] - 0.1 * diag) & (pts[:, j] <= hi[j] + 0.1 * diag)
     down = _voxel_down(pts[inside], vox)
-    if down.shape[0] > 60_000:
-        down = down[np.sort(gen.choice(down.shape[0], 60_000, replace=False))]
+    if down.shape[0] > max_points:
+        down = down[np.sort(gen.choice(down.shape[0], max_points, replace=False))]
     centre = down.mean(axis=0)
     q = down - centre
     info.update(voxel_m=vox, threshold_m=thr, n_points_used=int(q.shape[0]))
@@ -211,7 +244,7 @@ def estimate_up(
     for _ in range(n_planes):
         sub = np.flatnonzero(remaining)
         fit = _plane_ransac(q[sub], threshold_m=thr, prior=pr, cos_tilt=cos_tilt, rng=gen,
-                            n_hypotheses=n_hypotheses)  # fmt: skip
+                            n_hypotheses=n_hypotheses, cell_m=8 * vox)  # fmt: skip
         if fit is None:
             break
         normal, d, inl = fit
@@ -267,7 +300,8 @@ def resolve_up_info(
         return unit(manifest_up, name="manifest up_direction"), "manifest", {"method": "manifest"}
     pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
     if valid is not None:
-        pts = pts[np.asarray(valid, dtype=bool)]
+        rows = np.flatnonzero(np.asarray(valid, dtype=bool))
+        pts = pts[rows[:: max(1, len(rows) // _MAX_INPUT)]]
     if mode == "default" and camera_poses is not None:
         prior = pose_up(camera_poses)
         est, info = estimate_up(pts, prior=prior, rng=rng, max_tilt_deg=45.0)
