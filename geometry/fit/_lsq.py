@@ -16,6 +16,12 @@ stops, like ``least_squares``, when the cost falls by less than ``ftol`` relativ
 shorter than ``xtol`` relative to x, or the gradient is below ``gtol``; or after ``max_nfev``
 residual evaluations. Same cost and tolerances, a different path to the minimum: the solution
 agrees with ``least_squares`` within those tolerances, not to the bit.
+
+What these solves cost is numpy's per-call overhead (5 unknowns, at most ~1500 residuals), so
+the loop spends no call it can spare: the linear loss multiplies by no row factors of ones
+(``x * 1.0`` is ``x``), and the damped system goes to the LAPACK gufunc ``np.linalg.solve``
+itself calls, under the same error state (`_solve`). Same operations on the same values: the
+same bits as the plain numpy spelling.
 """
 
 from __future__ import annotations
@@ -29,6 +35,27 @@ import numpy as np
 __all__ = ["Solution", "solve"]
 
 _EPS = np.finfo(float).eps
+
+try:  # the gufunc behind np.linalg.solve(a, b) for a 1-D b (numpy 1.x and 2.x)
+    from numpy.linalg import _umath_linalg
+
+    _SOLVE1 = _umath_linalg.solve1
+except (ImportError, AttributeError):  # pragma: no cover - another numpy layout
+    _SOLVE1 = None
+
+
+def _singular(err: str, flag: int) -> None:
+    raise np.linalg.LinAlgError("Singular matrix")
+
+
+def _solve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``np.linalg.solve(a, b)`` of a float64 (n, n) ``a`` and (n,) ``b``: its gufunc under its
+    error state (a singular ``a`` raises ``LinAlgError``), without its argument handling."""
+    if _SOLVE1 is None:  # pragma: no cover
+        return np.linalg.solve(a, b)
+    with np.errstate(call=_singular, invalid="call", over="ignore", divide="ignore",
+                     under="ignore"):  # fmt: skip
+        return _SOLVE1(a, b, signature="dd->d")
 
 
 @dataclass(frozen=True, slots=True)
@@ -46,10 +73,13 @@ def _norm(v: np.ndarray) -> float:
     return math.sqrt(float(v.dot(v)))
 
 
-def _loss(f: np.ndarray, loss: str, scale: float) -> tuple[float, np.ndarray, np.ndarray]:
-    """Cost ½ Σ C² rho(z), and the row factors of the residuals and the Jacobian (z = (f/C)²)."""
+def _loss(
+    f: np.ndarray, loss: str, scale: float
+) -> tuple[float, np.ndarray | None, np.ndarray | None]:
+    """Cost ½ Σ C² rho(z), and the row factors of the residuals and the Jacobian (z = (f/C)²);
+    None for factors of ones (the linear loss)."""
     if loss == "linear":
-        return 0.5 * float(f @ f), np.ones_like(f), np.ones_like(f)
+        return 0.5 * float(f @ f), None, None
     z = (f / scale) ** 2
     if loss == "soft_l1":
         t = 1.0 + z
@@ -88,16 +118,16 @@ def solve(
     lam = 1e-6  # damping, relative to the diagonal of JᵀJ
     radius = _norm(x) or 1.0  # trust radius of a step, as least_squares starts
     while nfev < max_nfev:
-        jw = jac(x) * j_row[:, None]
-        g = jw.T @ (f * f_row)
+        jw = jac(x) if j_row is None else jac(x) * j_row[:, None]
+        g = jw.T @ (f if f_row is None else f * f_row)
         if np.abs(g).max() < gtol:
             break
         h = jw.T @ jw
-        damp = np.diag(np.maximum(np.diag(h), 1e-12))
+        damp = np.diag(np.maximum(h.diagonal(), 1e-12))
         done = False
         while nfev < max_nfev and radius > 1e-14:
             try:
-                step = np.linalg.solve(h + lam * damp, -g)
+                step = _solve(h + lam * damp, -g)
             except np.linalg.LinAlgError:
                 lam = max(lam * 10.0, 1e-6)
                 continue

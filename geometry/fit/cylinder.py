@@ -129,24 +129,32 @@ def refine(
     local = points - centre
     x0 = np.array([0.0, 0.0, 0.0, 0.0, params["radius"]])  # start at the hypothesis
 
+    # jac(x) follows fun(x) at the same x (`_lsq.solve` takes the Jacobian where it has just
+    # accepted a step): fun keeps what both compute, the same operations on the same values.
+    last: dict = {}
+
+    def common(x: np.ndarray) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
+        key = x.tobytes()
+        if last.get("key") != key:
+            raw = a0 + x[0] * u0 + x[1] * v0
+            norm = np.sqrt(raw @ raw)
+            axis = raw / norm
+            vec = local - (x[2] * u0 + x[3] * v0)
+            last.update(key=key, shared=(norm, axis, vec, vec @ axis))
+        return last["shared"]
+
     def fun(x: np.ndarray) -> np.ndarray:
-        axis = a0 + x[0] * u0 + x[1] * v0
-        axis = axis / np.sqrt(axis @ axis)
-        vec = local - (x[2] * u0 + x[3] * v0)
-        along = vec @ axis
+        _, _, vec, along = common(x)
         rho2 = np.einsum("ij,ij->i", vec, vec) - along * along
         return np.sqrt(np.maximum(rho2, 0.0)) - x[4]
 
     def jac(x: np.ndarray) -> np.ndarray:
         # rho = |vec - (vec.a) a|: d rho / d a = -(vec.a) e (e the unit radial direction, which
         # is orthogonal to a), d a / d x0 = (I - a a^T) u0 / |a_raw|; d rho / d shift = -e.
-        raw = a0 + x[0] * u0 + x[1] * v0
-        norm = np.sqrt(raw @ raw)
-        axis = raw / norm
-        vec = local - (x[2] * u0 + x[3] * v0)
-        along = vec @ axis
+        norm, axis, vec, along = common(x)
         radial = vec - np.outer(along, axis)
-        e = radial / np.maximum(np.linalg.norm(radial, axis=1), 1e-12)[:, None]
+        # np.linalg.norm(radial, axis=1), as numpy computes it
+        e = radial / np.maximum(np.sqrt(np.add.reduce(radial * radial, axis=1)), 1e-12)[:, None]
         eu, ev = e @ u0, e @ v0
         out = np.empty((len(local), 5))
         out[:, 0] = -along * eu / norm

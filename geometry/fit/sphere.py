@@ -82,13 +82,24 @@ def refine(
         points = points[idx]
     x0 = np.r_[params["center"], params["radius"]]
 
+    # jac(x) follows fun(x) at the same x (`_lsq.solve`): fun keeps the offsets and their
+    # lengths (np.linalg.norm(vec, axis=1), as numpy computes it) for it
+    last: dict = {}
+
+    def common(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        key = x.tobytes()
+        if last.get("key") != key:
+            vec = points - x[:3]
+            last.update(key=key, shared=(vec, np.sqrt(np.add.reduce(vec * vec, axis=1))))
+        return last["shared"]
+
     def fun(x: np.ndarray) -> np.ndarray:
-        return np.linalg.norm(points - x[:3], axis=1) - x[3]
+        return common(x)[1] - x[3]
 
     def jac(x: np.ndarray) -> np.ndarray:
-        vec = points - x[:3]
+        vec, length = common(x)
         out = np.empty((len(points), 4))
-        out[:, :3] = -vec / np.maximum(np.linalg.norm(vec, axis=1), 1e-12)[:, None]
+        out[:, :3] = -vec / np.maximum(length, 1e-12)[:, None]
         out[:, 3] = -1.0
         return out
 
