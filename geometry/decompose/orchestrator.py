@@ -8,6 +8,7 @@ from contextlib import contextmanager
 
 import numpy as np
 
+from .._blas import one_thread
 from ..attachment import attachment
 from ..noise import NOISE_MODELS, noise_from_data
 from ..organised.grid import takes_grid
@@ -149,6 +150,18 @@ def extract_primitives(
         from ..organised import extract_organised
 
         return extract_organised(scene, params=params, seed=seed, progress=progress)
+    with one_thread():  # small products: a second BLAS thread costs more than it saves
+        return _points_path(scene, params, seed, segments, progress)
+
+
+def _points_path(
+    scene: Scene,
+    params: ExtractParams,
+    seed: int,
+    segments: np.ndarray | None,
+    progress: Progress | None,
+) -> Extraction:
+    """`extract_primitives` on the points path (its stages 1-7)."""
     clock = _Stages(progress)
     valid_idx = np.flatnonzero(scene.valid)
     raw = scene.points[valid_idx]
