@@ -19,9 +19,10 @@ agrees with ``least_squares`` within those tolerances, not to the bit.
 
 What these solves cost is numpy's per-call overhead (5 unknowns, at most ~1500 residuals), so
 the loop spends no call it can spare: the linear loss multiplies by no row factors of ones
-(``x * 1.0`` is ``x``), and the damped system goes to the LAPACK gufunc ``np.linalg.solve``
-itself calls, under the same error state (`_solve`). Same operations on the same values: the
-same bits as the plain numpy spelling.
+(``x * 1.0`` is ``x``), the soft L1 loss's element-wise chain is one compiled loop
+(`_lsq_kernels.soft_l1_rows`), and the damped system goes to the LAPACK gufunc
+``np.linalg.solve`` itself calls, under the same error state (`_solve`). Same operations on the
+same values: the same bits as the plain numpy spelling.
 """
 
 from __future__ import annotations
@@ -31,6 +32,10 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+
+from .._compiled import kernel
+
+_kernels = kernel("fit._lsq_kernels")
 
 __all__ = ["Solution", "solve"]
 
@@ -80,14 +85,15 @@ def _loss(
     None for factors of ones (the linear loss)."""
     if loss == "linear":
         return 0.5 * float(f @ f), None, None
+    if loss == "soft_l1":  # rho0 = 2 (√t − 1), rho1 = 1/√t, rho2 = −t^-1.5 / 2, t = 1 + z
+        f = np.ascontiguousarray(f, dtype=np.float64)
+        t = (f / scale) ** 2
+        t += 1.0
+        rho0, f_row, j_row = np.empty_like(f), np.empty_like(f), np.empty_like(f)
+        _kernels.soft_l1_rows(f, scale, t, t**-1.5, _EPS, rho0, f_row, j_row)
+        return 0.5 * scale * scale * float(rho0.sum()), f_row, j_row
     z = (f / scale) ** 2
-    if loss == "soft_l1":
-        t = 1.0 + z
-        root = np.sqrt(t)  # once for rho0 and rho1: the same values
-        rho0 = 2.0 * (root - 1.0)
-        rho1 = 1.0 / root
-        rho2 = -0.5 * t**-1.5
-    elif loss == "cauchy":
+    if loss == "cauchy":
         rho0 = np.log1p(z)
         rho1 = 1.0 / (1.0 + z)
         rho2 = -(rho1**2)

@@ -10,8 +10,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._compiled import kernel
 from .._types import row_dot as _row_dot
 from . import _lsq
+
+_kernels = kernel("fit._lsq_kernels")
 
 N_SAMPLES = 2
 NAME = "cylinder"
@@ -144,24 +147,20 @@ def refine(
         return last["shared"]
 
     def fun(x: np.ndarray) -> np.ndarray:
+        # sqrt(max(|vec|² − along², 0)) − r, the element-wise part in one compiled loop
         _, _, vec, along = common(x)
-        rho2 = np.einsum("ij,ij->i", vec, vec) - along * along
-        return np.sqrt(np.maximum(rho2, 0.0)) - x[4]
+        out = np.empty(len(along))
+        _kernels.cylinder_residuals(np.einsum("ij,ij->i", vec, vec), along, float(x[4]), out)
+        return out
 
     def jac(x: np.ndarray) -> np.ndarray:
         # rho = |vec - (vec.a) a|: d rho / d a = -(vec.a) e (e the unit radial direction, which
         # is orthogonal to a), d a / d x0 = (I - a a^T) u0 / |a_raw|; d rho / d shift = -e.
         norm, axis, vec, along = common(x)
-        radial = vec - np.outer(along, axis)
-        # np.linalg.norm(radial, axis=1), as numpy computes it
-        e = radial / np.maximum(np.sqrt(np.add.reduce(radial * radial, axis=1)), 1e-12)[:, None]
-        eu, ev = e @ u0, e @ v0
+        e = np.empty_like(vec)
+        _kernels.cylinder_radial_units(vec, along, axis, e)
         out = np.empty((len(local), 5))
-        out[:, 0] = -along * eu / norm
-        out[:, 1] = -along * ev / norm
-        out[:, 2] = -eu
-        out[:, 3] = -ev
-        out[:, 4] = -1.0
+        _kernels.cylinder_jacobian(along, e @ u0, e @ v0, float(norm), out)
         return out
 
     # Robust (soft L1) loss scaled to the residuals' own spread: clutter at a pipe's mouth or

@@ -8,8 +8,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._compiled import kernel
 from .._types import row_dot as _row_dot
 from . import _lsq
+
+_kernels = kernel("fit._lsq_kernels")
 
 N_SAMPLES = 2
 NAME = "sphere"
@@ -83,14 +86,16 @@ def refine(
     x0 = np.r_[params["center"], params["radius"]]
 
     # jac(x) follows fun(x) at the same x (`_lsq.solve`): fun keeps the offsets and their
-    # lengths (np.linalg.norm(vec, axis=1), as numpy computes it) for it
+    # lengths (np.linalg.norm(vec, axis=1), as numpy computes it) for it, each one compiled loop
+    pts = np.ascontiguousarray(points, dtype=np.float64)
     last: dict = {}
 
     def common(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         key = x.tobytes()
         if last.get("key") != key:
-            vec = points - x[:3]
-            last.update(key=key, shared=(vec, np.sqrt(np.add.reduce(vec * vec, axis=1))))
+            vec, length = np.empty_like(pts), np.empty(len(pts))
+            _kernels.row_lengths(pts, np.ascontiguousarray(x[:3]), vec, length)
+            last.update(key=key, shared=(vec, length))
         return last["shared"]
 
     def fun(x: np.ndarray) -> np.ndarray:
@@ -98,9 +103,8 @@ def refine(
 
     def jac(x: np.ndarray) -> np.ndarray:
         vec, length = common(x)
-        out = np.empty((len(points), 4))
-        out[:, :3] = -vec / np.maximum(length, 1e-12)[:, None]
-        out[:, 3] = -1.0
+        out = np.empty((len(pts), 4))
+        _kernels.sphere_jacobian(vec, length, out)  # -vec / max(length, 1e-12), then -1
         return out
 
     sol = _lsq.solve(fun, jac, x0, max_nfev=200)

@@ -1,7 +1,8 @@
 """The points path's start-up: no open3d, no scipy.spatial package, no csgraph (issue 14).
 
-`afford.geometry._kdtree` loads scipy's KD-tree extension alone; a later ``import
-scipy.spatial`` must reuse that very class."""
+`afford.geometry._kdtree` loads scipy's KD-tree extension alone, without scipy.sparse and
+scipy._lib._util (placeholders while it loads); a later ``import scipy.spatial`` must reuse
+that very class, and its sparse output must reach the real scipy.sparse."""
 
 import subprocess
 import sys
@@ -18,12 +19,18 @@ pts = np.c_[rng.uniform(0, 1, 3000), rng.uniform(0, 1, 3000), rng.normal(0, 0.00
 nrm = estimate_normals(pts, radius_m=0.05, camera_origins=np.array([[0.5, 0.5, 1.0]]))
 fit = fit_shape("plane", pts, nrm, threshold_m=0.005, rng=0)
 assert fit, fit
-heavy = [m for m in ("open3d", "scipy.spatial", "scipy.sparse.csgraph", "scipy.linalg",
-                     "scipy.special") if m in sys.modules]
+heavy = [m for m in ("open3d", "scipy.spatial", "scipy.sparse", "scipy.sparse.csgraph",
+                     "scipy.linalg", "scipy.special", "scipy._lib._util", "numpy.f2py")
+         if m in sys.modules]
 assert not heavy, heavy
 assert "scipy.spatial._ckdtree" in sys.modules
 import scipy.spatial
 assert scipy.spatial.cKDTree is cKDTree
+# the tree's sparse output reaches the real scipy.sparse, imported on first use
+import scipy.sparse
+tree = cKDTree(pts[:200])
+m = tree.sparse_distance_matrix(tree, 0.05, output_type="coo_matrix")
+assert isinstance(m, scipy.sparse.coo_matrix) and m.nnz > 200, m
 print("ok")
 """
 
