@@ -79,7 +79,7 @@ class _WorkingSet:
             self.normals[normals_of or shape][sel],
             self.eps_m[sel],
             self.cos_min[sel],
-            sub=np.arange(len(sel)),
+            sub=None,  # all of them
             tree=cKDTree(p) if tree is None else tree,
             knn=_knn(shape, params),
             rng=rng,
@@ -312,7 +312,7 @@ def _algorithm1(
         ws = _gather(points, normals, eps_m, cos_min, remaining, shapes)
         p = ws.points
         m = len(remaining)
-        sub = rng.choice(m, params.tau_max, replace=False) if m > params.tau_max else np.arange(m)
+        sub = rng.choice(m, params.tau_max, replace=False) if m > params.tau_max else None
         # sliding-midpoint splits (no median balancing, no node shrinking) build faster and
         # query as fast; the k nearest of a seed are the same points (only exact distance
         # ties could order differently, and noisy centroids have none)

@@ -114,7 +114,10 @@ def score_single(shape: str, params: dict, points, normals, eps, cos_min):
 
 
 def _sample(mod: ShapeModel, pts, nrm, tree, sub, knn, k, rng, cos_tol, radius_range):
-    seeds = sub[rng.integers(len(sub), size=k)]
+    # sub None: every point (the draws index the points themselves, as they would np.arange)
+    n_sub = len(pts) if sub is None else len(sub)
+    seeds = rng.integers(n_sub, size=k)
+    seeds = seeds if sub is None else sub[seeds]
     kk = min(knn, len(pts))
     _, neighbours = tree.query(pts[seeds], k=kk)
     neighbours = neighbours.reshape(k, kk)
@@ -124,7 +127,8 @@ def _sample(mod: ShapeModel, pts, nrm, tree, sub, knn, k, rng, cos_tol, radius_r
         # A quarter of the pairs take their partner anywhere in the subset: two normals cm apart
         # on a 2 m tunnel wall are parallel within the noise, so large radii need far pairs.
         far = rng.random(k) < 0.25
-        others[far, 0] = sub[rng.integers(len(sub), size=int(far.sum()))]
+        partners = rng.integers(n_sub, size=int(far.sum()))
+        others[far, 0] = partners if sub is None else sub[partners]
     idx = np.concatenate([seeds[:, None], others], axis=1)
     return mod.from_samples(pts[idx], nrm[idx], cos_tol, radius_range)
 
@@ -136,7 +140,7 @@ def best_fit(
     eps: np.ndarray,
     cos_min: np.ndarray,
     *,
-    sub: np.ndarray,
+    sub: np.ndarray | None,
     tree,
     knn: int,
     rng: np.random.Generator,
@@ -148,13 +152,18 @@ def best_fit(
 ) -> ShapeFit | None:
     """Best model of ``shape`` on ``points`` (M, 3), or None if no hypothesis is plausible.
 
-    ``sub`` indexes the scoring subset (seeds are drawn from it); ``tree`` is a KD-tree over all
-    ``points``, whose ``knn`` nearest neighbours of a seed complete its minimal sample.
+    ``sub`` indexes the scoring subset (seeds are drawn from it; None: all points, the same
+    draws and scores as ``np.arange(len(points))`` without gathering copies of them); ``tree``
+    is a KD-tree over all ``points``, whose ``knn`` nearest neighbours of a seed complete its
+    minimal sample.
     Batches stop early once the best subset score makes a miss unlikely (adaptive stopping:
     ``(1 - w·w_local)^k < 1 - confidence`` with w the best inlier fraction).
     """
     mod = SHAPES[shape]
-    sp, sn, se, sc = points[sub], normals[sub], eps[sub], cos_min[sub]
+    if sub is None:
+        sp, sn, se, sc = points, normals, eps, cos_min
+    else:
+        sp, sn, se, sc = points[sub], normals[sub], eps[sub], cos_min[sub]
     cos_tol = float(np.median(sc))
     best_scores = np.zeros(0)
     best_params: list[dict] = []
@@ -169,7 +178,7 @@ def best_fit(
             best_scores = np.r_[best_scores, scores[top]]
             best_params += [one(hyp, int(t)) for t in top]
         if len(best_scores):
-            w = best_scores.max() / len(sub)  # MSAC score ≈ 0.6 × inlier count; conservative
+            w = best_scores.max() / len(sp)  # MSAC score ≈ 0.6 × inlier count; conservative
             p_good = max(w * 0.5, 1e-6)
             if (1.0 - p_good) ** tried < 1.0 - confidence:
                 break
@@ -247,11 +256,7 @@ def fit_shape(
     nrm = nrm / np.maximum(np.linalg.norm(nrm, axis=1, keepdims=True), 1e-12)
     eps = np.full(len(pts), float(threshold_m))
     cos_min = np.full(len(pts), float(np.cos(np.deg2rad(normal_tol_deg))))
-    sub = (
-        rng.choice(len(pts), max_points, replace=False)
-        if len(pts) > max_points
-        else np.arange(len(pts))
-    )
+    sub = rng.choice(len(pts), max_points, replace=False) if len(pts) > max_points else None
     fit = best_fit(
         shape,
         local,

@@ -3,7 +3,6 @@ the bit, and numpy's OpenBLAS thread count restored after `_blas.one_thread` (is
 
 import numpy as np
 import pytest
-
 from afford.geometry import _blas
 from afford.geometry.fit import _lsq, cylinder, sphere
 from afford.geometry.fit import _lsq_kernels as k
@@ -81,7 +80,7 @@ def test_one_thread_restores_the_thread_count():
     found = _blas._numpy_openblas()
     if found is None:
         pytest.skip("numpy's BLAS is not an OpenBLAS this module finds")
-    get, set_ = found
+    get, _ = found
     before = get()
     with _blas.one_thread():
         assert get() == 1
