@@ -10,8 +10,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._compiled import kernel
 from .._types import row_dot as _row_dot
 from . import _lsq
+
+_kernels = kernel("fit._lsq_kernels")
 
 N_SAMPLES = 2
 NAME = "cylinder"
@@ -129,31 +132,35 @@ def refine(
     local = points - centre
     x0 = np.array([0.0, 0.0, 0.0, 0.0, params["radius"]])  # start at the hypothesis
 
+    # jac(x) follows fun(x) at the same x (`_lsq.solve` takes the Jacobian where it has just
+    # accepted a step): fun keeps what both compute, the same operations on the same values.
+    last: dict = {}
+
+    def common(x: np.ndarray) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
+        key = x.tobytes()
+        if last.get("key") != key:
+            raw = a0 + x[0] * u0 + x[1] * v0
+            norm = np.sqrt(raw @ raw)
+            axis = raw / norm
+            vec = local - (x[2] * u0 + x[3] * v0)
+            last.update(key=key, shared=(norm, axis, vec, vec @ axis))
+        return last["shared"]
+
     def fun(x: np.ndarray) -> np.ndarray:
-        axis = a0 + x[0] * u0 + x[1] * v0
-        axis = axis / np.sqrt(axis @ axis)
-        vec = local - (x[2] * u0 + x[3] * v0)
-        along = vec @ axis
-        rho2 = np.einsum("ij,ij->i", vec, vec) - along * along
-        return np.sqrt(np.maximum(rho2, 0.0)) - x[4]
+        # sqrt(max(|vec|² − along², 0)) − r, the element-wise part in one compiled loop
+        _, _, vec, along = common(x)
+        out = np.empty(len(along))
+        _kernels.cylinder_residuals(np.einsum("ij,ij->i", vec, vec), along, float(x[4]), out)
+        return out
 
     def jac(x: np.ndarray) -> np.ndarray:
         # rho = |vec - (vec.a) a|: d rho / d a = -(vec.a) e (e the unit radial direction, which
         # is orthogonal to a), d a / d x0 = (I - a a^T) u0 / |a_raw|; d rho / d shift = -e.
-        raw = a0 + x[0] * u0 + x[1] * v0
-        norm = np.sqrt(raw @ raw)
-        axis = raw / norm
-        vec = local - (x[2] * u0 + x[3] * v0)
-        along = vec @ axis
-        radial = vec - np.outer(along, axis)
-        e = radial / np.maximum(np.linalg.norm(radial, axis=1), 1e-12)[:, None]
-        eu, ev = e @ u0, e @ v0
+        norm, axis, vec, along = common(x)
+        e = np.empty_like(vec)
+        _kernels.cylinder_radial_units(vec, along, axis, e)
         out = np.empty((len(local), 5))
-        out[:, 0] = -along * eu / norm
-        out[:, 1] = -along * ev / norm
-        out[:, 2] = -eu
-        out[:, 3] = -ev
-        out[:, 4] = -1.0
+        _kernels.cylinder_jacobian(along, e @ u0, e @ v0, float(norm), out)
         return out
 
     # Robust (soft L1) loss scaled to the residuals' own spread: clutter at a pipe's mouth or

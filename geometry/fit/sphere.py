@@ -8,8 +8,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._compiled import kernel
 from .._types import row_dot as _row_dot
 from . import _lsq
+
+_kernels = kernel("fit._lsq_kernels")
 
 N_SAMPLES = 2
 NAME = "sphere"
@@ -82,14 +85,26 @@ def refine(
         points = points[idx]
     x0 = np.r_[params["center"], params["radius"]]
 
+    # jac(x) follows fun(x) at the same x (`_lsq.solve`): fun keeps the offsets and their
+    # lengths (np.linalg.norm(vec, axis=1), as numpy computes it) for it, each one compiled loop
+    pts = np.ascontiguousarray(points, dtype=np.float64)
+    last: dict = {}
+
+    def common(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        key = x.tobytes()
+        if last.get("key") != key:
+            vec, length = np.empty_like(pts), np.empty(len(pts))
+            _kernels.row_lengths(pts, np.ascontiguousarray(x[:3]), vec, length)
+            last.update(key=key, shared=(vec, length))
+        return last["shared"]
+
     def fun(x: np.ndarray) -> np.ndarray:
-        return np.linalg.norm(points - x[:3], axis=1) - x[3]
+        return common(x)[1] - x[3]
 
     def jac(x: np.ndarray) -> np.ndarray:
-        vec = points - x[:3]
-        out = np.empty((len(points), 4))
-        out[:, :3] = -vec / np.maximum(np.linalg.norm(vec, axis=1), 1e-12)[:, None]
-        out[:, 3] = -1.0
+        vec, length = common(x)
+        out = np.empty((len(pts), 4))
+        _kernels.sphere_jacobian(vec, length, out)  # -vec / max(length, 1e-12), then -1
         return out
 
     sol = _lsq.solve(fun, jac, x0, max_nfev=200)
