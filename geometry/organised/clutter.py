@@ -201,6 +201,48 @@ def arc_deg(shape: str, params: dict, p: np.ndarray) -> float:
     return 15.0 * int((bins >= max(2, 0.01 * len(p))).sum())
 
 
+#: A clutter cylinder must fit its inliers this much better (RMS) than two planes meeting
+#: along its axis do (`facets_rms`): a box's rounded edge, a chair slat's face and its
+#: rounded edge, a book's spine fit a circle within the noise, but two facets fit them as
+#: well (RMS ratio 0.5-0.99 on the recorded frames), where a mug's or a tin's side, seen
+#: over the same arc, needs the circle (1.1-8, session 9; `bench/curved_truth.py`).
+FACETS_MARGIN = 1.05
+#: Where the two facets may meet: these quantiles of the angle round the axis.
+FACET_SPLITS = (0.2, 0.35, 0.5, 0.65, 0.8)
+
+
+def _rms_plane(p: np.ndarray) -> float:
+    """RMS distance of ``p`` from its total-least-squares plane."""
+    q = p - p.mean(axis=0)
+    return float(np.sqrt(max(np.linalg.eigvalsh(q.T @ q)[0], 0.0) / len(p)))
+
+
+def facets_rms(params: dict, p: np.ndarray) -> float:
+    """RMS distance of ``p`` from the best pair of planes that splits them along the angle
+    round the cylinder's axis (``params``), at one of `FACET_SPLITS`: the piecewise-flat
+    model a cylinder must beat (an edge between two faces, a face with a rounded rim)."""
+    axis = np.asarray(params["axis"])
+    e1, e2 = cylinder_fit.orthonormal(axis)
+    v = p - params["axis_point"]
+    phi = np.arctan2(v @ e2, v @ e1)
+    phi = np.mod(phi - np.median(phi) + np.pi, 2 * np.pi)  # no wrap inside the visible arc
+    order = np.argsort(phi, kind="stable")
+    best = np.inf
+    for q in FACET_SPLITS:
+        k = int(q * len(p))
+        if k < 10 or len(p) - k < 10:
+            continue
+        a, b = p[order[:k]], p[order[k:]]
+        best = min(best, (_rms_plane(a) ** 2 * len(a) + _rms_plane(b) ** 2 * len(b)) / len(p))
+    return float(np.sqrt(best))
+
+
+def _faceted(params: dict, p: np.ndarray) -> bool:
+    """Do two planes (`facets_rms`) explain a cylinder's inliers ``p`` about as well as it?"""
+    d = ransac.distance("cylinder", params, p)
+    return FACETS_MARGIN * float(np.sqrt(np.mean(d * d))) >= facets_rms(params, p)
+
+
 def _hypotheses(shape, p, n, sub, partner_of, rng, radius_range):
     """A batch of ``shape`` hypotheses from pixels of ``sub`` (and their image partners)."""
     k = N_HYPOTHESES
@@ -253,6 +295,8 @@ def _best_of_shape(shape, p, nrm, eps, cos_min, remaining, sub, partner_of, rng,
     if inl.sum() < 20:
         return None
     if shape != "plane" and arc_deg(shape, hyp, pr[inl]) < params.min_arc_deg:
+        return None
+    if shape == "cylinder" and _faceted(hyp, pr[inl]):
         return None
     return score, hyp, inl
 

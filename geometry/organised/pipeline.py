@@ -86,19 +86,21 @@ def _join_rims(fits, label, points, valid, eps_px, cells, reach_cells, loose=(),
     the normal test of the refinement leaves the rims of planes and objects whose pixel
     normals straddle an edge, which the points path's assignment (`decompose.assign`), by
     distance too, labels. Only fits with cells take part (the residual and thin fits have
-    none; their pixels were all taken by distance already). The planes of ``loose`` (fit
+    none; their pixels were all taken by distance already). The fits of ``loose`` (fit
     indices: the clutter pass's) yield too: one with at least half of its pixels on a grid
-    surface is a scrap of it, those pixels join it and the rest stay only if ``min_px``."""
+    surface is a scrap of it, those pixels join it and the rest stay only if ``min_px``.
+    Curved ones as well as planes (session 9): a clutter cylinder half on a grid cylinder is
+    a rim or a foot of it (the clorox bottle's), one half on a grid plane a curved fit of
+    the plane's rounded edge (chair slats, a cabinet's top edge, a box's corner)."""
     ids = [k for k, f in enumerate(fits) if len(f.cells) and f.cells.any()]
     if not ids:
         return
     surfaces = [(fits[k].shape, fits[k].params, fits[k].cells) for k in ids]
-    loose = [k for k in loose if fits[k].shape == "plane"]
     free = valid & ((label < 0) | np.isin(label, loose))
     got = assign_pixels(points, free, eps_px, cells.pixels, cells.shape, surfaces,
                         reach_cells=reach_cells)  # fmt: skip
     hit = got >= 0
-    for k in loose:  # a clutter plane keeps its pixels unless it is a scrap of a grid surface
+    for k in loose:  # a clutter fit keeps its pixels unless it is a scrap of a grid surface
         mine = label == k
         moved = mine & hit
         if moved.sum() < 0.5 * mine.sum():
