@@ -258,6 +258,21 @@ def _decomposition(scene: Scene, params: ExtractParams | None, segments) -> Call
     return extract_primitives
 
 
+def _what_runs(scene: Scene, params: ExtractParams | None, segments) -> ExtractParams | None:
+    """``params`` as the extraction runs them, for the JSON's ``extract_params``: ``path`` the
+    decomposition chosen (``"auto"`` resolved), ``grid_clutter`` false off the grid path."""
+    from afford.geometry.organised import takes_grid
+
+    if params is None:  # the defaults: the points path
+        return None
+
+    path = "grid" if takes_grid(scene, params.path, segments) else "points"
+    clutter = params.grid_clutter and path == "grid"
+    if (path, clutter) == (params.path, params.grid_clutter):
+        return params
+    return dataclasses.replace(params, path=path, grid_clutter=clutter)
+
+
 def run_extract(
     scene: str | os.PathLike[str] | Scene,
     *,
@@ -414,6 +429,7 @@ def run_extract(
     t0 = time.perf_counter()
     extract_primitives = _decomposition(loaded, extract_params, segments)
     timings["prepare"] = time.perf_counter() - t0
+    extract_params = _what_runs(loaded, extract_params, segments)
 
     try:
         extraction = extract_primitives(

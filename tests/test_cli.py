@@ -168,6 +168,10 @@ def test_json_to_stdout_is_pure_json_and_labels_cover_every_row(cloud_path, tmp_
     assert np.mean(labels[on_floor] == floor_id) > 0.95
     assert np.mean(labels[on_pipe] == pipe_id) > 0.9
     assert "Traceback" not in proc.stderr
+    # the default --path auto takes the points path for a cloud that is no organised frame, and
+    # the JSON says so (no clutter stages on it)
+    params = doc["input"]["extract_params"]
+    assert (params["path"], params["grid_clutter"]) == ("points", False)
 
 
 @pytest.fixture(scope="module")

@@ -163,18 +163,26 @@ def register(subparsers: Any) -> None:
     p.add_argument(
         "--path",
         choices=("auto", "grid", "points"),
-        default=None,
-        help="decomposition: 'grid' uses the image grid of one organised frame (organised PCD, "
-        "one RGB-D frame; fast), 'points' the voxel/RANSAC path for any cloud, 'auto' grid for "
-        "an organised frame and points otherwise; default points (the grid path does not yet "
-        "match it on every recorded frame); --segmentation lccp always takes points",
+        default="auto",
+        help="decomposition: 'auto' (default) the grid path for one organised frame (organised "
+        "PCD, one RGB-D frame) and points otherwise; 'grid' the image grid of one organised "
+        "frame (fast: neighbours, normals and regions from the grid, then Algorithm 1 on the "
+        "pieces it leaves); 'points' the voxel/RANSAC path for any cloud; --segmentation lccp "
+        "always takes points",
     )
-    p.add_argument(
+    clutter = p.add_mutually_exclusive_group()
+    clutter.add_argument(
         "--clutter",
         action="store_true",
-        help="grid path: also fit the pixels the grid leaves (the paper's Algorithm 1 on each "
-        "connected piece of them in the image) for small objects, mugs, balls, rails; "
-        "0.02-0.35 s more a frame",
+        help="grid path: fit the pixels the grid leaves too (the paper's Algorithm 1 on each "
+        "connected piece of them in the image: mugs, bottles, balls, rails); the default, "
+        "accepted for older scripts",
+    )
+    clutter.add_argument(
+        "--no-clutter",
+        action="store_true",
+        help="grid path: only the grid's own planes and cylinders and their rims (0.02-0.25 s "
+        "less a frame; small objects stay unlabelled)",
     )
     p.add_argument(
         "--no-attachment",
@@ -262,11 +270,12 @@ def run(args: argparse.Namespace) -> int:
         raise CliError("--base: where the robot stands needs its reachability map (--map MAP.npz)")
     if args.map is not None and args.robot is None:
         raise CliError(f"--map {args.map}: needs --robot FILE.aff (the robot it was built for)")
-    if args.clutter and args.path in (None, "points"):
-        raise CliError(
-            "--clutter: applies to the grid path (--path grid or auto); the points path fits "
-            "every point anyway"
-        )
+    for flag, given in (("--clutter", args.clutter), ("--no-clutter", args.no_clutter)):
+        if given and args.path == "points":
+            raise CliError(
+                f"{flag}: applies to the grid path (--path grid or auto); the points path fits "
+                "every point anyway"
+            )
     if args.tau_min is not None and args.tau_max is not None and args.tau_min >= args.tau_max:
         raise CliError(f"--tau-min {args.tau_min} must be smaller than --tau-max {args.tau_max}")
     overrides = {
@@ -278,7 +287,7 @@ def run(args: argparse.Namespace) -> int:
             ("sensor", args.sensor),
             ("attachment", False if args.no_attachment else None),
             ("path", args.path),
-            ("grid_clutter", True if args.clutter else None),
+            ("grid_clutter", not args.no_clutter),  # the grid path's default: with clutter
         )
         if value is not None
     }

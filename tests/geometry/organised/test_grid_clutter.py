@@ -8,7 +8,13 @@ import pytest
 from _generated_parts import part_of
 from afford.geometry.decompose import ExtractParams
 from afford.geometry.organised import GridParams, extract_organised
-from afford.geometry.organised.clutter import arc_deg, clutter_pass, residual_components
+from afford.geometry.organised.clutter import (
+    _faceted,
+    arc_deg,
+    clutter_pass,
+    facets_rms,
+    residual_components,
+)
 from afford.geometry.primitives import Cylinder, Sphere
 
 synthetic = pytest.importorskip("afford.geometry.synthetic")
@@ -42,6 +48,31 @@ def test_arc_of_a_half_cylinder_and_of_a_flat_strip():
     ring = np.c_[0.1 * np.cos(phi), 0.1 * np.sin(phi), np.zeros(400)] + [0, 0, 1.0]
     ball = {"center": np.array([0.0, 0.0, 1.0]), "radius": 0.1}
     assert arc_deg("sphere", ball, ring) < 10  # a band: narrow across it
+
+
+def _noisy(pts, sigma, seed=0):
+    return pts + np.random.default_rng(seed).normal(scale=sigma, size=pts.shape)
+
+
+def test_two_facets_explain_a_rounded_box_edge_not_a_mug():
+    axis = {"axis": np.array([0.0, 0.0, 1.0]), "axis_point": np.zeros(3)}
+    z = np.random.default_rng(3).uniform(0, 0.1, 3000)
+    # a mug's side seen over 150 degrees, r 4 cm, Kinect noise at 0.8 m (sigma ~1.7 mm)
+    phi = np.random.default_rng(4).uniform(-np.deg2rad(75), np.deg2rad(75), 3000)
+    mug = _noisy(np.c_[0.04 * np.cos(phi), 0.04 * np.sin(phi), z], 0.0017)
+    fit = dict(axis, radius=0.04)
+    assert facets_rms(fit, mug) > 1.5 * np.sqrt(np.mean((np.hypot(*mug[:, :2].T) - 0.04) ** 2))
+    assert not _faceted(fit, mug)
+    # a box's edge: two faces 3 cm deep meeting at 90 degrees with a 5 mm round, the circle
+    # that passes within the noise of it (r 2.5 cm about the corner's diagonal)
+    t = np.random.default_rng(5).uniform(0, 0.03, 3000)
+    side = np.random.default_rng(6).random(3000) < 0.5
+    edge = np.where(side[:, None], np.c_[0.03 - t, np.zeros(3000)], np.c_[np.zeros(3000), 0.03 - t])
+    box = _noisy(np.c_[edge, z], 0.0017)
+    centre = np.array([0.03, 0.03, 0.0])
+    r = float(np.mean(np.linalg.norm(box[:, :2] - centre[:2], axis=1)))
+    fit = {"axis": np.array([0.0, 0.0, 1.0]), "axis_point": centre, "radius": r}
+    assert _faceted(fit, box)
 
 
 def test_clutter_pass_finds_nothing_on_too_few_pixels():

@@ -197,29 +197,37 @@ def test_cli_path_grid_on_a_recorded_frame(tmp_path):
     assert bad.returncode == 2 and "--path" in bad.stderr
 
 
-def test_cli_clutter_runs_the_residual_stages_on_the_grid_path_only(tmp_path):
+def test_cli_default_is_the_grid_path_with_clutter_on_an_organised_frame(tmp_path):
     folder = SCENES / "mosd_test24"
     if not folder.is_dir():
         pytest.skip(f"recorded scene mosd_test24 not found in {SCENES}")
     runs = {}
-    for flags in ((), ("--clutter",)):
-        out = tmp_path / f"out{len(flags)}.json"
-        cmd = [sys.executable, "-m", "afford", "extract", str(folder), "--path", "grid",
-               *flags, "--no-rules", "--json", str(out), "-q"]  # fmt: skip
+    for flags in ((), ("--path", "grid", "--no-clutter"), ("--path", "grid", "--clutter"),
+                  ("--path", "points")):  # fmt: skip
+        out = tmp_path / f"out{len(runs)}.json"
+        cmd = [sys.executable, "-m", "afford", "extract", str(folder), *flags, "--no-rules",
+               "--json", str(out), "-q"]  # fmt: skip
         proc = subprocess.run(cmd, capture_output=True, text=True)
         assert proc.returncode == 0, proc.stderr
         runs[flags] = json.loads(out.read_text())
-    fast, clutter = runs[()], runs[("--clutter",)]
+    default, fast, clutter, points = runs.values()
     assert not {"residual", "thin"} & set(fast["timings_s"])
     assert {"residual", "rims"} <= set(clutter["timings_s"])
     assert "thin" not in clutter["timings_s"]  # the component fits need no thin pass
-    assert clutter["input"]["extract_params"]["grid_clutter"] is True
     assert len(clutter["primitives"]) >= len(fast["primitives"])
-    bad = subprocess.run(
-        [sys.executable, "-m", "afford", "extract", str(folder), "--clutter", "-q"],
-        capture_output=True, text=True,
-    )  # fmt: skip
-    assert bad.returncode == 2 and "--clutter" in bad.stderr and "Traceback" not in bad.stderr
+    # what ran is recorded: the default is the grid path with its clutter stages
+    ran = {k: (d["input"]["extract_params"]["path"], d["input"]["extract_params"]["grid_clutter"])
+           for k, d in zip(("default", "fast", "clutter", "points"), runs.values(), strict=True)}  # fmt: skip
+    assert ran == {"default": ("grid", True), "fast": ("grid", False),
+                   "clutter": ("grid", True), "points": ("points", False)}  # fmt: skip
+    assert set(default["timings_s"]) == set(clutter["timings_s"])
+    assert "voxel" in points["timings_s"] and "cells" not in points["timings_s"]
+    for flag in ("--clutter", "--no-clutter"):
+        bad = subprocess.run(
+            [sys.executable, "-m", "afford", "extract", str(folder), "--path", "points", flag,
+             "-q"], capture_output=True, text=True,
+        )  # fmt: skip
+        assert bad.returncode == 2 and flag in bad.stderr and "Traceback" not in bad.stderr
 
 
 @pytest.mark.parametrize("clutter, expected", [(False, []), (True, [])])
