@@ -216,8 +216,9 @@ def test_cli_default_is_the_grid_path_with_clutter_on_an_organised_frame(tmp_pat
     assert "thin" not in clutter["timings_s"]  # the component fits need no thin pass
     assert len(clutter["primitives"]) >= len(fast["primitives"])
     # what ran is recorded: the default is the grid path with its clutter stages
-    ran = {k: (d["input"]["extract_params"]["path"], d["input"]["extract_params"]["grid_clutter"])
-           for k, d in zip(("default", "fast", "clutter", "points"), runs.values(), strict=True)}  # fmt: skip
+    said = [d["input"]["extract_params"] for d in runs.values()]
+    names = ("default", "fast", "clutter", "points")
+    ran = {k: (e["path"], e["grid_clutter"]) for k, e in zip(names, said, strict=True)}
     assert ran == {"default": ("grid", True), "fast": ("grid", False),
                    "clutter": ("grid", True), "points": ("points", False)}  # fmt: skip
     assert set(default["timings_s"]) == set(clutter["timings_s"])
