@@ -129,7 +129,8 @@ def main() -> int:
     ap.add_argument(
         "--paths",
         default="--path points;--path grid --clutter",
-        help="';'-separated afford extract flag sets, one per path scored",
+        help="';'-separated afford extract flag sets, one per path scored; 'default': no "
+        "flags (the installation's default path)",
     )
     ap.add_argument("--frames", default=None, help="comma-separated frame names (default: all)")
     ap.add_argument("--afford", default=str(ROOT / ".venv" / "bin" / "afford"))
@@ -170,7 +171,7 @@ def main() -> int:
                     "--labels",
                     str(lab),
                     "-q",
-                    *shlex.split(flags),
+                    *([] if flags == "default" else shlex.split(flags)),
                 ]
                 proc = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT)
                 if proc.returncode != 0:

@@ -55,9 +55,9 @@ class ExtractParams:
         carcass), see :func:`afford.geometry.decompose.split_steps`.
     attachment : decide each primitive's ``free_standing`` from its contacts
         (:mod:`afford.geometry.attachment`); off, every primitive is free-standing.
-    grid_clutter : on the grid path, also fit what the grid leaves (Algorithm 1 on the residual
-        pixels, then the thin pass: `GridParams.residual_pass`, `GridParams.thin_pass`), for
-        small objects; slower (0.1-2.7 s more a recorded frame). The points path ignores it.
+    grid_clutter : on the grid path, also fit what the grid leaves (Algorithm 1 on each image
+        component of the residual pixels: `GridParams.residual_pass`), for small objects;
+        0.01-0.35 s CPU more a recorded frame. The points path ignores it.
     noise_from_data : without sensor positions (a bare fused cloud), estimate the noise scale
         from the data (:func:`afford.geometry.noise.noise_from_data`: local plane residuals,
         turned into the range at which the sensor model shows them) and scale every
@@ -69,8 +69,10 @@ class ExtractParams:
         organised-frame path (:mod:`afford.geometry.organised`: the image grid gives the
         neighbours, cells the fits); ``"points"`` the voxel, KD-tree and RANSAC path below;
         ``"auto"`` the grid path for one organised frame (organised PCD, one RGB-D frame) and
-        the points path for every other scene. Default ``"points"``: the grid path is not yet
-        as good on every recorded frame (``bench/organised.py``, docs/performance.md).
+        the points path for every other scene. Default ``"points"`` here; ``afford extract``
+        defaults to ``"auto"`` with ``grid_clutter`` (session 9: on the recorded frames the
+        grid path with its clutter stages finds more of the real curved objects with fewer
+        false ones, ``bench/curved_truth.py``, docs/performance.md).
     max_incidence_deg : plane fits seen at a median incidence beyond this (deg) are veils of
         flying pixels, not surfaces, and are dropped (only when the sensor positions are known).
     """

@@ -19,7 +19,9 @@ the paper's hypothesise-and-test loop (Algorithm 1 of [1]_) on that piece alone:
    the best of each shape refitted on its inliers (planes by total least squares, spheres
    algebraically, cylinders' axes from their normals then a circle); a curved fit seen over
    ``min_arc_deg`` round its axis (a sphere: across its cap both ways) that no plane
-   explains nearly as well on its own inliers (`FLAT_SHARE` of its score) goes first, a
+   explains nearly as well on its own inliers (`FLAT_SHARE` of its score), and a cylinder
+   that two planes meeting along its axis do not explain as well either (`facets_rms`,
+   `FACETS_MARGIN`: a box's rounded edge, a chair slat, a book's spine), goes first, a
    sphere before a cylinder unless the cylinder scores clearly more (``plane_preference``),
    else the plane (the points path's choice rule, `_choose`, checks likewise); the winner's
    inliers, split into image-connected pieces, each of at least ``min_px`` pixels, leave the
@@ -31,9 +33,12 @@ Departures from the paper and the points path: no voxel grid, no KD-tree, no Euc
 clustering of the residual (the image components and links stand for the segments and the
 clustering), hypotheses scored on at most `SAMPLE_PX` pixels, no Levenberg-Marquardt refit
 (closed-form refits only), curved radii at most `MAX_RADIUS_M`, and a curved fit is tested
-against planes on its own inliers (`FLAT_SHARE`, not the segment-wide ``plane_preference``);
+against planes on its own inliers (`FLAT_SHARE`, not the segment-wide ``plane_preference``)
+and a cylinder against a pair of facets (not in the paper; session 9);
 no separate thin pass: cylinders a few pixels across are components (or pieces) of their own.
-Tuned on pcl_milk_cartoon_clorox, mosd_learn33 and the generated kitchen frame (session 8).
+Tuned on pcl_milk_cartoon_clorox, mosd_learn33 and the generated kitchen frame (session 8);
+`FACETS_MARGIN` set on all 12 recorded frames against the lead's annotation
+(`bench/curved_truth.py`, session 9: no frame held out).
 
 References
 ----------
