@@ -181,7 +181,7 @@ def register(subparsers: Any) -> None:
     clutter.add_argument(
         "--no-clutter",
         action="store_true",
-        help="grid path: only the grid's own planes and cylinders and their rims (0.02-0.25 s "
+        help="grid path: only the grid's own planes and cylinders and their rims (0.01-0.25 s CPU "
         "less a frame; small objects stay unlabelled)",
     )
     p.add_argument(

@@ -57,7 +57,7 @@ class ExtractParams:
         (:mod:`afford.geometry.attachment`); off, every primitive is free-standing.
     grid_clutter : on the grid path, also fit what the grid leaves (Algorithm 1 on each image
         component of the residual pixels: `GridParams.residual_pass`), for small objects;
-        0.01-0.35 s CPU more a recorded frame. The points path ignores it.
+        0.01-0.25 s CPU more a recorded frame. The points path ignores it.
     noise_from_data : without sensor positions (a bare fused cloud), estimate the noise scale
         from the data (:func:`afford.geometry.noise.noise_from_data`: local plane residuals,
         turned into the range at which the sensor model shows them) and scale every
