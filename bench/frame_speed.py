@@ -13,7 +13,9 @@ writes the modules' bytecode (the children run without PYTHONDONTWRITEBYTECODE, 
 ``--afford A,B`` times several installations interleaved (each frame by each in turn), for a
 before/after comparison under the same load; ratios ``wall_s``/``cpu_s`` against the first are
 printed in a summary line per installation.
-``--path grid,points`` times the organised-frame path against the points path likewise.
+``--path grid,points`` times the organised-frame path against the points path likewise (since
+session 9 ``afford extract --path grid`` runs the clutter stages too, as the default does; an
+``--afford`` wrapper adding ``--no-clutter`` times the bare grid).
 Run: ``.venv/bin/python bench/frame_speed.py [--frames a,b] [--afford .venv/bin/afford,...]
 [--path grid,points]``.
 """

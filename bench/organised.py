@@ -22,7 +22,8 @@ default command, ``afford extract FRAME --rules rules/whole_body.aff`` with ``--
 ``"split"``: the grid path's defaults were tuned on mosd_learn0, mosd_learn33 and pcl_office1
 (``tune``); the other frames are held out. Run:
 ``.venv/bin/python bench/organised.py [--frames a,b,/path/to/frame] [--out FILE.jsonl]
-[--clutter]`` (``--clutter``: the grid path's clutter pass too); a
+[--clutter]`` (``--clutter``: the grid path's clutter pass too, the command's default since
+session 9; without it the grid path runs with ``--no-clutter``); a
 frame with a ``/`` is a folder path, e.g. one 7-Scenes frame (its depth, colour and pose files
 and ``camera-intrinsics.txt`` linked into a folder of its own, so that it loads as one frame).
 """
@@ -184,7 +185,7 @@ def main() -> None:
             if not frame.is_dir():
                 print(json.dumps({"frame": name, "skipped": "not found"}))
                 continue
-            extra = ("--clutter",) if args.clutter else ()
+            extra = ("--clutter",) if args.clutter else ("--no-clutter",)
             grid = run_path(frame, "grid", Path(tmpdir), extra)  # interleaved: same load
             points = run_path(frame, "points", Path(tmpdir))
             row: dict = {"bench": "organised", "frame": name, "clutter": args.clutter,
