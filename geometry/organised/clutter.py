@@ -206,12 +206,15 @@ def arc_deg(shape: str, params: dict, p: np.ndarray) -> float:
     return 15.0 * int((bins >= max(2, 0.01 * len(p))).sum())
 
 
-#: A clutter cylinder must fit its inliers this much better (RMS) than two planes meeting
-#: along its axis do (`facets_rms`): a box's rounded edge, a chair slat's face and its
-#: rounded edge, a book's spine fit a circle within the noise, but two facets fit them as
-#: well (RMS ratio 0.5-0.99 on the recorded frames), where a mug's or a tin's side, seen
-#: over the same arc, needs the circle (1.1-8, session 9; `bench/curved_truth.py`).
-FACETS_MARGIN = 1.05
+#: A clutter cylinder must fit its inliers better (RMS) than two planes meeting along its
+#: axis do (`facets_rms`), by this factor: a box's rounded edge, a chair slat's face and its
+#: rounded edge fit a circle within the noise, but two facets fit them as well (RMS ratio two
+#: facets / cylinder 0.5-0.99 on the recorded frames' false fits), where a mug's or a tin's
+#: side, seen over the same arc, needs the circle (1.02-8.3; a real bottle neck with a wider
+#: cap, 0.87, is lost);
+#: tested on a hypothesis's inliers and again on each piece the pass keeps (session 9,
+#: `bench/curved_truth.py`; 1.05 lost a 7-Scenes mug piece at 1.02 on one seed).
+FACETS_MARGIN = 1.0
 #: Where the two facets may meet: these quantiles of the angle round the axis.
 FACET_SPLITS = (0.2, 0.35, 0.5, 0.65, 0.8)
 
@@ -534,6 +537,9 @@ def clutter_pass(
         at[px] = -1
         fits = _merge_adjacent(fits, pts_k[members], n_flat[members], n_curved[members],
                                eps[keep[members]], la, lb)  # fmt: skip
+        # each cylinder piece once more on its own pixels: a piece of a winner's inliers, or a
+        # merged refit, may be the flat part that two facets explain
+        fits = [f for f in fits if f[0] != "cylinder" or not _faceted(f[1], pts_k[members[f[2]]])]
         for shp, prm, idx, it in fits:
             found.append(ResidualFit(shp, prm, left[keep[members[idx]]], c, it))
     found.sort(key=lambda f: -len(f.raw))
