@@ -19,7 +19,9 @@ the paper's hypothesise-and-test loop (Algorithm 1 of [1]_) on that piece alone:
    the best of each shape refitted on its inliers (planes by total least squares, spheres
    algebraically, cylinders' axes from their normals then a circle); a curved fit seen over
    ``min_arc_deg`` round its axis (a sphere: across its cap both ways) that no plane
-   explains nearly as well on its own inliers (`FLAT_SHARE` of its score) goes first, a
+   explains nearly as well on its own inliers (`FLAT_SHARE` of its score), and a cylinder
+   that two planes meeting along its axis do not explain as well either (`facets_rms`,
+   `FACETS_MARGIN`: a box's rounded edge, a chair slat, a book's spine), goes first, a
    sphere before a cylinder unless the cylinder scores clearly more (``plane_preference``),
    else the plane (the points path's choice rule, `_choose`, checks likewise); the winner's
    inliers, split into image-connected pieces, each of at least ``min_px`` pixels, leave the
@@ -31,9 +33,12 @@ Departures from the paper and the points path: no voxel grid, no KD-tree, no Euc
 clustering of the residual (the image components and links stand for the segments and the
 clustering), hypotheses scored on at most `SAMPLE_PX` pixels, no Levenberg-Marquardt refit
 (closed-form refits only), curved radii at most `MAX_RADIUS_M`, and a curved fit is tested
-against planes on its own inliers (`FLAT_SHARE`, not the segment-wide ``plane_preference``);
+against planes on its own inliers (`FLAT_SHARE`, not the segment-wide ``plane_preference``)
+and a cylinder against a pair of facets (not in the paper; session 9);
 no separate thin pass: cylinders a few pixels across are components (or pieces) of their own.
-Tuned on pcl_milk_cartoon_clorox, mosd_learn33 and the generated kitchen frame (session 8).
+Tuned on pcl_milk_cartoon_clorox, mosd_learn33 and the generated kitchen frame (session 8);
+`FACETS_MARGIN` set on all 12 recorded frames against the lead's annotation
+(`bench/curved_truth.py`, session 9: no frame held out).
 
 References
 ----------
@@ -201,6 +206,51 @@ def arc_deg(shape: str, params: dict, p: np.ndarray) -> float:
     return 15.0 * int((bins >= max(2, 0.01 * len(p))).sum())
 
 
+#: A clutter cylinder must fit its inliers better (RMS) than two planes meeting along its
+#: axis do (`facets_rms`), by this factor: a box's rounded edge, a chair slat's face and its
+#: rounded edge fit a circle within the noise, but two facets fit them as well (RMS ratio two
+#: facets / cylinder 0.5-0.99 on the recorded frames' false fits), where a mug's or a tin's
+#: side, seen over the same arc, needs the circle (1.02-8.3; a real bottle neck with a wider
+#: cap, 0.87, is lost);
+#: tested on a hypothesis's inliers and again on each piece the pass keeps (session 9,
+#: `bench/curved_truth.py`; 1.05 lost a 7-Scenes mug piece at 1.02 on one seed).
+FACETS_MARGIN = 1.0
+#: Where the two facets may meet: these quantiles of the angle round the axis.
+FACET_SPLITS = (0.2, 0.35, 0.5, 0.65, 0.8)
+
+
+def _rms_plane(p: np.ndarray) -> float:
+    """RMS distance of ``p`` from its total-least-squares plane."""
+    q = p - p.mean(axis=0)
+    return float(np.sqrt(max(np.linalg.eigvalsh(q.T @ q)[0], 0.0) / len(p)))
+
+
+def facets_rms(params: dict, p: np.ndarray) -> float:
+    """RMS distance of ``p`` from the best pair of planes that splits them along the angle
+    round the cylinder's axis (``params``), at one of `FACET_SPLITS`: the piecewise-flat
+    model a cylinder must beat (an edge between two faces, a face with a rounded rim)."""
+    axis = np.asarray(params["axis"])
+    e1, e2 = cylinder_fit.orthonormal(axis)
+    v = p - params["axis_point"]
+    phi = np.arctan2(v @ e2, v @ e1)
+    phi = np.mod(phi - np.median(phi) + np.pi, 2 * np.pi)  # no wrap inside the visible arc
+    order = np.argsort(phi, kind="stable")
+    best = np.inf
+    for q in FACET_SPLITS:
+        k = int(q * len(p))
+        if k < 10 or len(p) - k < 10:
+            continue
+        a, b = p[order[:k]], p[order[k:]]
+        best = min(best, (_rms_plane(a) ** 2 * len(a) + _rms_plane(b) ** 2 * len(b)) / len(p))
+    return float(np.sqrt(best))
+
+
+def _faceted(params: dict, p: np.ndarray) -> bool:
+    """Do two planes (`facets_rms`) explain a cylinder's inliers ``p`` about as well as it?"""
+    d = ransac.distance("cylinder", params, p)
+    return FACETS_MARGIN * float(np.sqrt(np.mean(d * d))) >= facets_rms(params, p)
+
+
 def _hypotheses(shape, p, n, sub, partner_of, rng, radius_range):
     """A batch of ``shape`` hypotheses from pixels of ``sub`` (and their image partners)."""
     k = N_HYPOTHESES
@@ -253,6 +303,8 @@ def _best_of_shape(shape, p, nrm, eps, cos_min, remaining, sub, partner_of, rng,
     if inl.sum() < 20:
         return None
     if shape != "plane" and arc_deg(shape, hyp, pr[inl]) < params.min_arc_deg:
+        return None
+    if shape == "cylinder" and _faceted(hyp, pr[inl]):
         return None
     return score, hyp, inl
 
@@ -485,6 +537,9 @@ def clutter_pass(
         at[px] = -1
         fits = _merge_adjacent(fits, pts_k[members], n_flat[members], n_curved[members],
                                eps[keep[members]], la, lb)  # fmt: skip
+        # each cylinder piece once more on its own pixels: a piece of a winner's inliers, or a
+        # merged refit, may be the flat part that two facets explain
+        fits = [f for f in fits if f[0] != "cylinder" or not _faceted(f[1], pts_k[members[f[2]]])]
         for shp, prm, idx, it in fits:
             found.append(ResidualFit(shp, prm, left[keep[members[idx]]], c, it))
     found.sort(key=lambda f: -len(f.raw))
