@@ -13,10 +13,11 @@ Its footprint in the plane gives it away: it is covered by a few bands no wider 
 cylinder, each band's points a compact cross-section (a stick, not a strip of a surface).
 Sequential RANSAC of lines in the plane's own 2-D coordinates (band half-width
 ``thin_max_radius_m``) cuts the points into bands, the longest first; the fit is a fence when
-each band passes the stick test and together they hold `FENCE_COVERAGE` of its points. Then the
-bands replace the plane (one fit each, to become cylinders); a real plane fails at its first
-band, whose points are a thin strip. Departure from Algorithm 1, used only without sensor
-positions (with them, the thresholds are tight enough that RANSAC returns the sticks).
+together they hold `FENCE_COVERAGE` of its points and the bands that pass the stick test
+`STICK_SHARE`. Then the bands replace the plane (one fit each: the sticks become cylinders, any
+other band stays a plane piece); a real plane fails at its first band, whose points are a thin
+strip. Departure from Algorithm 1, used only without sensor positions (with them, the
+thresholds are tight enough that RANSAC returns the sticks).
 """
 
 from __future__ import annotations
@@ -43,6 +44,10 @@ STICK_FILL = 0.7
 #: of a strip of a pipe, once its first band is cut, are a scrap at 0.09 of it (the 1.5 M bare
 #: obstacle cloud), which would come back as a false thin cylinder across the pipe.
 STICK_DENSITY = 0.25
+#: The bands that pass the stick test hold at least this fraction of the plane fit's points;
+#: the other bands (the 12 cm of a post that its rail's band leaves, too short to be
+#: elongated) stay plane pieces, for `_absorb` to give to the post's cylinder.
+STICK_SHARE = 0.5
 #: Line hypotheses per band.
 LINE_HYPOTHESES = 200
 #: Plane fits with more points than this are surfaces, not fences (a rail at 1 cm voxels holds
@@ -58,11 +63,13 @@ def line_bands(
     first, until `FENCE_COVERAGE` of the points are taken or `MAX_STICKS` bands are found;
     no bands at all when one band is filled across (more than `STICK_FILL` of its width: an
     area, not a stick). The bands end, short of the coverage, at a band sparser along its line
-    than `STICK_DENSITY` of the densest before it (a scrap, not a stick).
+    than `STICK_DENSITY` of the densest before it (a scrap, not a stick). What is left short
+    of the coverage, when it is too short for a line (within a square of four half-widths)
+    and not that sparse, is one band more (a post's stub).
 
     Each line joins two remaining points at least four half-widths apart; the line holding
-    the most remaining points of a random ``sample`` within the band wins, and takes every
-    remaining point within the band.
+    the most remaining points of a random ``sample`` within the band wins, is refitted to its
+    band's points (`_refit_line`), and takes every remaining point within the band.
     """
     rng = np.random.default_rng(seed)
     left = np.arange(len(uv))
@@ -79,7 +86,8 @@ def line_bands(
         a, d = a[ok], d[ok] / length[ok, None]
         held = (_line_distance(p, a, d) <= half_width_m).sum(axis=1)
         best = int(np.argmax(held))
-        off = _line_offset(uv[left], a[best], d[best])
+        start_point, direction = _refit_line(uv[left], a[best], d[best], half_width_m)
+        off = _line_offset(uv[left], start_point, direction)
         inside = np.abs(off) <= half_width_m
         if inside.sum() < 2:
             break
@@ -87,7 +95,7 @@ def line_bands(
         lo, hi = np.percentile(off[inside], [5.0, 95.0])
         if hi - lo > STICK_FILL * 2.0 * half_width_m:
             return []
-        along = (uv[left[inside]] - a[best]) @ d[best]
+        along = (uv[left[inside]] - start_point) @ direction
         start, end = np.percentile(along, [5.0, 95.0])
         per_m = inside.sum() / max(end - start, 4.0 * half_width_m)
         if per_m < STICK_DENSITY * densest:
@@ -95,7 +103,41 @@ def line_bands(
         densest = max(densest, per_m)
         bands.append(left[inside])
         left = left[~inside]
+    # what is left, when too short for a line of its own (within a square of four
+    # half-widths) and as dense as a stick: the stub of a post below its rail's band (the
+    # generated tunnel, bare: 262 points over 8 cm, 0.39 of its rail's density)
+    short = len(left) >= 50 and np.ptp(uv[left], axis=0).max() < 4.0 * half_width_m
+    uncovered = len(left) > (1.0 - FENCE_COVERAGE) * len(uv)
+    if (
+        bands
+        and uncovered
+        and short
+        and len(left) / (4.0 * half_width_m) >= STICK_DENSITY * densest
+    ):
+        bands.append(left)
     return bands
+
+
+def _refit_line(
+    p: np.ndarray, a: np.ndarray, d: np.ndarray, half_width_m: float, *, rounds: int = 2
+) -> tuple[np.ndarray, np.ndarray]:
+    """The line through ``a`` along unit ``d`` refitted, ``rounds`` times, by total least
+    squares (centroid and principal direction) to the points of ``p`` within ``half_width_m``
+    of it.
+
+    The line through two sampled points is a few degrees off its stick (the generated tunnel,
+    bare, float32: 5.7° off a 0.7 m rail), which smears the rail across its band (5-95 % of
+    it over 0.70 of the band's width against 0.44 along the refitted line) and fails the
+    ridge test; which two points the draw picks must not decide whether a fence is seen.
+    """
+    for _ in range(rounds):
+        q = p[np.abs(_line_offset(p, a, d)) <= half_width_m]
+        if len(q) < 3:
+            break
+        centre = q.mean(axis=0)
+        _, _, vt = np.linalg.svd(q - centre, full_matrices=False)
+        a, d = centre, vt[0]
+    return a, d
 
 
 def _line_offset(p: np.ndarray, a: np.ndarray, d: np.ndarray) -> np.ndarray:
@@ -130,10 +172,14 @@ def split_fence(
     bands = line_bands(uv, params.thin_max_radius_m, seed=f.seed)
     if len(bands) < 2 or sum(len(b) for b in bands) < FENCE_COVERAGE * len(q):
         return [f]  # one band is a strip, `_stick_not_strip`'s case
-    sticks = []
+    pieces, in_sticks = [], 0
     for band in bands:
         piece = replace(f, raw=f.raw[np.sort(band)], voxels=None)
-        if len(band) < 50 or not is_stick(piece):
-            return [f]
-        sticks.append(piece)
-    return sticks
+        # a band that is no stick (the stub of a post that its rail's band leaves) stays a
+        # plane piece, for `_absorb` to give to the post's cylinder
+        if len(band) >= 50 and is_stick(piece):
+            in_sticks += len(band)
+        pieces.append(piece)
+    if in_sticks < STICK_SHARE * len(q):
+        return [f]
+    return pieces

@@ -3,7 +3,7 @@
 import numpy as np
 from afford.geometry.decompose import ExtractParams
 from afford.geometry.decompose._fits import _Found
-from afford.geometry.decompose.fence import line_bands, split_fence
+from afford.geometry.decompose.fence import _refit_line, line_bands, split_fence
 
 
 def _stick(rng, a, b, n, r=0.02, sigma=0.006):
@@ -72,3 +72,33 @@ def test_a_sparse_scrap_beside_one_stick_is_no_fence():
     assert len(bands) == 1 and len(bands[0]) > 900
     f = _as_plane(pts)
     assert split_fence(f, pts, ExtractParams(), _stick_test) == [f]
+
+
+def test_a_rail_with_the_stub_of_a_post_below_it_is_split():
+    # the generated tunnel, bare, float32 (seed 2): the coarse pass explains the handrail and
+    # the top 18 cm of a post by one plane; the rail's band takes the post's top 6 cm, and the
+    # 12 cm left are too short for a line of their own. Kept whole, the plane stayed a false
+    # positive and the rail was missed
+    rng = np.random.default_rng(4)
+    rail = _stick(rng, [0, 0, 1.0], [0, 0.7, 1.0], 2000)
+    post = _stick(rng, [0, 0.5, 0.82], [0, 0.5, 1.0], 500)
+    pts = np.vstack([rail, post])
+    pieces = split_fence(_as_plane(pts), pts, ExtractParams(), _stick_test)
+    assert len(pieces) == 2
+    rail_piece = max(pieces, key=lambda p: len(p.raw))
+    assert rail_piece.shape == "cylinder" and np.isin(np.arange(2000), rail_piece.raw).mean() > 0.98
+    stub = min(pieces, key=lambda p: len(p.raw))
+    assert len(stub.raw) > 150 and (stub.raw >= 2000).all()  # the post's points only
+
+
+def test_a_band_s_line_is_refitted_along_its_stick():
+    # the line through two sampled points of a 0.7 m rail is a few degrees off it, which smears
+    # the rail across its band: refitted to the band's points it lies along the rail
+    rng = np.random.default_rng(5)
+    uv = np.column_stack([rng.uniform(0, 0.7, 2000), rng.normal(0, 0.01, 2000)])
+    tilt = np.deg2rad(5.7)
+    start, direction = _refit_line(
+        uv, np.array([0.0, -0.02]), np.array([np.cos(tilt), np.sin(tilt)]), 0.06
+    )
+    assert abs(direction[1]) < np.sin(np.deg2rad(0.5))
+    assert abs(start[1]) < 0.002
