@@ -24,13 +24,14 @@ import numpy.typing as npt
 
 from .._kdtree import cKDTree
 from ..components import connected_components
-from ..fit import cylinder as cylinder_fit
 from ..fit import plane as plane_fit
 from ..voxel import group_keys
 from ._fits import _at_most, _distance_to, _Found, _labels_of, _same_layer_group, _set_raw
+from .edge import split_edge
 from .fence import split_fence
 from .merge import _bounds, _bounds_gap, _bounds_of, _merge_similar
 from .params import ExtractParams
+from .stick import stick_cylinder
 from .terraces import merge_terraces
 
 
@@ -41,13 +42,17 @@ def _consolidate(found: list[_Found], raw, raw_label, eps_raw, cams, params: Ext
     or a leg found in two stubs, one by each pass), then small fits are absorbed by bigger ones
     that explain them (`_absorb`, repeated at the end until nothing moves). Without sensor
     positions (``cams`` None), sets of quantisation terraces are first merged into the plane
-    they sample (`merge_terraces`). Returns the fits and the raw labels.
+    they sample (`merge_terraces`) and cylinders that are the edge of two planes split into
+    them (`split_edge`). Returns the fits and the raw labels.
     """
     _set_raw(found, raw_label)
     if cams is not None:
         found = [f for f in found if not _veil(f, raw, cams, params.max_incidence_deg)]
     else:  # no sensor positions: the range is estimated, and terraces may come back as planes
         found = merge_terraces(found, raw, params)
+        # and a cylinder may be wrapped round the edge of two planes (a stair's riser, tread)
+        thin = params.thin_max_radius_m
+        found = [g for f in found for g in split_edge(f, raw, eps_raw, min_radius_m=thin)]
     found = [layer for f in found for layer in _layers(f, raw, params)]
     raw_label = _absorb(found, raw, _labels_of(found, len(raw)), eps_raw, params)
     _set_raw(found, raw_label)
@@ -133,28 +138,9 @@ def _stick_not_strip(f: _Found, raw, eps_raw, params: ExtractParams) -> None:
     q = raw[f.raw]
     if len(q) < 50:
         return
-    centre = q.mean(axis=0)
-    _, sv, vt = np.linalg.svd(q[:: max(1, len(q) // 5000)] - centre, full_matrices=False)
-    if sv[0] < 4.0 * sv[1]:  # not elongated
+    fit = stick_cylinder(q, (params.radius_range_m[0], params.thin_max_radius_m))
+    if fit is None:
         return
-    along = (q - centre) @ vt[0]
-    lo_t, hi_t = np.percentile(along, [10.0, 90.0])
-    body = (along > lo_t) & (along < hi_t)  # the ends meet floors and rails: leave them out
-    uv = (q[body] - centre) @ vt[1:].T
-    lo_w, hi_w = np.percentile(uv, [5.0, 95.0], axis=0)
-    width = hi_w - lo_w  # across the band, then through it (sv order: width[0] >= width[1])
-    lo, hi = params.radius_range_m[0], params.thin_max_radius_m
-    if width.max() > 2.0 * hi or width.min() < width.max() / 3.0:
-        return
-    mid = np.median(uv, axis=0)
-    start = {
-        "axis": vt[0],
-        "axis_point": centre + mid[0] * vt[1] + mid[1] * vt[2],
-        "radius": float(np.clip(width.mean() / 4.0, lo, hi)),
-    }
-    fit = cylinder_fit.refine(q, np.zeros_like(q), start)
-    if not lo <= fit["radius"] <= hi:
-        fit = start
     f.shape, f.params = "cylinder", fit
     f.raw = f.raw[_distance_to(f, q) <= eps_raw[f.raw]]
 

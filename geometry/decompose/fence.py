@@ -13,9 +13,10 @@ Its footprint in the plane gives it away: it is covered by a few bands no wider 
 cylinder, each band's points a compact cross-section (a stick, not a strip of a surface).
 Sequential RANSAC of lines in the plane's own 2-D coordinates (band half-width
 ``thin_max_radius_m``) cuts the points into bands, the longest first; the fit is a fence when
-together they hold `FENCE_COVERAGE` of its points and the bands that pass the stick test
-`STICK_SHARE`. Then the bands replace the plane (one fit each: the sticks become cylinders, any
-other band stays a plane piece); a real plane fails at its first band, whose points are a thin
+together they hold `FENCE_COVERAGE` of its points and each band passes the stick test, but for
+a band too short to be elongated (within a square of four half-widths: the stub of a post below
+its rail's band), which stays a plane piece. Then the bands replace the plane (one fit each, the
+sticks to become cylinders); a real plane fails at its first band, whose points are a thin
 strip. Departure from Algorithm 1, used only without sensor positions (with them, the
 thresholds are tight enough that RANSAC returns the sticks).
 """
@@ -44,10 +45,8 @@ STICK_FILL = 0.7
 #: of a strip of a pipe, once its first band is cut, are a scrap at 0.09 of it (the 1.5 M bare
 #: obstacle cloud), which would come back as a false thin cylinder across the pipe.
 STICK_DENSITY = 0.25
-#: The bands that pass the stick test hold at least this fraction of the plane fit's points;
-#: the other bands (the 12 cm of a post that its rail's band leaves, too short to be
-#: elongated) stay plane pieces, for `_absorb` to give to the post's cylinder.
-STICK_SHARE = 0.5
+#: Bands within this angle of each other, side by side, are one area (`_beside_a_band`), deg.
+PARALLEL_DEG = 20.0
 #: Line hypotheses per band.
 LINE_HYPOTHESES = 200
 #: Plane fits with more points than this are surfaces, not fences (a rail at 1 cm voxels holds
@@ -63,7 +62,8 @@ def line_bands(
     first, until `FENCE_COVERAGE` of the points are taken or `MAX_STICKS` bands are found;
     no bands at all when one band is filled across (more than `STICK_FILL` of its width: an
     area, not a stick). The bands end, short of the coverage, at a band sparser along its line
-    than `STICK_DENSITY` of the densest before it (a scrap, not a stick). What is left short
+    than `STICK_DENSITY` of the densest before it (a scrap, not a stick); no bands at all
+    either when a band runs alongside an earlier one (`_beside_a_band`). What is left short
     of the coverage, when it is too short for a line (within a square of four half-widths)
     and not that sparse, is one band more (a post's stub).
 
@@ -74,6 +74,7 @@ def line_bands(
     rng = np.random.default_rng(seed)
     left = np.arange(len(uv))
     bands: list[np.ndarray] = []
+    lines: list[tuple[np.ndarray, np.ndarray]] = []
     densest = 0.0
     while len(left) > (1.0 - FENCE_COVERAGE) * len(uv) and len(bands) < MAX_STICKS:
         p = uv[left if len(left) <= sample else rng.choice(left, sample, replace=False)]
@@ -101,6 +102,9 @@ def line_bands(
         if per_m < STICK_DENSITY * densest:
             break
         densest = max(densest, per_m)
+        if _beside_a_band(uv[left[inside]], direction, lines, half_width_m):
+            return []
+        lines.append((start_point, direction))
         bands.append(left[inside])
         left = left[~inside]
     # what is left, when too short for a line of its own (within a square of four
@@ -116,6 +120,24 @@ def line_bands(
     ):
         bands.append(left)
     return bands
+
+
+def _beside_a_band(
+    q: np.ndarray, d: np.ndarray, lines: list[tuple[np.ndarray, np.ndarray]], half_width_m: float
+) -> bool:
+    """Does the band of points ``q`` along unit ``d`` run alongside one of the earlier bands'
+    ``lines`` (within `PARALLEL_DEG`, its median point within three half-widths of that line)?
+
+    The sticks of a fence cross or stand apart (a rail on posts, posts a stride apart); two
+    bands side by side are one area cut in two (a stair riser 19 cm tall, seen bare: two
+    bands of 12 and 8 cm, each thin enough for the ridge test).
+    """
+    cos_min = np.cos(np.deg2rad(PARALLEL_DEG))
+    for a, e in lines:
+        if abs(float(d @ e)) >= cos_min:
+            if np.median(np.abs(_line_offset(q, a, e))) <= 3.0 * half_width_m:
+                return True
+    return False
 
 
 def _refit_line(
@@ -172,14 +194,16 @@ def split_fence(
     bands = line_bands(uv, params.thin_max_radius_m, seed=f.seed)
     if len(bands) < 2 or sum(len(b) for b in bands) < FENCE_COVERAGE * len(q):
         return [f]  # one band is a strip, `_stick_not_strip`'s case
-    pieces, in_sticks = [], 0
+    pieces, sticks = [], 0
     for band in bands:
         piece = replace(f, raw=f.raw[np.sort(band)], voxels=None)
-        # a band that is no stick (the stub of a post that its rail's band leaves) stays a
-        # plane piece, for `_absorb` to give to the post's cylinder
         if len(band) >= 50 and is_stick(piece):
-            in_sticks += len(band)
+            sticks += 1
+        elif np.ptp(uv[band], axis=0).max() >= 4.0 * params.thin_max_radius_m:
+            return [f]  # a band as long as a stick must be one
+        # else the stub of a post that its rail's band leaves, too short to be elongated: a
+        # plane piece, for `_absorb` to give to the post's cylinder
         pieces.append(piece)
-    if in_sticks < STICK_SHARE * len(q):
+    if sticks == 0:
         return [f]
     return pieces

@@ -12,12 +12,14 @@ from dataclasses import replace
 import numpy as np
 
 from ..cluster import euclidean_clusters
+from ..fit import ransac
 from ..normals import estimate_normals
 from ..voxel import voxel_downsample
 from ._fits import _distance_to, _Found, _ranges, _thresholds
 from .algorithm1 import SHAPES, _algorithm1
 from .merge import _merge_similar
 from .params import ExtractParams
+from .stick import stick_cylinder
 
 
 def _thin_pass(
@@ -51,8 +53,10 @@ def _thin_pass(
     thin_params = replace(params, eps_max_m=0.012, normal_tol_far_deg=params.normal_tol_deg)
     eps, cos_min = _thresholds(z[idx], thin_params, floor_m=0.003)
     start = len(found)
+    bare = range_cams is None or callable(range_cams)  # no sensor positions: range estimated
     for gid in range(int(groups.max()) + 1):
         members = np.flatnonzero(groups == gid)
+        before = len(found)
         _algorithm1(
             pts,
             nrm,
@@ -67,6 +71,10 @@ def _thin_pass(
             segment=-(gid + 2),
             found=found,
         )
+        if bare and all(f.shape == "plane" for f in found[before:]):
+            stick = _stick_of_cluster(pts, members, eps, params, seed=seed, segment=-(gid + 2))
+            if stick is not None:
+                found.append(stick)
     # keep only plausible thin curved primitives; planes here are scraps of bigger surfaces
     new = _merge_similar(found[start:], pts, eps, thin_params, max_angle_deg=20.0)
     del found[start:]
@@ -88,6 +96,35 @@ def _thin_pass(
         better = inside & (d < best)
         best[better] = d[better]
         raw_label[left[better]] = i
+
+
+def _stick_of_cluster(
+    pts: np.ndarray,
+    members: np.ndarray,
+    eps: np.ndarray,
+    params: ExtractParams,
+    *,
+    seed: int,
+    segment: int,
+) -> _Found | None:
+    """The thin cylinder along a fine cluster's own long axis (`stick.stick_cylinder`), when
+    random-sample consensus found no curved fit in it, or None.
+
+    Without sensor positions the fine pass's threshold is at its cap (12 mm) on a 15 mm chair
+    leg, a plane explains its near side as well as the cylinder does, and the strip is left
+    (too narrow for a plane): the leg was found or lost with the draw (the generated obstacle
+    scene, bare, seed 0: legs of 1165 and 623 fine voxels with no fit in float32, found in
+    float64). The cluster's shape is no draw. Its inliers are the members within their
+    threshold, at least ``thin_tau_min`` and half the cluster (a leg's cluster may hold a
+    scrap of floor at its foot); `_plausible_thin` then judges it like any thin fit.
+    """
+    fit = stick_cylinder(pts[members], (params.radius_range_m[0], params.thin_max_radius_m))
+    if fit is None:
+        return None
+    near = members[ransac.distance("cylinder", fit, pts[members]) <= eps[members]]
+    if len(near) < max(params.thin_tau_min, 0.5 * len(members)):
+        return None
+    return _Found("cylinder", fit, np.zeros(0, np.intp), near, segment, seed)
 
 
 def _plausible_thin(f: _Found, pts: np.ndarray) -> bool:
