@@ -115,14 +115,16 @@ def _stick_of_cluster(
     (too narrow for a plane): the leg was found or lost with the draw (the generated obstacle
     scene, bare, seed 0: legs of 1165 and 623 fine voxels with no fit in float32, found in
     float64). The cluster's shape is no draw. Its inliers are the members within their
-    threshold, at least ``thin_tau_min`` and half the cluster (a leg's cluster may hold a
-    scrap of floor at its foot); `_plausible_thin` then judges it like any thin fit.
+    threshold, at least half the cluster (a leg's cluster may hold a scrap of floor at its
+    foot) and twice ``thin_tau_min`` (a hypothesis no sample proposed needs more support: a
+    95-voxel blob of wall noise on the generated staircase, bare, seed 0, passed the shape
+    tests); `_plausible_thin` then judges it like any thin fit.
     """
     fit = stick_cylinder(pts[members], (params.radius_range_m[0], params.thin_max_radius_m))
     if fit is None:
         return None
     near = members[ransac.distance("cylinder", fit, pts[members]) <= eps[members]]
-    if len(near) < max(params.thin_tau_min, 0.5 * len(members)):
+    if len(near) < max(2 * params.thin_tau_min, 0.5 * len(members)):
         return None
     return _Found("cylinder", fit, np.zeros(0, np.intp), near, segment, seed)
 
