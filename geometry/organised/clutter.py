@@ -62,7 +62,7 @@ from ..fit import cylinder as cylinder_fit
 from ..fit import ransac
 from ..fit import sphere as sphere_fit
 from ..noise import NOISE_MODELS
-from .residual import ResidualFit, block_normals
+from .residual import ResidualFit, block_moments, normals_at
 
 #: Hypotheses per shape and iteration, the pixels they are scored on, the partner distance.
 N_HYPOTHESES = 48
@@ -115,18 +115,24 @@ CURVED_RADIUS_M = 0.035
 RADII_M = (0.012, 0.02, 0.035, 0.06, 0.1, 0.15)
 
 
-def ranged_normals(pts, z, r_min, r_max, params, cams) -> np.ndarray:
+def ranged_normals(pts, z, r_min, r_max, params, cams, moments=None) -> np.ndarray:
     """(N, 3) block normals (`residual.block_normals`), each at the smallest radius of `RADII_M`
     in [``r_min``, ``r_max``] that spans four depth-quantisation steps q(z) at the pixel's
     range (the points path's `_normal_radius`: fine normals at 3 m are quantisation noise;
-    ``r_max`` keeps curved shapes' normals from blurring across a 4 cm mug)."""
+    ``r_max`` keeps curved shapes' normals from blurring across a 4 cm mug). ``moments``: a
+    dict {radius: `residual.block_moments` of ``pts``} filled and reused across calls on the
+    same points (the flat and the curved normals share radii)."""
     q = NOISE_MODELS[params.sensor].quant_per_m * z**2
     levels = np.array([r for r in RADII_M if r_min <= r <= r_max] or [r_min])
     want = np.minimum(np.searchsorted(levels, np.clip(4.0 * q, r_min, levels[-1])), len(levels) - 1)
     out = np.full(pts.shape, np.nan)
+    moments = {} if moments is None else moments
     for k in np.unique(want).tolist():
-        sel = want == k
-        out[sel] = block_normals(pts, radius_m=float(levels[k]), camera_origins=cams, want=sel)[sel]
+        r = float(levels[k])
+        if r not in moments:
+            moments[r] = block_moments(pts, r)
+        sel = np.flatnonzero(want == k)
+        out[sel] = normals_at(pts, moments[r], sel, cams)
     return out
 
 
@@ -500,9 +506,10 @@ def clutter_pass(
     in_big = sizes[comp] >= min_px
     keep = np.flatnonzero(in_big)
     pts_k = pts[keep]
-    n_flat = ranged_normals(pts_k, z[keep], params.normal_radius_m, 0.15, params, cams)
+    moments: dict = {}
+    n_flat = ranged_normals(pts_k, z[keep], params.normal_radius_m, 0.15, params, cams, moments)
     r_fine = max(3 * params.thin_voxel_m, 0.012)  # the thin pass's normal radius
-    n_curved = ranged_normals(pts_k, z[keep], r_fine, CURVED_RADIUS_M, params, cams)
+    n_curved = ranged_normals(pts_k, z[keep], r_fine, CURVED_RADIUS_M, params, cams, moments)
     h, w = shape
     at = np.full(h * w, -1, dtype=np.int64)
     comp_k = comp[keep]

@@ -65,6 +65,29 @@ def voxel_mean_normals(normals: np.ndarray, inverse: np.ndarray, n_vox: int) -> 
         return np.where(norm > 0, acc / norm, 0.0)
 
 
+def block_moments(points: np.ndarray, radius_m: float) -> tuple:
+    """The grid cells of side ``radius_m`` / 1.5 holding ``points`` (N, 3), and their moments:
+    (sorted cell keys, each point's cell, the grid dimensions, point count, sum of points,
+    sum of the six distinct products ``pᵢpⱼ``) per cell; what `block_normals` sums over a block.
+    Kept by callers that want normals at one radius for several point subsets."""
+    cell_m = float(radius_m) / 1.5
+    keys, dims = voxel_keys(points, cell_m, pad=1)
+    cells, inverse, count = group_keys(keys)
+    n_c = len(cells)
+    s1 = np.stack([np.bincount(inverse, weights=points[:, k], minlength=n_c) for k in range(3)], 1)
+    s2 = np.stack(
+        [
+            np.bincount(inverse, weights=points[:, a] * points[:, b], minlength=n_c)
+            for a, b in _PAIRS
+        ],
+        1,
+    )
+    return cells, inverse, dims, count, s1, s2
+
+
+_PAIRS = [(0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)]
+
+
 def block_normals(
     points: np.ndarray, *, radius_m: float, camera_origins, want: np.ndarray | None = None
 ) -> np.ndarray:
@@ -75,20 +98,23 @@ def block_normals(
     points). The signature of `afford.geometry.normals.estimate_normals`, whose radius
     neighbourhoods it stands in for. ``want`` (N,) bool: only those points' normals (NaN
     elsewhere; the same values, computed only for their cells)."""
-    cell_m = float(radius_m) / 1.5
-    keys, dims = voxel_keys(points, cell_m, pad=1)
-    cells, inverse, count = group_keys(keys)
+    moments = block_moments(points, radius_m)
+    if want is None:
+        return normals_at(points, moments, None, camera_origins)
+    out = np.full(points.shape, np.nan)
+    idx = np.flatnonzero(want)
+    out[idx] = normals_at(points, moments, idx, camera_origins)
+    return out
+
+
+def normals_at(points, moments, idx, camera_origins) -> np.ndarray:
+    """`block_normals` of the points ``idx`` (every point when None) from the cell
+    ``moments`` of `block_moments`: (len(idx), 3), the same values whatever the subset (each
+    point's normal depends only on its block's moments)."""
+    cells, inverse, dims, count, s1, s2 = moments
     n_c = len(cells)
-    s1 = np.stack([np.bincount(inverse, weights=points[:, k], minlength=n_c) for k in range(3)], 1)
-    pairs = [(0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)]
-    s2 = np.stack(
-        [
-            np.bincount(inverse, weights=points[:, a] * points[:, b], minlength=n_c)
-            for a, b in pairs
-        ],
-        1,
-    )
-    need = np.arange(n_c) if want is None else np.unique(inverse[want])
+    inv = inverse if idx is None else inverse[idx]
+    need = np.arange(n_c) if idx is None else np.unique(inv)
     m0, m1, m2 = count[need].astype(np.float64), s1[need], s2[need]
     for dx in (-1, 0, 1):
         for dy in (-1, 0, 1):
@@ -103,21 +129,20 @@ def block_normals(
                 m2[hit] += s2[pos[hit]]
     mu = m1 / m0[:, None]
     cov = np.empty((len(need), 3, 3))
-    for k, (a, b) in enumerate(pairs):
+    for k, (a, b) in enumerate(_PAIRS):
         cov[:, a, b] = cov[:, b, a] = m2[:, k] / m0 - mu[:, a] * mu[:, b]
     _, vec = np.linalg.eigh(cov)
     normal = np.full((n_c, 3), np.nan)
     normal[need] = vec[:, :, 0]
     normal[need[m0 < 3]] = np.nan
-    out = normal[inverse]
-    if want is not None:
-        out[~want] = np.nan
+    out = normal[inv]
+    pts = points if idx is None else points[idx]
     cams = np.asarray(camera_origins, dtype=np.float64).reshape(-1, 3)
     if len(cams) == 1:
-        to_cam = cams[0] - points
+        to_cam = cams[0] - pts
     else:
-        d2 = ((points[:, None, :] - cams[None]) ** 2).sum(axis=2)
-        to_cam = cams[d2.argmin(axis=1)] - points
+        d2 = ((pts[:, None, :] - cams[None]) ** 2).sum(axis=2)
+        to_cam = cams[d2.argmin(axis=1)] - pts
     flip = np.einsum("ij,ij->i", out, to_cam) < 0
     out[flip] *= -1
     return out
