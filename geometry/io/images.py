@@ -72,9 +72,30 @@ def _read_tiff(path: Path) -> np.ndarray:
     return arr
 
 
+#: The last depth image `read_depth_raw` decoded: (its file's bytes, the checked raw array).
+#: Loading one RGB-D folder reads its first depth image three times (the command's frame probe,
+#: `find_frames` inside `load_scene`, the back-projection): 0.03-0.05 s of PNG decoding each,
+#: where comparing the file's bytes with the last ones takes well under a millisecond.
+_LAST_DEPTH: list = [None, None]
+
+
 def read_depth_raw(path: Path) -> np.ndarray:
-    """The raw (H, W) values of a depth image, checked: one channel, 16-bit or float, not empty."""
-    raw = _read_image_array(path)
+    """The raw (H, W) values of a depth image, checked: one channel, 16-bit or float, not empty.
+    A file whose bytes are those of the image read last is not decoded again (a copy of that
+    decoding is returned: the decoders are deterministic, so the values are the same)."""
+    path = Path(path)
+    try:
+        data = path.read_bytes()
+    except OSError:
+        data = None  # the read below raises the error naming the file
+    if data is not None and _LAST_DEPTH[0] == data:
+        return _LAST_DEPTH[1].copy()
+    raw = _checked_depth(path, _read_image_array(path))
+    _LAST_DEPTH[:] = [data, raw.copy()] if data is not None else [None, None]
+    return raw
+
+
+def _checked_depth(path: Path, raw: np.ndarray) -> np.ndarray:
     if raw.ndim == 3 and raw.shape[2] == 1:
         raw = raw[:, :, 0]
     if raw.ndim != 2 or raw.size == 0:

@@ -336,7 +336,9 @@ def fuse_frames(
 
     intr = frames.intrinsics
     rays = _rays(intr)
+    ray_x, ray_y = np.ascontiguousarray(rays[:, 0]), np.ascontiguousarray(rays[:, 1])
     hw = intr.width * intr.height
+    col = np.empty(hw)
     points = np.empty((n * hw, 3))  # every row is written in the loop below
     colors = np.zeros((n * hw, 3), dtype=np.uint8) if frames.color_paths is not None else None
     for i, dpath in enumerate(frames.depth_paths):
@@ -349,16 +351,19 @@ def fuse_frames(
                 f"depth image is {depth.shape[1]} x {depth.shape[0]} px, expected "
                 f"{intr.width} x {intr.height} (the intrinsics / first frame)",
             )
-        z = depth.reshape(-1, 1).astype(np.float64)
+        z = depth.reshape(-1).astype(np.float64)
         R, t = poses[i, :3, :3], poses[i, :3, 3]
-        # p_world = R @ (ray * z) + t, written column by column: BLAS matmul is an order of
-        # magnitude slower on arrays holding NaN rows.
+        # p_world = R @ (ray * z) + t, written coordinate by coordinate on contiguous columns
+        # (BLAS matmul is an order of magnitude slower on arrays holding NaN rows; (N, 1) x (3,)
+        # broadcasts run 40 % slower than these 1-D passes, in the same operations and order)
         out = points[i * hw : (i + 1) * hw]
-        np.multiply(rays[:, 0:1], R[:, 0], out=out)
-        out += rays[:, 1:2] * R[:, 1]
-        out += R[:, 2]  # the rays' z component is 1
-        out *= z
-        out += t
+        for j in range(3):
+            np.multiply(ray_x, R[j, 0], out=col)
+            col += ray_y * R[j, 1]
+            col += R[j, 2]  # the rays' z component is 1
+            col *= z
+            col += t[j]
+            out[:, j] = col
         if colors is not None:
             cpath = frames.color_paths[i]
             rgb = read_color(cpath) if cpath is not None else None

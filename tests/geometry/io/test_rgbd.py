@@ -212,3 +212,24 @@ def test_json_intrinsics_folder_with_depth_scale(tmp_path):
     s = load_scene(tmp_path)
     assert np.allclose(s.points[s.valid][:, 2], 1.0)  # 5000 x 0.2 mm
     assert s.source["format"] == "rgbd"
+
+
+def test_depth_read_again_follows_the_file(tmp_path):
+    """The first depth image is read three times per load and decoded once: a second read
+    returns the same values in a fresh array, and a file rewritten in place (same name, same
+    size) is decoded again."""
+    from afford.geometry.io.images import read_depth_raw
+
+    p = _save_depth_png(tmp_path / "d.png", _plane_depth_mm())
+    first = read_depth_raw(p)
+    again = read_depth_raw(p)
+    assert again is not first and np.array_equal(again, first)
+    again[:] = 7  # the caller's copy: the next read is not affected
+    assert np.array_equal(read_depth_raw(p), first)
+    _save_depth_png(p, _plane_depth_mm(base=1600))
+    assert read_depth_raw(p)[5, 5] == 1600
+    d = read_depth(p, depth_scale_m=0.001)
+    assert np.isclose(d[5, 5], 1.6)
+    p.write_bytes(b"\x89PNG\r\n\x1a\n garbage")  # corrupt now: the error, not the old image
+    with pytest.raises(SceneReadError, match="cannot read the image"):
+        read_depth_raw(p)
