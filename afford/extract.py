@@ -226,26 +226,34 @@ def _load(path: Path, *, up, scale, columns, progress) -> Scene:
     return _with_up(scene, up)
 
 
-def _make_params(params: ExtractParams | Mapping[str, Any] | None) -> ExtractParams | None:
-    if params is None or not isinstance(params, Mapping):
-        return params
+def _make_params(params: ExtractParams | Mapping[str, Any] | None) -> ExtractParams:
+    """``params`` as :class:`ExtractParams`; None gives its defaults (``path="auto"`` with the
+    grid path's clutter stages: what ``afford extract`` runs without flags)."""
     from afford.geometry.decompose import ExtractParams
+
+    if params is None:
+        return ExtractParams()
+    if not isinstance(params, Mapping):
+        return params
 
     names = {f.name for f in dataclasses.fields(ExtractParams)}
     unknown = sorted(set(params) - names)
     if unknown:
         raise AffordError(f"unknown extraction parameter(s): {', '.join(unknown)}")
-    return ExtractParams(**dict(params))
+    try:
+        return ExtractParams(**dict(params))
+    except (TypeError, ValueError) as exc:  # a bad value: the message names the field
+        raise AffordError(f"extraction parameter {exc}") from None
 
 
-def _decomposition(scene: Scene, params: ExtractParams | None, segments) -> Callable[..., Any]:
+def _decomposition(scene: Scene, params: ExtractParams, segments) -> Callable[..., Any]:
     """The extraction ``params.path`` picks for ``scene``, importing only what it needs: the
     organised-frame path (:mod:`afford.geometry.organised`) leaves open3d and most of scipy
     unloaded. A given segmentation (``segmentation="lccp"``) always takes the points path."""
     from afford.geometry.organised import takes_grid  # light: the grid's shape, no pipeline
 
     try:
-        grid = takes_grid(scene, "points" if params is None else params.path, segments)
+        grid = takes_grid(scene, params.path, segments)
     except ValueError as exc:
         where = scene.source.get("path") if scene.source else None
         raise AffordError(f"{where}: {exc}" if where else str(exc)) from None
@@ -258,13 +266,10 @@ def _decomposition(scene: Scene, params: ExtractParams | None, segments) -> Call
     return extract_primitives
 
 
-def _what_runs(scene: Scene, params: ExtractParams | None, segments) -> ExtractParams | None:
+def _what_runs(scene: Scene, params: ExtractParams, segments) -> ExtractParams:
     """``params`` as the extraction runs them, for the JSON's ``extract_params``: ``path`` the
     decomposition chosen (``"auto"`` resolved), ``grid_clutter`` false off the grid path."""
     from afford.geometry.organised import takes_grid
-
-    if params is None:  # the defaults: the points path
-        return None
 
     path = "grid" if takes_grid(scene, params.path, segments) else "points"
     clutter = params.grid_clutter and path == "grid"
@@ -310,7 +315,10 @@ def run_extract(
         Affordance rules (``.aff``) evaluated on the primitives; None gives no hypotheses.
     params : ExtractParams or mapping, optional
         Tuning parameters of Algorithm 1 (a mapping is passed to ``ExtractParams(**params)``);
-        None takes the documented defaults.
+        None takes the documented defaults, the same as ``afford extract`` without flags:
+        ``path="auto"`` (the grid path with its clutter stages on one organised frame, the
+        points path on every other scene). ``{"path": "points"}`` takes the points path
+        everywhere.
     segmentation : {"euclidean", "lccp"}
         The segments Algorithm 1 runs on: Euclidean connected components of the voxel cloud
         (default; measured best on the generated scenes), or LCCP part segmentation

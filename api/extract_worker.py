@@ -50,7 +50,7 @@ class ExtractSpec:
 
     folder: Path  # the scene's folder
     input_path: str  # relative to ``folder``
-    options: dict[str, Any]  # up, scale, seed
+    options: dict[str, Any]  # up, scale, seed, path, clutter (absent: ExtractParams' defaults)
     rules_name: str
     rules_version: int
     rules_text: str
@@ -89,12 +89,16 @@ def extract(spec: ExtractSpec, progress: Callable[[str, float], None]) -> dict[s
         _compiled.clear()
         _compiled[key] = engine.load_rules_text(spec.rules_text, str(virtual))
     opts = spec.options
+    params = {"path": opts["path"]} if "path" in opts else {}
+    if "clutter" in opts:
+        params["grid_clutter"] = bool(opts["clutter"])
     result = run_extract(
         spec.folder / spec.input_path,
         up=opts.get("up"),
         scale=opts.get("scale"),
         seed=int(opts.get("seed", 0)),
         rules=_compiled[key],
+        params=params or None,  # None: the library's defaults, as afford extract without flags
         progress=progress,
     )
     doc = _strip_paths(result.to_json(), [spec.folder, spec.rules_dir])

@@ -58,7 +58,10 @@ class SceneOut(_Out):
     kind: Literal["cloud", "folder"]
     state: SceneState
     job: int | None
-    options: dict[str, Any] = Field(description="up, scale, seed as given at upload")
+    options: dict[str, Any] = Field(
+        description="up, scale, seed, path, clutter as given at upload (path and clutter only "
+        "when given: absent, extraction takes the defaults, path auto with clutter)"
+    )
     ruleset: str | None
     ruleset_version: int | None
     n_primitives: int

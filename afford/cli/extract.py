@@ -163,8 +163,9 @@ def register(subparsers: Any) -> None:
     p.add_argument(
         "--path",
         choices=("auto", "grid", "points"),
-        default="auto",
-        help="decomposition: 'auto' (default) the grid path for one organised frame (organised "
+        default=None,
+        help="decomposition: 'auto' (default, as in the library, the HTTP service and afford "
+        "test) the grid path for one organised frame (organised "
         "PCD, one RGB-D frame) and points otherwise; 'grid' the image grid of one organised "
         "frame (fast: neighbours, normals and regions from the grid, then Algorithm 1 on the "
         "pieces it leaves); 'points' the voxel/RANSAC path for any cloud; --segmentation lccp "
@@ -286,8 +287,8 @@ def run(args: argparse.Namespace) -> int:
             ("tau_max", args.tau_max),
             ("sensor", args.sensor),
             ("attachment", False if args.no_attachment else None),
-            ("path", args.path),
-            ("grid_clutter", not args.no_clutter),  # the grid path's default: with clutter
+            ("path", args.path),  # None: ExtractParams' defaults, auto with clutter
+            ("grid_clutter", False if args.no_clutter else None),
         )
         if value is not None
     }

@@ -459,7 +459,11 @@ _EXTRACT_KEYS = (
     "tau_min",
     "tau_max",
     "attachment",
+    "path",
+    "clutter",
 )
+
+_PATHS = ("auto", "grid", "points")  # ExtractParams.path
 
 
 def _extract(ctx: _Ctx, value: Any, line: int) -> ExtractOptions:
@@ -504,6 +508,19 @@ def _extract(ctx: _Ctx, value: Any, line: int) -> ExtractOptions:
             raise ctx.fail(at("attachment"), "extract.attachment", "expected true or false")
         if not opts["attachment"]:
             params["attachment"] = False
+    if "path" in opts:  # absent: ExtractParams' default, auto (as afford extract)
+        if opts["path"] not in _PATHS:
+            raise ctx.fail(at("path"), "extract.path", "auto, grid or points")
+        params["path"] = opts["path"]
+    if "clutter" in opts:
+        if not isinstance(opts["clutter"], bool):
+            raise ctx.fail(at("clutter"), "extract.clutter", "expected true or false")
+        if params.get("path") == "points":
+            raise ctx.fail(
+                at("clutter"), "extract.clutter", "applies to the grid path (path grid or auto)"
+            )
+        if not opts["clutter"]:
+            params["grid_clutter"] = False
     kw["params"] = tuple(sorted(params.items()))
     return ExtractOptions(**kw)
 

@@ -22,6 +22,9 @@ from ..storage import repo
 
 router = APIRouter(prefix="/scenes", tags=["scenes"], responses=PROBLEM_RESPONSES)
 
+PATHS = ("auto", "grid", "points")
+"""Values of the ``path`` form field (``ExtractParams.path``)."""
+
 _UPLOAD_BODY: dict[str, Any] = {
     "requestBody": {
         "required": True,
@@ -40,6 +43,20 @@ _UPLOAD_BODY: dict[str, Any] = {
                         "up": {"type": "string", "description": "'auto' or x,y,z"},
                         "scale": {"type": "number", "description": "file units to metres"},
                         "seed": {"type": "integer", "description": "RANSAC seed (0)"},
+                        "path": {
+                            "type": "string",
+                            "enum": list(PATHS),
+                            "description": "decomposition, as afford extract --path: 'auto' "
+                            "(default) the grid path for one organised frame (organised PCD, "
+                            "one RGB-D frame) and the points path otherwise; 'grid' (one "
+                            "organised frame only); 'points' the voxel/RANSAC path",
+                        },
+                        "clutter": {
+                            "type": "boolean",
+                            "description": "grid path: also fit the pixels the grid leaves "
+                            "(small objects); default true, false as afford extract "
+                            "--no-clutter; not with path points",
+                        },
                         "ruleset": {"type": "string", "description": "rule set (default one)"},
                     },
                 }
@@ -53,8 +70,34 @@ def _fail(field: str, message: str) -> Problem:
     return field_error(f"form.{field}", message)
 
 
+_BOOLEANS = {"true": True, "1": True, "yes": True, "false": False, "0": False, "no": False}
+
+
+def _path_options(fields: dict[str, str]) -> dict[str, Any]:
+    """The form fields path and clutter as stored options; absent ones take ExtractParams'
+    defaults (path auto, clutter on the grid path), as ``afford extract`` without flags."""
+    opts: dict[str, Any] = {}
+    path = fields.get("path", "").strip()
+    if path:
+        if path not in PATHS:
+            raise _fail("path", f"expected one of {', '.join(PATHS)}, got {path!r}")
+        opts["path"] = path
+    clutter = fields.get("clutter", "").strip()
+    if clutter:
+        if clutter.lower() not in _BOOLEANS:
+            raise _fail("clutter", f"expected true or false, got {clutter!r}")
+        if path == "points":
+            raise _fail(
+                "clutter",
+                "applies to the grid path (path grid or auto); path points fits every point",
+            )
+        opts["clutter"] = _BOOLEANS[clutter.lower()]
+    return opts
+
+
 def _options(fields: dict[str, str], service: Any) -> tuple[dict[str, Any], str]:
-    """Check the form fields up, scale, seed, ruleset before anything is stored."""
+    """Check the form fields up, scale, seed, path, clutter, ruleset before anything is
+    stored."""
     from afford.extract import _parse_up
 
     opts: dict[str, Any] = {}
@@ -79,6 +122,7 @@ def _options(fields: dict[str, str], service: Any) -> tuple[dict[str, Any], str]
         raise _fail("seed", f"expected an integer, got {seed!r}") from None
     if not 0 <= opts["seed"] < 2**32:
         raise _fail("seed", f"expected 0 <= seed < 2^32, got {seed}")
+    opts.update(_path_options(fields))
     name = fields.get("ruleset", "").strip() or service.rules.default
     if not NAME_RE.match(name):
         raise _fail("ruleset", f"not a rule set name: {name!r}")
@@ -126,7 +170,8 @@ def _register(
 async def post_scene(
     request: Request, response: Response, service: ServiceDep, _: Writer
 ) -> SceneCreated:
-    """Upload a scene (multipart: ``file``; optional ``up``, ``scale``, ``seed``, ``ruleset``).
+    """Upload a scene (multipart: ``file``; optional ``up``, ``scale``, ``seed``, ``path``,
+    ``clutter``, ``ruleset``).
 
     The upload is checked (type, content, zip members) and registered; extraction runs as a
     background job: poll ``GET /v1/jobs/{job}``.

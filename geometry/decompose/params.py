@@ -57,7 +57,8 @@ class ExtractParams:
         (:mod:`afford.geometry.attachment`); off, every primitive is free-standing.
     grid_clutter : on the grid path, also fit what the grid leaves (Algorithm 1 on each image
         component of the residual pixels: `GridParams.residual_pass`), for small objects;
-        0.01-0.25 s CPU more a recorded frame. The points path ignores it.
+        0.01-0.25 s CPU more a recorded frame. On by default (``afford extract --no-clutter``
+        turns it off); the points path ignores it.
     noise_from_data : without sensor positions (a bare fused cloud), estimate the noise scale
         from the data (:func:`afford.geometry.noise.noise_from_data`: local plane residuals,
         turned into the range at which the sensor model shows them) and scale every
@@ -69,10 +70,13 @@ class ExtractParams:
         organised-frame path (:mod:`afford.geometry.organised`: the image grid gives the
         neighbours, cells the fits); ``"points"`` the voxel, KD-tree and RANSAC path below;
         ``"auto"`` the grid path for one organised frame (organised PCD, one RGB-D frame) and
-        the points path for every other scene. Default ``"points"`` here; ``afford extract``
-        defaults to ``"auto"`` with ``grid_clutter`` (session 9: on the recorded frames the
-        grid path with its clutter stages finds more of the real curved objects with fewer
-        false ones, ``bench/curved_truth.py``, docs/performance.md).
+        the points path for every other scene. Default ``"auto"`` with ``grid_clutter``, the one
+        default of the library, ``afford extract``, the HTTP service and ``afford test``
+        (session 9: on the recorded frames the grid path with its clutter stages finds more of
+        the real curved objects with fewer false ones, ``bench/curved_truth.py``, in 0.6-1 s a
+        recorded frame instead of 0.7-3.4 s, docs/performance.md; until then the library's
+        default was ``"points"`` without clutter). Pass ``path="points"`` for the voxel/RANSAC
+        path on every scene.
     max_incidence_deg : plane fits seen at a median incidence beyond this (deg) are veils of
         flying pixels, not surfaces, and are dropped (only when the sensor positions are known).
     """
@@ -108,8 +112,8 @@ class ExtractParams:
     noise_cell_m: float = 0.15
     noise_obliquity: float = 1.0
     attachment: bool = True
-    path: str = "points"
-    grid_clutter: bool = False
+    path: str = "auto"
+    grid_clutter: bool = True
 
     def __post_init__(self) -> None:
         if self.path not in PATHS:
