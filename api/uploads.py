@@ -25,7 +25,7 @@ from python_multipart.multipart import MultipartParser, parse_options_header
 from .problems import Problem
 
 CLOUD_EXTS = (".ply", ".pcd", ".xyz", ".txt", ".npy")
-FIELDS = ("up", "scale", "seed", "ruleset")
+FIELDS = ("up", "scale", "seed", "path", "clutter", "ruleset")
 MAX_FIELD_BYTES = 1024
 
 

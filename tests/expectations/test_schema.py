@@ -175,6 +175,32 @@ def test_extract_options():
     assert err.field == "extract.sed" and "did you mean `seed`" in str(err)
 
 
+def test_extract_path_and_clutter():
+    """``extract: {path: points}`` pins a file to the points path (the default is ``auto``, as
+    ``afford extract``); ``clutter: false`` is ``--no-clutter``; both are cache-key options."""
+
+    def extract(options: str):
+        return parse_expect_text(GOOD.replace("expect:\n", f"extract: {options}\nexpect:\n"), "x")
+
+    default = parse_expect_text(GOOD, "x").extract
+    assert default.params == ()  # run_extract's defaults: ExtractParams(), path auto
+    assert dict(extract("{path: points}").extract.params) == {"path": "points"}
+    assert dict(extract("{path: grid, clutter: false}").extract.params) == {
+        "path": "grid",
+        "grid_clutter": False,
+    }
+    assert extract("{clutter: true}").extract.params == ()  # the default
+    assert extract("{path: points}").extract.key() != default.key()
+    for options, words in (
+        ("{path: pixels}", "auto, grid or points"),
+        ("{clutter: maybe}", "true or false"),
+        ("{path: points, clutter: false}", "grid path"),
+    ):
+        err = fails(GOOD.replace("expect:\n", f"extract: {options}\nexpect:\n"))
+        assert err.field.startswith("extract.") and words in str(err), str(err)
+        assert err.line is not None
+
+
 def test_structural_errors():
     assert "exactly one of `select` or `count`" in str(
         fails(expect_text("  - name: a\n    must: [Grasp]\n"))
