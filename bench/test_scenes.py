@@ -8,8 +8,12 @@ scene); then ``support_min_area`` in a copy of ``rules/table1.aff`` is doubled a
 the same files (every scene from the cache; only the rules are evaluated again). Both runs are
 in this process with ``--jobs`` as given, so the second pays no interpreter start-up.
 
-Run: ``.venv/bin/python bench/test_scenes.py [--jobs 1] [--scenes 20]``. Prints JSON lines:
-one per run (``seconds``, ``extracted``, ``from_cache``) and ``ratio`` (run 2 / run 1).
+Run: ``.venv/bin/python bench/test_scenes.py [--jobs 1] [--scenes 20] [--extract '{path:
+points}']``. Prints JSON lines: one per run (``seconds``, ``extracted``, ``from_cache``, the
+expectations' ``outcomes`` and which ``failed``) and ``ratio`` (run 2 / run 1). The files carry
+no ``extract:`` unless ``--extract`` gives one: they run on the library's default path (since
+session 9 ``auto``: the grid path with its clutter stages on the recorded organised frames and
+the one-view generated scenes).
 """
 
 from __future__ import annotations
@@ -18,6 +22,7 @@ import argparse
 import json
 import tempfile
 import time
+from collections import Counter
 from pathlib import Path
 
 from afford.expectations import run_tests
@@ -38,7 +43,7 @@ GENERATED = ("obstacle", "tunnel", "staircase", "kitchen")
 
 TEMPLATE = """schema: afford.expect/1
 scene: {scene}
-expect:
+{extract}expect:
   - name: a horizontal plane supports
     select: {{shape: plane, normal: up, within: 10 deg, area: [0.1 m^2, null]}}
     must: [Support]
@@ -64,13 +69,17 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--scenes", type=int, default=20)
+    ap.add_argument("--extract", default="",
+                    help="an extract: mapping for every file, e.g. '{path: points}' (default "
+                         "none: ExtractParams' defaults, path auto)")  # fmt: skip
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         root = Path(tmp)
         files = []
         for k, scene in enumerate(scene_list(args.scenes)):
             f = root / f"scene{k:02d}.yaml"
-            f.write_text(TEMPLATE.format(scene=scene))
+            extract = f"extract: {args.extract}\n" if args.extract else ""
+            f.write_text(TEMPLATE.format(scene=scene, extract=extract))
             files.append(f)
         rules = root / "table1.aff"
         text = (REPO / "rules" / "table1.aff").read_text()
@@ -97,6 +106,14 @@ def main() -> None:
                 "extracted": sum(f.cache == "miss" for f in result.files),
                 "from_cache": sum(f.cache == "hit" for f in result.files),
                 "expectations": len(result.results),
+                "extract": args.extract or None,
+                "outcomes": dict(Counter(r.outcome for r in result.results)),
+                "failed": sorted(
+                    f"{Path(f.scene).name}: {r.name}"
+                    for f in result.files
+                    for r in f.results
+                    if r.outcome in ("failed", "xpassed")
+                ),
             }
             print(json.dumps(line), flush=True)
         ratio = times[1] / times[0]

@@ -33,8 +33,12 @@ def main() -> None:
         save_scene(make_scene("obstacle", n_views=2, seed=0), folder)
         args.scene = folder
 
+    # No params: ExtractParams()'s defaults, what `afford extract` runs without flags (the grid
+    # path with its clutter stages on one organised frame, else the points path); pass
+    # params={"path": "points"} for the points path on every scene.
     with Progress() as progress:  # stage, percentage and elapsed time on stderr
         result = run_extract(args.scene, up=args.up, seed=0, progress=progress)
+    print(f"path: {result.to_json()['input']['extract_params']['path']}")
 
     scene = result.scene
     print(
