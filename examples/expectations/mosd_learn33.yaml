@@ -25,11 +25,14 @@ expect:
   - name: the big pot can be lifted
     select: {contains: [-0.021, 0.004, 0.869]}
     must: [Lift]
-    xfail: no primitive is fitted to the pot (its points stay unassigned)
+    xfail: >-
+      the two primitives at the pot's point get no Lift (on the points path, until session 9,
+      no primitive was fitted to the pot at all)
 
   - name: four of the five objects can be lifted
     count:
       select: {radius: [2 cm, 15 cm]}
       with: Lift
       at_least: 4
-    xfail: only the two mugs are fitted (as cylinders); the bowl, the tin and the pot are not
+    # passes on the default path (the grid path with its clutter stages, session 9); the
+    # points path fits only the two mugs (as cylinders), not the bowl, the tin or the pot
