@@ -4,9 +4,10 @@ The scenes: every recorded scene of ``../shared/scenes`` in ``RECORDED`` that is
 generated ones (``generated:NAME?seed=S&views=1``, 4 scenes x seeds) until there are 20. Each gets
 an expectation file (support plane, a count, a ``contains`` selector that makes the report look
 for near misses) in a temporary folder. Run 1 has an empty cache (perception runs for every
-scene); then ``support_min_area`` in a copy of ``rules/table1.aff`` is doubled and run 2 checks
-the same files (every scene from the cache; only the rules are evaluated again). Both runs are
-in this process with ``--jobs`` as given, so the second pays no interpreter start-up.
+scene); then Support's least area ``lambda_1`` in a copy of ``rules/table1.aff`` is doubled and
+run 2 checks the same files (every scene from the cache; only the rules are evaluated again).
+Both runs are in this process with ``--jobs`` as given, so the second pays no interpreter
+start-up.
 
 Run: ``.venv/bin/python bench/test_scenes.py [--jobs 1] [--scenes 20] [--extract '{path:
 points}']``. Prints JSON lines: one per run (``seconds``, ``extracted``, ``from_cache``, the
@@ -89,7 +90,7 @@ def main() -> None:
         times = []
         for run, label in enumerate(("cold", "after_rule_edit")):
             if run == 1:  # the rule edit: a λ doubled
-                old = "const support_min_area = 1.5 * robot.support_contact_area"
+                old = "const lambda_1 = 1.5 * robot.support_contact_area"  # Support's area
                 assert old in text
                 rules.write_text(text.replace(old, old.replace("1.5", "3.0")))
             t0 = time.perf_counter()

@@ -119,10 +119,17 @@ def test_floor_faces_up_and_is_at_height_zero(obstacle):
     assert floor.area > 5.0
 
 
-def test_deterministic_for_a_seed():
+# One view is one organised frame: the default path (auto) takes the grid path on it, so the
+# tests on such frames below run both that and the points path they were written for.
+PATHS = ["points", "auto"]
+
+
+@pytest.mark.parametrize("path", PATHS)
+def test_deterministic_for_a_seed(path):
     synth = synthetic.make_scene("kitchen", n_views=1, width=320, height=240, seed=1)
-    a = extract_primitives(synth.scene, seed=7)
-    b = extract_primitives(synth.scene, seed=7)
+    params = ExtractParams(path=path)
+    a = extract_primitives(synth.scene, seed=7, params=params)
+    b = extract_primitives(synth.scene, seed=7, params=params)
     assert np.array_equal(a.labels, b.labels)
     assert [p.model_dump() for p in a.primitives] == [p.model_dump() for p in b.primitives]
 
@@ -180,22 +187,24 @@ def test_sewer_pipe_180mm_radius_matches_the_full_wall(scene_path):
     assert abs(_pipe_radius(scene_path, "sewer_pipe_180mm") - 0.0854) / 0.0854 < 0.03
 
 
+@pytest.mark.parametrize("path", PATHS)
 @pytest.mark.parametrize("scene_id", ["pcl_office1", "pcl_table_scene_mug"])
-def test_support_plane_faces_up(scene_path, scene_id):
+def test_support_plane_faces_up(scene_path, scene_id, path):
     from afford.geometry.io import load_scene
 
     scene = load_scene(scene_path(scene_id))
-    ex = extract_primitives(scene)
+    ex = extract_primitives(scene, params=ExtractParams(path=path))
     planes = [p for p in ex.primitives if p.type == "plane" and p.n_points > 5000]
     angles = [np.degrees(np.arccos(min(1.0, np.dot(p.normal, scene.up)))) for p in planes]
     assert min(angles) < 5.0
 
 
-def test_table_scene_mug_is_a_cylinder(scene_path):
+@pytest.mark.parametrize("path", PATHS)
+def test_table_scene_mug_is_a_cylinder(scene_path, path):
     from afford.geometry.io import load_scene
 
     scene = load_scene(scene_path("pcl_table_scene_mug"))
-    ex = extract_primitives(scene)
+    ex = extract_primitives(scene, params=ExtractParams(path=path))
     mugs = [p for p in ex.primitives if p.type == "cylinder" and p.n_points > 2000]
     assert mugs, "no mug-sized cylinder"
     mug = max(mugs, key=lambda p: p.n_points)
