@@ -42,7 +42,7 @@ def main() -> None:
     ap.add_argument("--only", default=None, help="comma-separated scene names")
     ap.add_argument("--no-recorded", action="store_true")
     ap.add_argument("--path", default="points", choices=("points", "grid", "auto"),
-                    help="ExtractParams.path (default points, as run_extract's)")  # fmt: skip
+                    help="ExtractParams.path (default points; run_extract's is auto)")  # fmt: skip
     ap.add_argument("--clutter", action="store_true", help="the grid path's clutter stages")
     args = ap.parse_args()
     from afford.extract import run_extract
