@@ -4,12 +4,17 @@ The scenes: every recorded scene of ``../shared/scenes`` in ``RECORDED`` that is
 generated ones (``generated:NAME?seed=S&views=1``, 4 scenes x seeds) until there are 20. Each gets
 an expectation file (support plane, a count, a ``contains`` selector that makes the report look
 for near misses) in a temporary folder. Run 1 has an empty cache (perception runs for every
-scene); then ``support_min_area`` in a copy of ``rules/table1.aff`` is doubled and run 2 checks
-the same files (every scene from the cache; only the rules are evaluated again). Both runs are
-in this process with ``--jobs`` as given, so the second pays no interpreter start-up.
+scene); then Support's least area ``lambda_1`` in a copy of ``rules/table1.aff`` is doubled and
+run 2 checks the same files (every scene from the cache; only the rules are evaluated again).
+Both runs are in this process with ``--jobs`` as given, so the second pays no interpreter
+start-up.
 
-Run: ``.venv/bin/python bench/test_scenes.py [--jobs 1] [--scenes 20]``. Prints JSON lines:
-one per run (``seconds``, ``extracted``, ``from_cache``) and ``ratio`` (run 2 / run 1).
+Run: ``.venv/bin/python bench/test_scenes.py [--jobs 1] [--scenes 20] [--extract '{path:
+points}']``. Prints JSON lines: one per run (``seconds``, ``extracted``, ``from_cache``, the
+expectations' ``outcomes`` and which ``failed``) and ``ratio`` (run 2 / run 1). The files carry
+no ``extract:`` unless ``--extract`` gives one: they run on the library's default path (since
+session 9 ``auto``: the grid path with its clutter stages on the recorded organised frames and
+the one-view generated scenes).
 """
 
 from __future__ import annotations
@@ -18,6 +23,7 @@ import argparse
 import json
 import tempfile
 import time
+from collections import Counter
 from pathlib import Path
 
 from afford.expectations import run_tests
@@ -38,7 +44,7 @@ GENERATED = ("obstacle", "tunnel", "staircase", "kitchen")
 
 TEMPLATE = """schema: afford.expect/1
 scene: {scene}
-expect:
+{extract}expect:
   - name: a horizontal plane supports
     select: {{shape: plane, normal: up, within: 10 deg, area: [0.1 m^2, null]}}
     must: [Support]
@@ -64,13 +70,17 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--scenes", type=int, default=20)
+    ap.add_argument("--extract", default="",
+                    help="an extract: mapping for every file, e.g. '{path: points}' (default "
+                         "none: ExtractParams' defaults, path auto)")  # fmt: skip
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         root = Path(tmp)
         files = []
         for k, scene in enumerate(scene_list(args.scenes)):
             f = root / f"scene{k:02d}.yaml"
-            f.write_text(TEMPLATE.format(scene=scene))
+            extract = f"extract: {args.extract}\n" if args.extract else ""
+            f.write_text(TEMPLATE.format(scene=scene, extract=extract))
             files.append(f)
         rules = root / "table1.aff"
         text = (REPO / "rules" / "table1.aff").read_text()
@@ -80,7 +90,7 @@ def main() -> None:
         times = []
         for run, label in enumerate(("cold", "after_rule_edit")):
             if run == 1:  # the rule edit: a λ doubled
-                old = "const support_min_area = 1.5 * robot.support_contact_area"
+                old = "const lambda_1 = 1.5 * robot.support_contact_area"  # Support's area
                 assert old in text
                 rules.write_text(text.replace(old, old.replace("1.5", "3.0")))
             t0 = time.perf_counter()
@@ -97,6 +107,14 @@ def main() -> None:
                 "extracted": sum(f.cache == "miss" for f in result.files),
                 "from_cache": sum(f.cache == "hit" for f in result.files),
                 "expectations": len(result.results),
+                "extract": args.extract or None,
+                "outcomes": dict(Counter(r.outcome for r in result.results)),
+                "failed": sorted(
+                    f"{Path(f.scene).name}: {r.name}"
+                    for f in result.files
+                    for r in f.results
+                    if r.outcome in ("failed", "xpassed")
+                ),
             }
             print(json.dumps(line), flush=True)
         ratio = times[1] / times[0]
