@@ -33,7 +33,11 @@ def _child(frame: str) -> None:
     from afford.extract import run_extract
 
     pipeline.time = types.SimpleNamespace(perf_counter=time.process_time)  # type: ignore[assignment]
-    res = run_extract(SCENES / frame, rules=ROOT / "rules" / "table1.aff", params={"path": "grid"})
+    res = run_extract(
+        SCENES / frame,
+        rules=ROOT / "rules" / "table1.aff",
+        params={"path": "grid", "grid_clutter": False},
+    )
     t = res.extraction.timings_s
     row = {k: round(float(t.get(k, 0.0)), 4) for k in STAGES}
     row["stages"] = round(sum(row.values()), 4)
