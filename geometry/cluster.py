@@ -14,7 +14,7 @@ from ._compiled import kernel
 from ._kdtree import cKDTree
 from ._types import Points
 from .components import connected_components
-from .voxel import group_keys, voxel_keys
+from .voxel import group_keys, stable_groups, voxel_keys
 
 _kernels = kernel("_cluster_kernels")
 
@@ -65,13 +65,10 @@ def radius_components(points: Points, r: float) -> npt.NDArray[np.intp]:
     except ValueError:  # a grid too fine to number: the pairs of a KD-tree
         pairs = cKDTree(pts).query_pairs(r, output_type="ndarray")
         return connected_components(n, pairs[:, 0], pairs[:, 1])
-    order = np.argsort(flat, kind="stable")
-    sk = flat[order]
-    head = np.ones(n, dtype=bool)
-    head[1:] = sk[1:] != sk[:-1]
-    starts = np.append(np.flatnonzero(head), n).astype(np.intp)
+    order, heads, _ = stable_groups(flat)
+    starts = np.append(heads, n).astype(np.intp)
     labels = np.empty(n, dtype=np.intp)
-    _kernels.radius_components(pts, order.astype(np.intp), sk[head], starts,
+    _kernels.radius_components(pts, order.astype(np.intp), flat[order[heads]], starts,
                                dims.astype(np.int64), side, float(r),
                                np.empty(n, dtype=np.intp), labels)  # fmt: skip
     return labels

@@ -14,7 +14,7 @@ import numpy as np
 import numpy.typing as npt
 
 from ._types import Vec3, unit
-from .voxel import voxel_keys
+from .voxel import stable_groups, voxel_keys
 
 __all__ = ["estimate_up", "frame_prior", "pose_up", "resolve_up", "resolve_up_info"]
 
@@ -49,24 +49,22 @@ def pose_up(camera_poses: npt.ArrayLike) -> Vec3:
 
 def _voxel_down(points: np.ndarray, voxel_m: float) -> np.ndarray:
     """One point (the first) per occupied voxel, in input order."""
-    flat, _ = voxel_keys(points, voxel_m)
-    order = np.argsort(flat, kind="stable")  # equal keys keep input order: the first leads
-    sk = flat[order]
-    head = np.ones(len(sk), dtype=bool)
-    head[1:] = sk[1:] != sk[:-1]
-    return points[np.sort(order[head])]
+    order, starts, _ = stable_groups(voxel_keys(points, voxel_m)[0])
+    return points[np.sort(order[starts])]
 
 
 _MAX_INPUT = 100_000
 
 
-def _thinned(pts: np.ndarray) -> np.ndarray:
-    """The finite rows of every k-th point, at most ~2 `_MAX_INPUT` of them.
+def _thinned(pts: np.ndarray, valid: np.ndarray | None = None) -> np.ndarray:
+    """The finite rows of every k-th point (of the ``valid`` ones if given), at most ~2
+    `_MAX_INPUT` of them; thinning an already thinned cloud keeps it as it is.
 
     A support plane's normal needs no more: every k-th point keeps the voxel occupancy (Kinect
     pixels are 2-8 mm apart at 1-4 m, the voxel of `estimate_up` is 1-5 cm).
     """
-    pts = pts[:: max(1, pts.shape[0] // _MAX_INPUT)]
+    rows = np.arange(pts.shape[0]) if valid is None else np.flatnonzero(valid)
+    pts = pts[rows[:: max(1, len(rows) // _MAX_INPUT)]]
     return pts[np.isfinite(pts @ np.ones(3))]  # a sum is finite only if every term is
 
 
@@ -107,11 +105,7 @@ def _plane_ransac(
     # a coarse grid (`cell_m`): a small plane's inlier ratio is high there.
     n_samp = min(m, n_sample)
     samp = pts if n_samp == m else pts[np.sort(rng.choice(m, n_samp, replace=False))]
-    keys, _ = voxel_keys(samp, cell_m)
-    order = np.argsort(keys, kind="stable")
-    sk = keys[order]
-    head = np.flatnonzero(np.r_[True, sk[1:] != sk[:-1]])
-    size = np.diff(np.r_[head, n_samp])
+    order, head, size = stable_groups(voxel_keys(samp, cell_m)[0])
     cell_of = np.empty(n_samp, dtype=np.intp)
     cell_of[order] = np.repeat(np.arange(len(head)), size)
     normals: list[np.ndarray] = []
@@ -300,8 +294,7 @@ def resolve_up_info(
         return unit(manifest_up, name="manifest up_direction"), "manifest", {"method": "manifest"}
     pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
     if valid is not None:
-        rows = np.flatnonzero(np.asarray(valid, dtype=bool))
-        pts = pts[rows[:: max(1, len(rows) // _MAX_INPUT)]]
+        pts = _thinned(pts, np.asarray(valid, dtype=bool))
     if mode == "default" and camera_poses is not None:
         prior = pose_up(camera_poses)
         est, info = estimate_up(pts, prior=prior, rng=rng, max_tilt_deg=45.0)

@@ -63,6 +63,21 @@ def voxel_downsample(
     return sums / counts[:, None], inverse, counts
 
 
+def stable_groups(
+    keys: npt.NDArray[np.int64],
+) -> tuple[npt.NDArray[np.intp], npt.NDArray[np.intp], npt.NDArray[np.int64]]:
+    """``order`` (a stable argsort of ``keys``: equal keys keep input order), the start of
+    each group of equal keys in it and the group sizes: the members of group ``g`` are
+    ``order[starts[g] : starts[g] + counts[g]]``, its first input index ``order[starts[g]]``."""
+    order = np.argsort(keys, kind="stable")
+    sk = keys[order]
+    head = np.ones(len(sk), dtype=bool)
+    head[1:] = sk[1:] != sk[:-1]
+    starts = np.flatnonzero(head)
+    counts = np.diff(np.append(starts, len(sk))).astype(np.int64)
+    return order, starts, counts
+
+
 def group_keys(
     keys: npt.NDArray[np.int64],
 ) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.intp], npt.NDArray[np.int64]]:
