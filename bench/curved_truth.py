@@ -38,10 +38,8 @@ from pathlib import Path
 
 import numpy as np
 import yaml
+from frame_speed import ROOT, SCENES, seven_frame  # bench/ is on sys.path when run
 
-ROOT = Path(__file__).resolve().parents[1]
-SCENES = ROOT.parent / "shared" / "scenes"
-SEVEN = "sevenscenes_redkitchen"
 SHARE = 0.6
 MIN_VALID = 300
 
@@ -56,15 +54,7 @@ def frame_folder(name: str, tmp: Path, sources: dict[str, str]) -> Path:
         return Path(shutil.copy(SCENES / sources[name], out))
     if not name.startswith("seven_"):
         return SCENES / name
-    idx = name.split("_", 1)[1]
-    out = tmp / name
-    out.mkdir(exist_ok=True)
-    src = SCENES / SEVEN
-    for f in [*(src.glob(f"frame-{idx}.*")), src / "camera-intrinsics.txt"]:
-        link = out / f.name
-        if not link.exists():
-            link.symlink_to(f)
-    return out
+    return seven_frame(name.split("_", 1)[1], tmp / name)
 
 
 def judge(prim: dict, mask: np.ndarray, objects: list[dict]) -> tuple[str, str | None, str]:

@@ -86,6 +86,19 @@ def run_frame(afford: str, frame: Path, rules: Path, path: str | None = None) ->
     return row
 
 
+def seven_frame(idx: str, folder: Path) -> Path:
+    """One 7-Scenes kitchen frame (``idx`` as in its file names, e.g. ``"000200"``) as a folder
+    of its own: its depth, colour and pose files and the intrinsics linked into ``folder``, so
+    that it loads as one RGB-D frame."""
+    seven = SCENES / "sevenscenes_redkitchen"
+    folder.mkdir(parents=True, exist_ok=True)
+    for f in [*seven.glob(f"frame-{idx}.*"), seven / "camera-intrinsics.txt"]:
+        link = folder / f.name
+        if not link.exists():
+            link.symlink_to(f)
+    return folder
+
+
 def user_shaped(frames: list[Path], tmp: Path) -> list[Path]:
     """Each manifest frame's cloud file copied alone into a folder of ``tmp`` (the loader then
     finds no manifest: no up, no frame name), then single 7-Scenes frames (every file of one
@@ -101,11 +114,7 @@ def user_shaped(frames: list[Path], tmp: Path) -> list[Path]:
         out.append(Path(shutil.copy(frame / cloud, folder)))
     seven = SCENES / "sevenscenes_redkitchen"
     for idx in SEVEN_FRAMES if seven.is_dir() else ():
-        folder = tmp / f"sevenscenes_{idx}"
-        folder.mkdir()
-        for f in [*seven.glob(f"frame-{idx}.*"), seven / "camera-intrinsics.txt"]:
-            (folder / f.name).symlink_to(f)
-        out.append(folder)
+        out.append(seven_frame(idx, tmp / f"sevenscenes_{idx}"))
     return out
 
 

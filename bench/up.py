@@ -25,9 +25,8 @@ import numpy as np
 import yaml
 from afford.geometry.io import load_scene, read_cloud
 from afford.geometry.up import resolve_up_info
+from frame_speed import SCENES, seven_frame  # bench/ is on sys.path when run
 
-ROOT = Path(__file__).resolve().parents[1]
-SCENES = ROOT.parent / "shared" / "scenes"
 FRAMES = (
     "pcl_office1",
     "pcl_table_scene_mug",
@@ -90,10 +89,7 @@ def main() -> int:
         for i in range(0, 500, args.seven_step):
             if not (seven / f"frame-{i:06d}.depth.png").exists():
                 continue
-            folder = Path(tmp) / f"seven_{i:06d}"
-            folder.mkdir()
-            for f in [*seven.glob(f"frame-{i:06d}.*"), seven / "camera-intrinsics.txt"]:
-                (folder / f.name).symlink_to(f)
+            folder = seven_frame(f"{i:06d}", Path(tmp) / f"seven_{i:06d}")
             scene = load_scene(folder, up=[0, 0, 1])  # given: the load estimates nothing
             pose = np.loadtxt(seven / f"frame-{i:06d}.pose.txt")[None]
             (vec, src, _), cpu = timed(
