@@ -46,3 +46,21 @@ def generated():
         return synth, extract_primitives(synth.scene, seed=seed)
 
     return get
+
+
+@pytest.fixture(scope="session")
+def depth_frame(tmp_path_factory) -> Path:
+    """One generated RGB-D view on disk as a depth frame only (its manifest without the fused
+    cloud and labels): one organised frame of 160 x 120, what the default path sends to the
+    grid path. Shared: tests read it, never write into it."""
+    import yaml
+
+    synthetic = pytest.importorskip("afford.geometry.synthetic")
+    folder = tmp_path_factory.mktemp("depth_frame")
+    synthetic.save_scene(synthetic.make_scene("obstacle", n_views=1, width=160, height=120), folder)
+    manifest = yaml.safe_load((folder / "scene.yaml").read_text())
+    manifest["files"] = [f for f in manifest["files"] if f["role"] not in ("cloud", "labels")]
+    (folder / "scene.yaml").write_text(yaml.safe_dump(manifest))
+    for name in ("cloud.npy", "labels.npy"):
+        (folder / name).unlink()
+    return folder

@@ -7,25 +7,10 @@ from __future__ import annotations
 import json
 
 import numpy as np
-import pytest
-import yaml
 from afford.cli import main
 from afford.extract import run_extract
 from afford.geometry.decompose import ExtractParams, extract_primitives
-from afford.geometry.synthetic import make_scene, save_scene
-
-
-@pytest.fixture(scope="module")
-def frame(tmp_path_factory):
-    """One generated RGB-D view on disk as a depth frame (one organised frame, 160 x 120)."""
-    folder = tmp_path_factory.mktemp("frame")
-    save_scene(make_scene("obstacle", n_views=1, width=160, height=120), folder)
-    manifest = yaml.safe_load((folder / "scene.yaml").read_text())
-    manifest["files"] = [f for f in manifest["files"] if f["role"] not in ("cloud", "labels")]
-    (folder / "scene.yaml").write_text(yaml.safe_dump(manifest))
-    for name in ("cloud.npy", "labels.npy"):
-        (folder / name).unlink()
-    return folder
+from afford.geometry.synthetic import make_scene
 
 
 def test_the_library_default_is_auto_with_clutter():
@@ -37,11 +22,11 @@ def _prims(doc):
     return [(p["type"], p["n_points"], p["params"]) for p in doc["primitives"]]
 
 
-def test_command_and_library_run_the_same_without_flags(frame, tmp_path):
+def test_command_and_library_run_the_same_without_flags(depth_frame, tmp_path):
     out = tmp_path / "out.json"
-    assert main(["extract", str(frame), "--no-rules", "--json", str(out), "-q"]) == 0
+    assert main(["extract", str(depth_frame), "--no-rules", "--json", str(out), "-q"]) == 0
     command = json.loads(out.read_text())
-    library = run_extract(frame).to_json()
+    library = run_extract(depth_frame).to_json()
     ran = command["input"]["extract_params"]
     assert (ran["path"], ran["grid_clutter"]) == ("grid", True)
     assert library["input"]["extract_params"] == ran
@@ -49,13 +34,13 @@ def test_command_and_library_run_the_same_without_flags(frame, tmp_path):
     # extract_primitives without params takes the same path
     from afford.geometry.io import load_scene
 
-    ex = extract_primitives(load_scene(frame))
+    ex = extract_primitives(load_scene(depth_frame))
     assert ex.stats.get("path") == "grid"
     assert len(ex.primitives) == len(command["primitives"])
 
 
-def test_points_pinned_is_the_old_library_default(frame):
-    pinned = run_extract(frame, params={"path": "points"})
+def test_points_pinned_is_the_old_library_default(depth_frame):
+    pinned = run_extract(depth_frame, params={"path": "points"})
     ran = pinned.to_json()["input"]["extract_params"]
     assert (ran["path"], ran["grid_clutter"]) == ("points", False)
     assert "voxel" in pinned.timings_s and "cells" not in pinned.timings_s

@@ -5,25 +5,16 @@ flags (``ExtractParams()``: the grid path with its clutter stages on one organis
 from __future__ import annotations
 
 import pytest
-import yaml
 from afford.geometry.decompose.params import PATHS
-from afford.geometry.synthetic import make_scene, save_scene
 from api_helpers import AUTH, zip_folder
 from test_api_routes import wait_job
 
 
 @pytest.fixture(scope="module")
-def frame_zip(tmp_path_factory: pytest.TempPathFactory) -> bytes:
-    """One generated RGB-D view zipped with its manifest, without the fused cloud.npy beside it:
-    the depth frame is what is loaded, one organised frame (160 x 120)."""
-    folder = tmp_path_factory.mktemp("frame")
-    save_scene(make_scene("obstacle", n_views=1, width=160, height=120), folder)
-    manifest = yaml.safe_load((folder / "scene.yaml").read_text())
-    manifest["files"] = [f for f in manifest["files"] if f["role"] not in ("cloud", "labels")]
-    (folder / "scene.yaml").write_text(yaml.safe_dump(manifest))
-    for name in ("cloud.npy", "labels.npy"):
-        (folder / name).unlink()
-    return zip_folder(folder, prefix="frame/")
+def frame_zip(depth_frame) -> bytes:
+    """The generated depth frame (`depth_frame`) zipped with its manifest: one organised frame,
+    what is loaded is the depth image."""
+    return zip_folder(depth_frame, prefix="frame/")
 
 
 def _ran(client, frame_zip: bytes, **form: str) -> tuple[dict, dict]:
